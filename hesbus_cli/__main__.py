@@ -1,0 +1,3 @@
+from hesbus_cli.cli.app import main
+
+main()

@@ -1,0 +1,1 @@
+"""Analyses of vehicles and simulation results: energy audit, performance, cycles."""

@@ -1,0 +1,72 @@
+"""Energy audit of a simulation run: where every joule of fuel went.
+
+    fuel energy = engine losses + accessories + driveline losses (each element)
+                + energy into rotating inertias + friction brake
+                + road load work + potential energy gain + kinetic energy gain
+
+The vehicle-side terms are computed from the achieved speed trace alone
+(kinetic energy from its end points, potential energy from the grade along
+the distance, road load from the mean speeds); the powertrain-side terms
+from the component models.  The residual, as a fraction of the fuel energy,
+shows any energy the simulation created or lost without accounting for it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hesbus_cli.simulation.quasi_static import SimulationResult
+
+J_PER_KWH = 3.6e6
+
+
+@dataclass
+class EnergyAudit:
+    terms_kwh: dict          # sink name -> kWh (positive: energy taken from the fuel)
+    fuel_energy_kwh: float
+    residual_kwh: float
+
+    @property
+    def residual_fraction(self) -> float:
+        return self.residual_kwh / self.fuel_energy_kwh if self.fuel_energy_kwh else 0.0
+
+    def as_dict(self) -> dict:
+        return {"fuel_energy_kwh": self.fuel_energy_kwh,
+                **{f"{k}_kwh": v for k, v in self.terms_kwh.items()},
+                "residual_kwh": self.residual_kwh, "residual_fraction": self.residual_fraction}
+
+
+def energy_audit(result: SimulationResult) -> EnergyAudit:
+    s = result.steps
+    g = result.graph
+    ch = g.chassis
+    eng = result.path.source
+    dt = s.dt
+    fuel_j = float(np.sum(s.fuel_rate * dt)) * eng.model.lhv_j_per_kg
+    w_e = s.engine_speed
+    brake_work = float(np.sum(s.engine_torque * w_e * dt))
+    terms = {"engine_loss": fuel_j - brake_work,
+             "accessories": float(np.sum(s.accessory_torque * w_e * dt))}
+    for e, loss in zip(result.path.elements, s.element_loss):
+        terms[f"{e.name}_loss"] = float(np.sum(loss * dt))
+    inertia = 0.0
+    if ch.rotating_mass_factor is None:
+        for shaft, w, al in zip(result.path.shafts[:-1], s.shaft_speed[:-1], s.shaft_accel[:-1]):
+            inertia += g.shaft_inertia.get(shaft, 0.0) * float(np.sum(w * al * dt))
+    terms["driveline_inertia"] = inertia
+    terms["friction_brake"] = float(np.sum(-s.brake_torque * s.w_wheel * dt))
+    # Vehicle side, from the achieved trace only.
+    v = result.achieved_speed
+    m_trans = ch.mass_kg * (ch.rotating_mass_factor or 1.0)
+    j_wheel = 0.0 if ch.rotating_mass_factor is not None else g.shaft_inertia.get(g.wheel_shaft, 0.0)
+    m_kin = m_trans + j_wheel / g.wheels.radius_m ** 2
+    terms["road_load"] = float(np.sum(s.f_road * s.vm * dt))
+    moving = s.vm > 0
+    rise = np.where(moving, s.vm * dt * s.grade / np.sqrt(1 + s.grade ** 2), 0.0)
+    terms["potential_energy"] = ch.mass_kg * ch.gravity_m_per_s2 * float(np.sum(rise))
+    terms["kinetic_energy"] = 0.5 * m_kin * float(v[-1] ** 2 - v[0] ** 2)
+    residual = fuel_j - sum(terms.values())
+    return EnergyAudit({k: val / J_PER_KWH for k, val in terms.items()}, fuel_j / J_PER_KWH,
+                       residual / J_PER_KWH)

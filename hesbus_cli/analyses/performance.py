@@ -1,0 +1,176 @@
+"""Performance checks of Table 3: 0–40 km/h time, maximum grade at 15 km/h,
+top speed.  Full load through the vehicle's own graph and shift logic."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hesbus_cli.graph.model_graph import ModelGraph, SourcePath
+
+KMH = 1 / 3.6
+
+
+@dataclass
+class Performance:
+    vehicle: str
+    accel_0_40_s: float
+    max_grade_15kmh_pct: float
+    max_grade_gear: int
+    top_speed_kmh: float
+    top_speed_gear: int
+    top_speed_limited_by: str
+    accel_trace: dict
+
+    def as_dict(self) -> dict:
+        return {"vehicle": self.vehicle, "accel_0_40_s": self.accel_0_40_s,
+                "max_grade_15kmh_pct": self.max_grade_15kmh_pct,
+                "max_grade_gear": self.max_grade_gear,
+                "top_speed_kmh": self.top_speed_kmh, "top_speed_gear": self.top_speed_gear,
+                "top_speed_limited_by": self.top_speed_limited_by}
+
+
+def _gears(path: SourcePath) -> int:
+    gb = path.gearbox
+    return gb.n_states if gb is not None else 1
+
+
+def full_load_force(graph: ModelGraph, path: SourcePath, v_mps, gear: int, *, allow_slip=True,
+                    grade=0.0):
+    """Steady drive force [N] at full load in one gear; 0 where the engine
+    would exceed its maximum speed (or fall below launch speed, if no slip)."""
+    v = np.atleast_1d(np.asarray(v_mps, dtype=float))
+    states = path.constant_states(len(v), gear)
+    r = graph.wheels.radius_m
+    eng = path.source
+    w_e = path.overall_ratio(states) * v / r
+    clutch = path.clutch
+    launch = (clutch.launch_speed or eng.idle_speed) if clutch else eng.idle_speed
+    slipping = w_e < launch
+    w_run = np.where(slipping, launch, w_e)
+    t_e = eng.max_torque(w_run) - graph.chassis.accessory_power_w / w_run
+    f = path.forward_torque(t_e, states) / r
+    ok = w_e <= eng.speed_max * (1 + 1e-9)
+    if not allow_slip or clutch is None:
+        ok &= ~slipping
+    f = np.minimum(f, graph.chassis.adhesion_limit(grade))
+    return np.where(ok, f, 0.0)
+
+
+def top_speed(graph: ModelGraph, path: SourcePath | None = None):
+    """Highest steady speed on the flat: (km/h, gear index, limiting factor)."""
+    path = path or graph.primary
+    r = graph.wheels.radius_m
+    best = (0.0, 0, "none")
+    for g in range(_gears(path)):
+        ratio = float(path.overall_ratio(path.constant_states(1, g))[0])
+        v_lim = path.source.speed_max * r / ratio
+        v = np.linspace(0.1, v_lim, 2000)
+        surplus = full_load_force(graph, path, v, g, allow_slip=False) - graph.chassis.road_force(v)
+        if surplus[-1] >= 0:
+            cand = (v_lim, g, "engine speed")
+        else:
+            ok = np.flatnonzero(surplus >= 0)
+            if len(ok) == 0:
+                continue
+            lo, hi = v[ok[-1]], v[ok[-1] + 1]
+            for _ in range(50):
+                mid = 0.5 * (lo + hi)
+                s = (full_load_force(graph, path, mid, g, allow_slip=False)
+                     - graph.chassis.road_force(mid))[0]
+                lo, hi = (mid, hi) if s >= 0 else (lo, mid)
+            cand = (lo, g, "power")
+        if cand[0] > best[0]:
+            best = cand
+    return best[0] * 3.6, best[1], best[2]
+
+
+def max_grade(graph: ModelGraph, speed_kmh: float = 15.0, path: SourcePath | None = None):
+    """Steepest grade [%] climbable at a steady speed with the clutch engaged."""
+    path = path or graph.primary
+    ch = graph.chassis
+    v = speed_kmh * KMH
+    best = (0.0, -1)
+    for g in range(_gears(path)):
+        def surplus(alpha):
+            grade = math.tan(alpha)
+            f = full_load_force(graph, path, v, g, allow_slip=False, grade=grade)[0]
+            return f - ch.road_force(v, grade) - ch.grade_force(grade)
+        if surplus(0.0) <= 0:
+            continue
+        lo, hi = 0.0, math.radians(60)
+        if surplus(hi) > 0:
+            lo = hi
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if surplus(mid) > 0 else (lo, mid)
+        pct = 100 * math.tan(lo)
+        if pct > best[0]:
+            best = (pct, g)
+    return best
+
+
+def acceleration(graph: ModelGraph, v_end_kmh: float = 40.0, dt: float = 0.01,
+                 t_max: float = 120.0, path: SourcePath | None = None):
+    """Full-load launch from standstill on the flat with the vehicle's shift
+    schedule, shift time (no drive torque) and engine torque lag (Eq. 2).
+    Returns (seconds, trace dict)."""
+    path = path or graph.primary
+    ch = graph.chassis
+    r = graph.wheels.radius_m
+    eng = path.source
+    gb = path.gearbox
+    clutch = path.clutch
+    launch = (clutch.launch_speed or eng.idle_speed) if clutch else eng.idle_speed
+    n_gears = _gears(path)
+    upshift = gb.upshift_mps if gb is not None else np.array([])
+    shift_time = gb.shift_time_s if gb is not None else 0.0
+    tau = eng.time_constant_s
+    mass_cache = {}
+    v, t, gear, shift_left, t_act = 0.0, 0.0, 0, 0.0, 0.0
+    trace = {"time_s": [], "speed_kmh": [], "gear": [], "engine_speed_rpm": [], "engine_torque_nm": []}
+    v_end = v_end_kmh * KMH
+    while t < t_max:
+        if shift_left <= 0 and gear < n_gears - 1 and v > upshift[gear]:
+            shift_left = shift_time
+            if shift_left <= 0:
+                gear += 1
+        states = path.constant_states(1, gear)
+        w_in = float(path.overall_ratio(states)[0]) * v / r
+        shifting = shift_left > 0
+        slipping = w_in < launch
+        w_e = launch if slipping or shifting else w_in
+        t_cmd = 0.0 if shifting else float(eng.max_torque(np.array([w_e]))[0]) - ch.accessory_power_w / w_e
+        t_act = t_cmd if tau <= 0 else t_act + (t_cmd - t_act) * min(1.0, dt / tau)
+        t_wheel = float(path.forward_torque(np.array([t_act]), states)[0]) if not shifting else 0.0
+        f = min(t_wheel / r, float(ch.adhesion_limit()))
+        decoupled = 1 if (slipping or shifting) else 0
+        key = (gear, decoupled)
+        if key not in mass_cache:
+            mass_cache[key] = float(graph.equivalent_mass(path, states, decoupled)[0])
+        a = (f - float(ch.road_force(v))) / mass_cache[key]
+        trace["time_s"].append(t)
+        trace["speed_kmh"].append(v * 3.6)
+        trace["gear"].append(gear + 1)
+        trace["engine_speed_rpm"].append(w_e * 30 / math.pi)
+        trace["engine_torque_nm"].append(t_act)
+        v_new = max(0.0, v + a * dt)
+        if v_new >= v_end:
+            return t + dt * (v_end - v) / (v_new - v), trace
+        v = v_new
+        t += dt
+        if shifting:
+            shift_left -= dt
+            if shift_left <= 1e-12:
+                gear += 1
+                shift_left = 0.0
+    return float("inf"), trace
+
+
+def performance(graph: ModelGraph) -> Performance:
+    t40, trace = acceleration(graph)
+    grade, g_grade = max_grade(graph)
+    v_top, g_top, limit = top_speed(graph)
+    return Performance(graph.name, t40, grade, g_grade + 1, v_top, g_top + 1, limit, trace)

@@ -1,0 +1,163 @@
+"""hesbus command line.  Thin: parse, call the library, render.
+
+Exit codes (a contract for scripts): 0 done, 2 bad input (one message, no
+traceback), 1 anything else.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from hesbus_cli.errors import InputError, SimulationError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Simulate city-bus powertrains from declarative vehicle and cycle files.")
+cycles_app = typer.Typer(help="Bundled drive cycles: statistics, and making new descriptions.",
+                         invoke_without_command=True)
+app.add_typer(cycles_app, name="cycles")
+
+VEHICLE_HELP = "bundled vehicle name (tv) or path to a vehicle YAML file"
+CYCLE_HELP = "bundled cycle name (ccbc, manhattan_bus, ...) or path to a cycle CSV/YAML"
+
+
+def _print(text: str) -> None:
+    sys.stdout.write(text)
+    sys.stdout.flush()
+
+
+@app.command()
+def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
+             cycle: str = typer.Option(..., "--cycle", "-c", help=CYCLE_HELP),
+             json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
+             out: Optional[Path] = typer.Option(None, "--out", help="write the time series as CSV")):
+    """Fuel consumption of a vehicle over a drive cycle, with energy audit."""
+    from hesbus_cli.analyses.fuel import summary, time_series
+    from hesbus_cli.cli.output import check_writable, csv_text, json_text, write_atomic
+    from hesbus_cli.io.cycle_files import load_cycle
+    from hesbus_cli.io.vehicle_files import load_vehicle
+    from hesbus_cli.simulation.quasi_static import simulate as run
+
+    check_writable(out, "--out file")
+    graph = load_vehicle(vehicle)
+    cyc = load_cycle(cycle)
+    result = run(graph, cyc)
+    summ = summary(result)
+    if out is not None:
+        write_atomic(out, csv_text(time_series(result)))
+    if json_out:
+        _print(json_text(summ))
+    else:
+        from hesbus_cli.cli.render import simulation_table
+        simulation_table(summ)
+
+
+@app.command()
+def performance(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
+                json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """Table 3 checks: 0-40 km/h time, maximum grade at 15 km/h, top speed."""
+    from hesbus_cli.analyses.performance import performance as perf
+    from hesbus_cli.cli.output import json_text
+    from hesbus_cli.io.vehicle_files import load_vehicle
+
+    result = perf(load_vehicle(vehicle))
+    if json_out:
+        _print(json_text(result.as_dict()))
+    else:
+        from hesbus_cli.cli.render import performance_table
+        performance_table(result.as_dict())
+
+
+@cycles_app.callback()
+def cycles(ctx: typer.Context,
+           json_out: bool = typer.Option(False, "--json", help="print a JSON list")):
+    """Every bundled cycle with duration, distance, speeds, idle share and stops."""
+    if ctx.invoked_subcommand is not None:
+        return
+    from hesbus_cli import bundled
+    from hesbus_cli.analyses.cycles import cycle_stats
+    from hesbus_cli.cli.output import json_text
+    from hesbus_cli.io.cycle_files import load_cycle
+
+    rows = []
+    for name in bundled.names("cycles"):
+        c = load_cycle(name)
+        st = cycle_stats(c)
+        st["title"] = c.meta.get("title", "")
+        rows.append(st)
+    if json_out:
+        _print(json_text(rows))
+    else:
+        from hesbus_cli.cli.render import cycles_table
+        cycles_table(rows)
+
+
+@cycles_app.command("simplify")
+def cycles_simplify(reference: Path = typer.Argument(..., help="reference trace CSV (time_s,speed_kmh)"),
+                    out: Path = typer.Option(..., "--out", help="cycle description YAML to write"),
+                    name: Optional[str] = typer.Option(None, help="short name (default: file stem)"),
+                    title: str = typer.Option("", help="the standard or route it describes"),
+                    source: str = typer.Option("", help="where the reference trace comes from"),
+                    tolerance_kmh: float = typer.Option(0.5, help="largest speed deviation allowed"),
+                    json_out: bool = typer.Option(False, "--json", help="print the figures as JSON")):
+    """Describe a reference trace as straight-line knots within a tolerance."""
+    import numpy as np
+
+    from hesbus_cli.analyses.cycles import cycle_stats, positive_kinetic_energy, simplify
+    from hesbus_cli.cli.output import check_writable, json_text, write_atomic
+    from hesbus_cli.io.cycle_files import cycle_description_yaml, read_cycle_csv, sample_times
+
+    if not (0 < tolerance_kmh <= 5):
+        raise InputError(f"--tolerance-kmh must be in (0, 5], got {tolerance_kmh:g}")
+    check_writable(out, "--out file")
+    ref = read_cycle_csv(reference)
+    if np.any(ref.grade != 0):
+        raise InputError("simplify describes speed only; this trace has a non-zero grade_pct",
+                         file=reference)
+    t, v = ref.time_s, ref.speed_kmh
+    idx = simplify(t, v, tolerance_kmh)
+    period = float(np.median(np.diff(t)))
+    ts = sample_times(t[idx][0], t[idx][-1], period)
+    vs = np.interp(ts, t[idx], v[idx]) / 3.6
+    dev = float(np.max(np.abs(np.interp(t, t[idx], v[idx]) - v)))
+    st_ref = cycle_stats(ref)
+    dist = float(np.sum(0.5 * (vs[1:] + vs[:-1]) * np.diff(ts))) / 1000
+    simp = {"distance_km": dist, "positive_kinetic_energy_m_per_s2": positive_kinetic_energy(ts, vs),
+            "max_deviation_kmh": dev,
+            "distance_error_pct": 100 * (dist - st_ref["distance_km"]) / st_ref["distance_km"]}
+    text = cycle_description_yaml(name or reference.stem, title, source, tolerance_kmh, period,
+                                  reference.name, st_ref, simp, t[idx], v[idx])
+    write_atomic(out, text)
+    figures = {"cycle": name or reference.stem, "knots": int(len(idx)), "reference_samples": int(len(t)),
+               "reference_distance_km": st_ref["distance_km"], **simp}
+    if json_out:
+        _print(json_text(figures))
+    else:
+        _print(f"{out}: {len(idx)} knots for {len(t)} samples; distance {dist:.4f} km "
+               f"(reference {st_ref['distance_km']:.4f} km, {simp['distance_error_pct']:+.3f} %), "
+               f"largest deviation {dev:.3f} km/h\n")
+
+
+def main() -> None:
+    # Typer (standalone) handles usage errors (exit 2) and --help itself;
+    # hesbus's own errors come out here.
+    try:
+        app()
+    except InputError as exc:
+        sys.stderr.write(f"hesbus: error: {exc}\n")
+        sys.exit(2)
+    except SimulationError as exc:
+        sys.stderr.write(f"hesbus: simulation failed: {exc}\n")
+        sys.exit(1)
+    except BrokenPipeError:
+        sys.exit(1)
+    except Exception as exc:  # anything else is a bug: say so briefly
+        if os.environ.get("HESBUS_DEBUG"):
+            raise
+        sys.stderr.write(f"hesbus: internal error: {type(exc).__name__}: {exc} "
+                         "(set HESBUS_DEBUG=1 for the traceback)\n")
+        sys.exit(1)

@@ -1,0 +1,60 @@
+"""Rich tables for people; JSON and CSV are in ``output``."""
+
+from __future__ import annotations
+
+from rich.console import Console
+from rich.table import Table
+
+console = Console()
+
+
+def _kv_table(title: str, rows) -> None:
+    t = Table(title=title, show_header=True, header_style="bold")
+    t.add_column("quantity")
+    t.add_column("value", justify="right")
+    for k, v in rows:
+        t.add_row(k, v)
+    console.print(t)
+
+
+def simulation_table(s: dict) -> None:
+    a = s["energy_audit"]
+    _kv_table(f"{s['vehicle']} on {s['cycle']}", [
+        ("distance", f"{s['distance_km']:.3f} km"),
+        ("fuel", f"{s['fuel_l_per_100km']:.2f} L/100 km  ({s['fuel_l']:.3f} L, {s['fuel_kg']:.3f} kg)"),
+        ("engine positive work", f"{s['engine_work_kwh']:.2f} kWh"),
+        ("mean BSFC (positive work)", f"{s['mean_bsfc_g_per_kwh']:.0f} g/kWh" if s["mean_bsfc_g_per_kwh"] else "-"),
+        ("engine idling", f"{s['engine_idle_s']:.0f} s"),
+        ("speed error max / RMS", f"{s['max_speed_error_kmh']:.2f} / {s['rms_speed_error_kmh']:.2f} km/h"),
+        ("energy audit residual", f"{100 * s['energy_audit_error']:.4f} %"),
+    ])
+    t = Table(title="energy audit", header_style="bold")
+    t.add_column("where the fuel energy went")
+    t.add_column("kWh", justify="right")
+    t.add_column("share", justify="right")
+    fuel = a["fuel_energy_kwh"]
+    for k, v in a.items():
+        if k.endswith("_kwh") and k not in ("fuel_energy_kwh",):
+            t.add_row(k[:-4].replace("_", " "), f"{v:.3f}", f"{100 * v / fuel:.1f} %" if fuel else "")
+    t.add_row("fuel energy", f"{fuel:.3f}", "100 %")
+    console.print(t)
+
+
+def performance_table(p: dict) -> None:
+    _kv_table(f"{p['vehicle']} performance (paper Table 3)", [
+        ("0-40 km/h", f"{p['accel_0_40_s']:.2f} s"),
+        ("max grade at 15 km/h", f"{p['max_grade_15kmh_pct']:.2f} %  (gear {p['max_grade_gear']})"),
+        ("top speed", f"{p['top_speed_kmh']:.2f} km/h  (gear {p['top_speed_gear']}, "
+                      f"limited by {p['top_speed_limited_by']})"),
+    ])
+
+
+def cycles_table(rows) -> None:
+    t = Table(title="bundled drive cycles", header_style="bold")
+    for col in ("cycle", "duration s", "distance km", "max km/h", "mean km/h", "idle", "stops"):
+        t.add_column(col, justify="left" if col == "cycle" else "right")
+    for r in rows:
+        t.add_row(r["cycle"], f"{r['duration_s']:.0f}", f"{r['distance_km']:.3f}",
+                  f"{r['max_speed_kmh']:.1f}", f"{r['mean_speed_kmh']:.2f}",
+                  f"{r['idle_fraction']:.2f}", str(r["stops"]))
+    console.print(t)

@@ -1,0 +1,1 @@
+"""Physical component models: plain parameters plus vectorised functions, SI units."""

@@ -1,0 +1,1 @@
+"""The model graph: components joined by named shafts."""

@@ -1,0 +1,1 @@
+"""Reading the declarative inputs: vehicles, cycles and maps."""

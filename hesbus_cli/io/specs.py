@@ -1,0 +1,266 @@
+"""Schemas of the declarative files: vehicles, components, engine models, cycles.
+
+Every key carries its unit.  Impossible values are refused here, at load,
+with the file, key path and line (see ``hesbus_cli.io.schema``).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Optional, Union
+
+from pydantic import Field, field_validator, model_validator
+
+from hesbus_cli.io.schema import Spec
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+Efficiency = Annotated[float, Field(gt=0, le=1)]
+Ratio = Annotated[float, Field(gt=0, le=1000)]
+Notes = Optional[str]
+
+
+# --------------------------------------------------------------------------- cycles
+class CycleReference(Spec):
+    file: str
+    samples: int = Field(ge=2)
+    distance_km: Positive
+    positive_kinetic_energy_m_per_s2: NonNegative
+    max_speed_kmh: NonNegative
+
+
+class CycleSimplified(Spec):
+    knots: int = Field(ge=2)
+    distance_km: Positive
+    positive_kinetic_energy_m_per_s2: NonNegative
+    max_deviation_kmh: NonNegative
+    distance_error_pct: float
+
+
+class CycleSpec(Spec):
+    kind: Literal["drive_cycle"]
+    name: str
+    title: str = ""
+    source: str = ""
+    notes: Notes = None
+    sample_period_s: Annotated[float, Field(gt=0, le=60)] = 1.0
+    tolerance_kmh: Optional[NonNegative] = None
+    reference: Optional[CycleReference] = None
+    simplified: Optional[CycleSimplified] = None
+    knots_time_s_speed_kmh: list[list[float]] = Field(min_length=2)
+
+    @field_validator("knots_time_s_speed_kmh")
+    @classmethod
+    def _knot_shape(cls, knots):
+        for i, k in enumerate(knots):
+            if len(k) not in (2, 3):
+                raise ValueError(f"knot {i} must be [time_s, speed_kmh] or "
+                                 f"[time_s, speed_kmh, grade_pct], got {len(k)} values")
+        return knots
+
+
+# --------------------------------------------------------------------------- engine models
+class FullLoadMinLinearQuadratic(Spec):
+    """Full-load torque = min(a0 + a1 n, b0 + b1 n + b2 n²), n in rpm."""
+
+    model: Literal["min_linear_quadratic"]
+    rising_nm: list[float] = Field(min_length=2, max_length=2)
+    falling_nm: list[float] = Field(min_length=3, max_length=3)
+    max_error_pct: Optional[float] = None
+
+
+class ClosedThrottleQuadratic(Spec):
+    """Closed-throttle (motoring) torque = c0 + c1 n + c2 n², n in rpm, negative."""
+
+    model: Literal["quadratic"]
+    torque_nm: list[float] = Field(min_length=3, max_length=3)
+    max_error_nm: Optional[float] = None
+
+
+class EngineGeometry(Spec):
+    displacement_l: Positive
+    stroke_m: Positive
+    strokes_per_cycle: Literal[2, 4] = 4
+
+
+class FuelProperties(Spec):
+    lower_heating_value_mj_per_kg: Annotated[float, Field(gt=10, lt=150)]
+    density_kg_per_l: Annotated[float, Field(gt=0.3, lt=1.5)]
+    name: str = "diesel"
+
+
+class WillansFuelModel(Spec):
+    """Extended Willans line in mean-effective-pressure form."""
+
+    model: Literal["willans_mep"]
+    friction_mep_pa: list[float] = Field(min_length=1, max_length=4)
+    inverse_efficiency: list[float] = Field(min_length=1, max_length=6)
+    curvature_per_pa: list[float] = Field(min_length=0, max_length=4, default_factory=list)
+
+
+class EngineModelFile(Spec):
+    kind: Literal["engine_model"]
+    name: str
+    description: str = ""
+    reference: dict = Field(default_factory=dict)
+    geometry: EngineGeometry
+    fuel: FuelProperties
+    speed_range_rpm: list[Positive] = Field(min_length=2, max_length=2)
+    full_load: FullLoadMinLinearQuadratic
+    closed_throttle: ClosedThrottleQuadratic
+    fuel_model: WillansFuelModel
+    fit: dict = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _range(self):
+        if self.speed_range_rpm[1] <= self.speed_range_rpm[0]:
+            raise ValueError("speed_range_rpm must be [lowest, highest] with lowest < highest")
+        return self
+
+
+# --------------------------------------------------------------------------- vehicles
+class PsiRoadLoad(Spec):
+    """Eq. (1): F = m g ψ, ψ = b0 + b1 u + b2 u², u in km/h."""
+
+    model: Literal["psi_polynomial"]
+    b0: Annotated[float, Field(ge=0, lt=0.5)]
+    b1_per_kmh: Annotated[float, Field(ge=0, lt=0.01)]
+    b2_per_kmh2: Annotated[float, Field(ge=0, lt=1e-3)]
+    notes: Notes = None
+
+
+class PhysicalRoadLoad(Spec):
+    """F = m g f_r + ½ ρ C_d A v²."""
+
+    model: Literal["rolling_and_aero"]
+    rolling_resistance_coefficient: Annotated[float, Field(ge=0, lt=0.5)]
+    drag_coefficient: Annotated[float, Field(gt=0, lt=3)]
+    frontal_area_m2: Annotated[float, Field(gt=0, lt=50)]
+    air_density_kg_per_m3: Annotated[float, Field(gt=0, lt=2)] = 1.2
+    notes: Notes = None
+
+
+RoadLoadSpec = Annotated[Union[PsiRoadLoad, PhysicalRoadLoad], Field(discriminator="model")]
+
+
+class ChassisSpec(Spec):
+    mass_kg: Annotated[float, Field(gt=0, le=100_000)]
+    gravity_m_per_s2: Annotated[float, Field(gt=0, le=30)] = 9.81
+    road_load: RoadLoadSpec
+    rotating_mass_factor: Optional[Annotated[float, Field(ge=1, le=5)]] = None
+    driven_axle_load_fraction: Annotated[float, Field(gt=0, le=1)] = 0.65
+    adhesion_coefficient: Annotated[float, Field(gt=0, le=1.5)] = 0.7
+    accessory_power_kw: Annotated[float, Field(ge=0, le=200)] = 0.0
+    notes: Notes = None
+
+
+class EngineScaling(Spec):
+    """Linear scaling as ADVISOR and LOTUS do it: speed axis to max_speed_rpm,
+    torque axis so that the peak power becomes rated_power_kw."""
+
+    rated_power_kw: Annotated[float, Field(gt=0, le=2000)]
+    max_speed_rpm: Annotated[float, Field(gt=0, le=20_000)]
+    reason: Notes = None
+
+
+class EngineSpec(Spec):
+    type: Literal["diesel_engine"]
+    shaft: str
+    model: str = Field(description="bundled engine model name, a model .yaml or a fuel map .csv")
+    full_load_csv: Optional[str] = None
+    fuel: Optional[FuelProperties] = None
+    scaling: Optional[EngineScaling] = None
+    idle_speed_rpm: Optional[Positive] = None
+    inertia_kg_m2: Annotated[float, Field(ge=0, le=100)] = 0.0
+    time_constant_s: Annotated[float, Field(ge=0, le=10)] = 0.0
+    notes: Notes = None
+
+
+class FrictionClutchSpec(Spec):
+    type: Literal["friction_clutch"]
+    input: str
+    output: str
+    launch_engine_speed_rpm: Optional[Positive] = None
+    notes: Notes = None
+
+
+class ShiftSchedule(Spec):
+    upshift_speed_kmh: list[Positive]
+    downshift_speed_kmh: list[Positive]
+
+
+class GearboxSpec(Spec):
+    type: Literal["gearbox"]
+    input: str
+    output: str
+    ratios: list[Ratio] = Field(min_length=1, max_length=30)
+    efficiencies: list[Efficiency]
+    shift_schedule: ShiftSchedule
+    shift_time_s: Annotated[float, Field(ge=0, le=10)] = 0.0
+    input_inertia_kg_m2: Annotated[float, Field(ge=0, le=100)] = 0.0
+    notes: Notes = None
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        n = len(self.ratios)
+        if len(self.efficiencies) != n:
+            raise ValueError(f"efficiencies has {len(self.efficiencies)} values for {n} ratios")
+        if any(self.ratios[i + 1] >= self.ratios[i] for i in range(n - 1)):
+            raise ValueError("ratios must fall from first to top gear")
+        s = self.shift_schedule
+        if len(s.upshift_speed_kmh) != n - 1 or len(s.downshift_speed_kmh) != n - 1:
+            raise ValueError(f"shift_schedule needs {n - 1} upshift and downshift speeds for {n} gears")
+        for i, (up, dn) in enumerate(zip(s.upshift_speed_kmh, s.downshift_speed_kmh)):
+            if dn >= up:
+                raise ValueError(f"shift {i + 1}<->{i + 2}: downshift speed {dn} must be below "
+                                 f"upshift speed {up} (hysteresis)")
+            if i and up <= s.upshift_speed_kmh[i - 1]:
+                raise ValueError("upshift speeds must rise from gear to gear")
+        return self
+
+
+class FixedGearSpec(Spec):
+    type: Literal["fixed_gear"]
+    input: str
+    output: str
+    ratio: Ratio
+    efficiency: Efficiency
+    inertia_kg_m2: Annotated[float, Field(ge=0, le=1000)] = 0.0
+    notes: Notes = None
+
+
+class WheelsSpec(Spec):
+    type: Literal["wheels"]
+    shaft: str
+    radius_m: Annotated[float, Field(gt=0.1, le=2)]
+    inertia_kg_m2: Annotated[float, Field(ge=0, le=2000)] = 0.0
+    notes: Notes = None
+
+
+class FrictionBrakeSpec(Spec):
+    type: Literal["friction_brake"]
+    shaft: str
+    notes: Notes = None
+
+
+COMPONENT_TYPES = {
+    "diesel_engine": EngineSpec,
+    "friction_clutch": FrictionClutchSpec,
+    "gearbox": GearboxSpec,
+    "fixed_gear": FixedGearSpec,
+    "wheels": WheelsSpec,
+    "friction_brake": FrictionBrakeSpec,
+}
+
+POWERTRAIN_TYPES = ("conventional",)
+
+
+class VehicleHeader(Spec):
+    """The vehicle file without its components (validated one by one)."""
+
+    kind: Literal["vehicle"]
+    name: str
+    description: str = ""
+    powertrain: Literal["conventional"]
+    chassis: ChassisSpec
+    components: dict[str, dict]
+    notes: Notes = None

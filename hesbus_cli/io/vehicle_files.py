@@ -1,0 +1,150 @@
+"""Vehicle files: YAML → validated specs → components → the model graph."""
+
+from __future__ import annotations
+
+import difflib
+import math
+from pathlib import Path
+
+import numpy as np
+
+from hesbus_cli import bundled
+from hesbus_cli.components.chassis import Chassis, PsiRoadLoad, RollingAeroRoadLoad
+from hesbus_cli.components.driveline import FixedGear, FrictionBrake, FrictionClutch, Gearbox, Wheels
+from hesbus_cli.components.engine import Engine, ScaledEngineModel
+from hesbus_cli.errors import InputError
+from hesbus_cli.graph.model_graph import ModelGraph, TopologyError, build_graph
+from hesbus_cli.io import specs
+from hesbus_cli.io.engine_files import read_engine_map, read_engine_model
+from hesbus_cli.io.schema import validate
+from hesbus_cli.io.yaml_source import YamlDocument, load_yaml
+
+RPM = math.pi / 30.0
+
+
+def load_vehicle(name_or_path: str) -> ModelGraph:
+    """A bundled vehicle by short name (``tv``) or a vehicle file by path."""
+    path = bundled.resolve("vehicles", name_or_path, what="vehicle")
+    return read_vehicle(path)
+
+
+def read_vehicle(path: str | Path) -> ModelGraph:
+    doc = load_yaml(path, "vehicle")
+    if not isinstance(doc.data, dict):
+        raise doc.error([], "expected a mapping (kind: vehicle, name, powertrain, chassis, components)")
+    data = doc.data
+    if "powertrain" in data and data["powertrain"] not in specs.POWERTRAIN_TYPES:
+        raise doc.error(["powertrain"], f"unknown powertrain type {data['powertrain']!r}; "
+                        f"valid: {', '.join(specs.POWERTRAIN_TYPES)}")
+    header = validate(specs.VehicleHeader, data, doc)
+    chassis = _chassis(header.chassis)
+    components = {}
+    for cname, raw in header.components.items():
+        components[cname] = _component(cname, raw, doc)
+    try:
+        graph = build_graph(header.name, header.powertrain, chassis, components, header.description)
+    except TopologyError as exc:
+        keys = ["components"] + ([exc.component] if exc.component else []) + ([exc.key] if exc.key else [])
+        raise doc.error(keys if exc.component else ["components"], str(exc)) from None
+    _check_vehicle(graph, doc)
+    return graph
+
+
+def _chassis(c: specs.ChassisSpec) -> Chassis:
+    rl = c.road_load
+    if isinstance(rl, specs.PsiRoadLoad):
+        road = PsiRoadLoad(rl.b0, rl.b1_per_kmh, rl.b2_per_kmh2)
+    else:
+        road = RollingAeroRoadLoad(rl.rolling_resistance_coefficient, rl.drag_coefficient,
+                                   rl.frontal_area_m2, rl.air_density_kg_per_m3)
+    return Chassis(mass_kg=c.mass_kg, gravity_m_per_s2=c.gravity_m_per_s2, road_load=road,
+                   rotating_mass_factor=c.rotating_mass_factor,
+                   driven_axle_load_fraction=c.driven_axle_load_fraction,
+                   adhesion_coefficient=c.adhesion_coefficient,
+                   accessory_power_w=c.accessory_power_kw * 1000.0)
+
+
+def _component(cname: str, raw, doc: YamlDocument):
+    where = ["components", cname]
+    if not isinstance(raw, dict):
+        raise doc.error(where, "expected a mapping with a 'type' key")
+    ctype = raw.get("type")
+    if ctype not in specs.COMPONENT_TYPES:
+        valid = sorted(specs.COMPONENT_TYPES)
+        close = difflib.get_close_matches(str(ctype), valid, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        what = "missing 'type'" if ctype is None else f"unknown component type {ctype!r}{hint}"
+        raise doc.error(where + (["type"] if ctype is not None else []), f"{what}; valid types: {', '.join(valid)}")
+    spec = validate(specs.COMPONENT_TYPES[ctype], raw, doc, prefix=where)
+    if isinstance(spec, specs.EngineSpec):
+        return _engine(cname, spec, doc)
+    if isinstance(spec, specs.GearboxSpec):
+        s = spec.shift_schedule
+        return Gearbox(cname, spec.input, spec.output, np.array(spec.ratios), np.array(spec.efficiencies),
+                       np.array(s.upshift_speed_kmh) / 3.6, np.array(s.downshift_speed_kmh) / 3.6,
+                       spec.shift_time_s, spec.input_inertia_kg_m2)
+    if isinstance(spec, specs.FixedGearSpec):
+        return FixedGear(cname, spec.input, spec.output, spec.ratio, spec.efficiency, spec.inertia_kg_m2)
+    if isinstance(spec, specs.FrictionClutchSpec):
+        launch = spec.launch_engine_speed_rpm * RPM if spec.launch_engine_speed_rpm else None
+        return FrictionClutch(cname, spec.input, spec.output, launch)
+    if isinstance(spec, specs.WheelsSpec):
+        return Wheels(cname, spec.shaft, spec.radius_m, spec.inertia_kg_m2)
+    if isinstance(spec, specs.FrictionBrakeSpec):
+        return FrictionBrake(cname, spec.shaft)
+    raise AssertionError(ctype)
+
+
+def _find_file(ref: str, doc: YamlDocument, keys, kind="maps") -> Path:
+    """A bundled map name, or a path relative to the vehicle file."""
+    if not bundled.looks_like_path(ref):
+        try:
+            return bundled.resolve(kind, ref, what="engine model")
+        except InputError as exc:
+            raise doc.error(keys, exc.message) from None
+    path = Path(ref)
+    if not path.is_absolute():
+        path = doc.path.parent / path
+    if path.is_dir():
+        raise doc.error(keys, f"{ref!r} is a directory, expected a file")
+    if not path.is_file():
+        raise doc.error(keys, f"file {ref!r} does not exist (looked for {path})")
+    return path
+
+
+def _engine(cname: str, spec: specs.EngineSpec, doc: YamlDocument) -> Engine:
+    where = ["components", cname]
+    path = _find_file(spec.model, doc, where + ["model"])
+    if path.suffix.lower() == ".csv":
+        if spec.full_load_csv is None or spec.fuel is None:
+            raise doc.error(where, "a fuel map CSV needs full_load_csv and fuel "
+                            "(lower_heating_value_mj_per_kg, density_kg_per_l) beside it")
+        fl = _find_file(spec.full_load_csv, doc, where + ["full_load_csv"])
+        base = read_engine_map(path, fl, spec.fuel.lower_heating_value_mj_per_kg * 1e6,
+                               spec.fuel.density_kg_per_l * 1000)
+    else:
+        base = read_engine_model(path)
+    model = base
+    note = f"model {base.name}"
+    if spec.scaling is not None:
+        model = ScaledEngineModel.to_rating(base, spec.scaling.rated_power_kw * 1000.0,
+                                            spec.scaling.max_speed_rpm * RPM)
+        note += (f" scaled to {spec.scaling.rated_power_kw:g} kW / {spec.scaling.max_speed_rpm:g} rpm "
+                 f"(speed ×{model.s_n:.4f}, torque ×{model.s_t:.4f})")
+    lo, hi = model.speed_min, model.speed_max
+    idle = spec.idle_speed_rpm * RPM if spec.idle_speed_rpm else lo
+    if not (lo - 1e-6 <= idle <= hi):
+        raise doc.error(where + ["idle_speed_rpm"],
+                        f"idle speed must lie in the engine model's speed range "
+                        f"{lo / RPM:.0f}–{hi / RPM:.0f} rpm (after scaling)")
+    return Engine(cname, spec.shaft, model, idle, spec.inertia_kg_m2, spec.time_constant_s, note)
+
+
+def _check_vehicle(graph: ModelGraph, doc: YamlDocument):
+    for name, path in graph.paths.items():
+        clutch = path.clutch
+        if clutch is not None and clutch.launch_speed is not None:
+            eng = path.source
+            if not (eng.idle_speed <= clutch.launch_speed <= eng.speed_max):
+                raise doc.error(["components", clutch.name, "launch_engine_speed_rpm"],
+                                "launch speed must lie between the engine's idle and maximum speed")

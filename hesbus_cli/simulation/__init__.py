@@ -1,0 +1,1 @@
+"""Simulation over a drive cycle."""

@@ -1,0 +1,251 @@
+"""Quasi-static (backward) simulation with a forward check.
+
+Over each interval of the cycle's own time steps the vehicle's speed goes
+linearly from ``v0`` to ``v1``; the mean speed and the constant acceleration
+give the wheel torque needed (Eq. 13).  The torque is carried backwards along
+the source's path of elements (ratios, efficiencies, shaft inertias) to the
+engine, which supplies it between its closed-throttle and full-load torque;
+what the engine cannot absorb goes to the friction brake.
+
+Forward check: where the powertrain cannot deliver (torque above full load,
+engine above its maximum speed), the interval's end speed is lowered to the
+highest one it can reach, and the next interval starts from there and aims
+at the trace again.  The achieved speed then falls behind the trace and the
+result reports the maximum and RMS speed error instead of pretending.
+
+All of this runs on whole arrays; only the gear schedule (a state machine)
+and the rare correction of an undeliverable step loop in Python.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hesbus_cli.components.driveline import FrictionClutch
+from hesbus_cli.errors import SimulationError
+from hesbus_cli.graph.model_graph import ModelGraph, SourcePath
+from hesbus_cli.io.cycle_files import Cycle
+
+CLUTCH_OPEN, CLUTCH_SLIP, CLUTCH_ENGAGED = 0, 1, 2
+TORQUE_TOL = 1e-6
+
+
+@dataclass
+class Intervals:
+    """Per-interval quantities (arrays of length steps); SI units."""
+
+    data: dict = field(default_factory=dict)
+
+    def __getattr__(self, key):
+        try:
+            return self.__dict__["data"][key]
+        except KeyError:
+            raise AttributeError(key) from None
+
+    def splice(self, k: int, tail: "Intervals"):
+        for key, arr in tail.data.items():
+            if isinstance(arr, list):
+                for a, b in zip(self.data[key], arr):
+                    a[k:] = b
+            else:
+                self.data[key][k:] = arr
+
+
+def evaluate(graph: ModelGraph, path: SourcePath, v0, v1, dt, grade, states) -> Intervals:
+    """Every quantity of the intervals (v0 → v1 over dt) for given element states."""
+    ch = graph.chassis
+    r = graph.wheels.radius_m
+    eng = path.source
+    els = path.elements
+    nel = len(els)
+    vm = 0.5 * (v0 + v1)
+    a = (v1 - v0) / dt
+    # A bus standing still meets no rolling resistance, and the brake holds it on a grade.
+    moving = vm > 0
+    f_road = np.where(moving, ch.road_force(vm, grade), 0.0)
+    f_grade = np.where(moving, ch.grade_force(grade), 0.0)
+    w_wheel = vm / r
+    al_wheel = a / r
+    if ch.rotating_mass_factor is not None:
+        # A declared δ (Eq. 13) stands for every rotating inertia.
+        f_acc = ch.rotating_mass_factor * ch.mass_kg * a
+        j = {}
+    else:
+        f_acc = ch.mass_kg * a
+        j = graph.shaft_inertia
+    j_wheel = j.get(graph.wheel_shaft, 0.0)
+    t_wheel = (f_road + f_grade + f_acc) * r + j_wheel * al_wheel
+
+    ratios = path.ratio_to_wheel(states)
+    w = [rk * w_wheel for rk in ratios]
+    al = [rk * al_wheel for rk in ratios]
+    js = [j.get(s, 0.0) for s in path.shafts]
+
+    # Backward: torque each element must receive at its input.
+    t_in = [None] * nel
+    t_out_need = [None] * nel
+    t = t_wheel
+    clutch_state = np.full(len(vm), CLUTCH_ENGAGED, np.int8)
+    for k in range(nel - 1, -1, -1):
+        e = els[k]
+        t_out_need[k] = t
+        if isinstance(e, FrictionClutch):
+            launch = e.launch_speed if e.launch_speed is not None else eng.idle_speed
+            below = w[k + 1] < launch
+            slip = below & (t > 0)
+            clutch_state = np.where(slip, CLUTCH_SLIP, np.where(below, CLUTCH_OPEN, CLUTCH_ENGAGED))
+            t_in[k] = np.where(below & ~slip, 0.0, t)
+            w[k] = np.where(slip, launch, np.where(below, eng.idle_speed, w[k]))
+            al[k] = np.where(below, 0.0, al[k])
+        else:
+            t_in[k] = e.backward(t, states[k])
+        t = t_in[k] + js[k] * al[k]
+
+    w_e = w[0]
+    t_acc = ch.accessory_power_w / w_e
+    t_e_demand = t + t_acc
+    t_max = eng.max_torque(w_e)
+    t_ct = eng.closed_throttle_torque(w_e)
+    speed_ok = w_e <= eng.speed_max * (1 + 1e-9)
+    t_e = np.minimum(np.maximum(t_e_demand, t_ct), t_max)
+    fuel = eng.fuel_rate(np.minimum(w_e, eng.speed_max), t_e)
+
+    # Forward: what actually reaches each shaft from the engine's torque.
+    t = t_e - t_acc - js[0] * al[0]
+    t_fwd_in, t_fwd_out, loss = [], [], []
+    for k in range(nel):
+        e = els[k]
+        if isinstance(e, FrictionClutch):
+            t_out = np.where(clutch_state == CLUTCH_OPEN, 0.0, t)
+            t_in_k = np.where(clutch_state == CLUTCH_OPEN, 0.0, t)
+        else:
+            t_out = e.forward(t, states[k])
+            t_in_k = t
+        t_fwd_in.append(t_in_k)
+        t_fwd_out.append(t_out)
+        loss.append(t_in_k * w[k] - t_out * w[k + 1])
+        t = t_out - (js[k + 1] * al[k + 1] if k + 1 < nel else 0.0)
+    t_delivered = t
+    t_brake = t_wheel - t_delivered
+    feasible = speed_ok & (t_e_demand <= t_max + TORQUE_TOL) & (t_brake <= TORQUE_TOL * max(1.0, r))
+    t_brake = np.minimum(t_brake, 0.0)
+
+    return Intervals({
+        "v0": v0, "v1": v1, "dt": dt, "grade": grade, "vm": vm, "accel": a,
+        "states": [s.copy() for s in states],
+        "f_road": f_road, "f_grade": f_grade, "t_wheel": t_wheel, "w_wheel": w_wheel,
+        "al_wheel": al_wheel,
+        "shaft_speed": w, "shaft_accel": al,
+        "engine_speed": w_e, "engine_torque": t_e, "engine_torque_demand": t_e_demand,
+        "engine_max_torque": t_max, "accessory_torque": t_acc,
+        "fuel_rate": fuel, "clutch_state": clutch_state,
+        "element_loss": loss, "brake_torque": t_brake, "delivered_torque": t_delivered,
+        "feasible": feasible,
+    })
+
+
+@dataclass
+class SimulationResult:
+    vehicle: str
+    cycle: str
+    time_s: np.ndarray          # samples
+    target_speed: np.ndarray    # samples, m/s
+    achieved_speed: np.ndarray  # samples, m/s
+    steps: Intervals            # per interval
+    graph: ModelGraph
+    path: SourcePath
+    corrected_steps: int
+
+    @property
+    def distance_m(self) -> float:
+        return float(np.sum(self.steps.vm * self.steps.dt))
+
+    @property
+    def fuel_kg(self) -> float:
+        return float(np.sum(self.steps.fuel_rate * self.steps.dt))
+
+    @property
+    def fuel_l(self) -> float:
+        return self.fuel_kg / self.path.source.model.density_kg_per_m3 * 1000.0
+
+    @property
+    def fuel_l_per_100km(self) -> float:
+        d = self.distance_m
+        return self.fuel_l / (d / 1e5) if d > 0 else float("nan")
+
+    @property
+    def speed_error_kmh(self) -> np.ndarray:
+        return (self.target_speed - self.achieved_speed) * 3.6
+
+    @property
+    def max_speed_error_kmh(self) -> float:
+        return float(np.max(np.abs(self.speed_error_kmh)))
+
+    @property
+    def rms_speed_error_kmh(self) -> float:
+        return float(np.sqrt(np.mean(self.speed_error_kmh ** 2)))
+
+
+def _states(path: SourcePath, vm):
+    return path.states(vm)
+
+
+def simulate(graph: ModelGraph, cycle: Cycle, *, candidates: int = 64) -> SimulationResult:
+    """Run the vehicle over the cycle (quasi-static with forward check)."""
+    path = graph.primary
+    t = cycle.time_s
+    dt = np.diff(t)
+    grade = 0.5 * (cycle.grade[1:] + cycle.grade[:-1])
+    v = cycle.speed_mps.astype(float).copy()
+    vm = 0.5 * (v[1:] + v[:-1])
+    states = _states(path, vm)
+    steps = evaluate(graph, path, v[:-1], v[1:], dt, grade, states)
+    corrected = 0
+    k0 = 0
+    gearbox_index = next((i for i, e in enumerate(path.elements) if hasattr(e, "next_gear")), None)
+    while True:
+        bad = np.flatnonzero(~steps.feasible[k0:])
+        if len(bad) == 0:
+            break
+        k = k0 + int(bad[0])
+        corrected += 1
+        prev = [s[k - 1] if k > 0 else 0 for s in states]
+        v1 = _best_end_speed(graph, path, v[k], v[k + 1], dt[k], grade[k], prev, gearbox_index, candidates)
+        if v1 is None:
+            raise SimulationError(
+                f"{graph.name}: at t = {t[k]:g} s the powertrain cannot hold even a coast-down "
+                f"from {v[k] * 3.6:.1f} km/h (engine over its speed or torque limit in every gear)")
+        v[k + 1] = v1
+        vm = 0.5 * (v[1:] + v[:-1])
+        states = _states(path, vm)
+        tail = evaluate(graph, path, v[k:-1], v[k + 1:], dt[k:], grade[k:], [s[k:] for s in states])
+        steps.splice(k, tail)
+        k0 = k
+    return SimulationResult(graph.name, cycle.name, t, cycle.speed_mps, v, steps, graph, path, corrected)
+
+
+def _best_end_speed(graph, path, v0, v_target, dt, grade, prev_states, gearbox_index, n):
+    """Highest end speed ≤ the target that the powertrain can deliver."""
+    lo = 0.0
+    hi = v_target
+    best = None
+    for _ in range(3):
+        cand = np.linspace(lo, hi, n)
+        vm = 0.5 * (v0 + cand)
+        states = [np.full(n, s, np.intp) for s in prev_states]
+        if gearbox_index is not None:
+            gb = path.elements[gearbox_index]
+            states[gearbox_index] = np.array([gb.next_gear(int(prev_states[gearbox_index]), x)
+                                              for x in vm.tolist()], np.intp)
+        ev = evaluate(graph, path, np.full(n, v0), cand, np.full(n, dt), np.full(n, grade), states)
+        ok = np.flatnonzero(ev.feasible)
+        if len(ok) == 0:
+            return best
+        i = int(ok[-1])
+        best = float(cand[i])
+        if i == n - 1:
+            return best
+        lo, hi = cand[i], cand[i + 1]
+    return best
