@@ -85,7 +85,10 @@ def validate(cls: type[BaseModel], data: Any, doc: YamlDocument, prefix=()) -> A
     try:
         return cls.model_validate(data)
     except ValidationError as exc:
-        error = exc.errors()[0]
+        errors = exc.errors()
+        # A misspelt key shows as both "unknown" and "missing": name the unknown one,
+        # whose message suggests the right spelling.
+        error = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
         loc = list(prefix) + [p for p in error["loc"]]
         message = _describe(error, cls)
         if error["type"] == "missing":

@@ -24,28 +24,28 @@ class YamlDocument:
     data: Any
     root: Any  # yaml.Node
 
-    def node_at(self, keys) -> Any:
-        node = self.root
+    def node_at(self, keys) -> tuple[Any, Any]:
+        """(key node, value node) at a key path; as deep as the path exists."""
+        node, key_node = self.root, None
         for key in keys:
             if isinstance(node, yaml.MappingNode):
                 for k, v in node.value:
                     if k.value == str(key):
-                        node = v
+                        node, key_node = v, k
                         break
                 else:
-                    return node
-            elif isinstance(node, yaml.SequenceNode) and isinstance(key, int):
-                if 0 <= key < len(node.value):
-                    node = node.value[key]
-                else:
-                    return node
+                    break
+            elif isinstance(node, yaml.SequenceNode) and isinstance(key, int) and 0 <= key < len(node.value):
+                node, key_node = node.value[key], None
             else:
-                return node
-        return node
+                break
+        return key_node, node
 
     def line_of(self, keys) -> int | None:
-        node = self.node_at(keys)
-        return None if node is None else node.start_mark.line + 1
+        """Line of the key (for a mapping entry) or of the item, 1-based."""
+        key_node, node = self.node_at(keys)
+        target = key_node if key_node is not None else node
+        return None if target is None else target.start_mark.line + 1
 
     def error(self, keys, message: str) -> InputError:
         keys = list(keys)

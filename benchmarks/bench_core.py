@@ -1,0 +1,76 @@
+#!/usr/bin/env python3
+"""Speed of hesbus, printed as JSON.
+
+- in-process time of one simulation of each bundled vehicle on the CCBC
+  (median of repeated runs after a warm-up), and per time step;
+- whole-process time of `hesbus simulate tv --cycle ccbc --json`
+  (median of several runs, interpreter start included);
+- peak resident memory of that process.
+
+Usage: python benchmarks/bench_core.py [--repeats N]
+Targets (issues 2 and 6): TV on the CCBC <= 18 ms in-process (<= 14 us per
+step), whole process <= 0.5 s, peak memory <= 150 MB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import time
+
+
+def in_process(repeats: int) -> dict:
+    from hesbus_cli import bundled
+    from hesbus_cli.io.cycle_files import load_cycle
+    from hesbus_cli.io.vehicle_files import load_vehicle
+    from hesbus_cli.simulation.quasi_static import simulate
+
+    cycle = load_cycle("ccbc")
+    steps = len(cycle.time_s) - 1
+    out = {}
+    for name in bundled.names("vehicles"):
+        graph = load_vehicle(name)
+        for _ in range(3):
+            simulate(graph, cycle)
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            simulate(graph, cycle)
+            times.append(time.perf_counter() - t0)
+        med = statistics.median(times)
+        out[name] = {"ms_per_cycle": round(med * 1e3, 3), "us_per_step": round(med / steps * 1e6, 3),
+                     "steps": steps}
+    return out
+
+
+def whole_process(args: list[str], repeats: int) -> dict:
+    cmd = [sys.executable, "-m", "hesbus_cli", *args]
+    subprocess.run(cmd, capture_output=True, check=True)   # warm the file cache
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, capture_output=True, check=True)
+        times.append(time.perf_counter() - t0)
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    return {"command": "hesbus " + " ".join(args), "median_s": round(statistics.median(times), 4),
+            "min_s": round(min(times), 4), "peak_rss_mb": round(peak, 1)}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=30)
+    a = ap.parse_args()
+    result = {
+        "python": sys.version.split()[0],
+        "in_process_ccbc": in_process(a.repeats),
+        "simulate_process": whole_process(["simulate", "tv", "--cycle", "ccbc", "--json"], 7),
+    }
+    print(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()

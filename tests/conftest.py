@@ -1,0 +1,45 @@
+"""Shared fixtures.  Reference data lives in ../shared/data beside the checkout
+(CI copies it there); tests that need it skip, saying why, where it is absent."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = Path(os.environ.get("HESBUS_REFERENCE_DATA", ROOT.parent / "shared" / "data"))
+
+
+def reference_file(*parts) -> Path:
+    path = REFERENCE.joinpath(*parts)
+    if not path.is_file():
+        pytest.skip(f"reference data not found: {path} (set HESBUS_REFERENCE_DATA or place "
+                    "the shared/ folder beside the checkout)")
+    return path
+
+
+@pytest.fixture(scope="session")
+def tv():
+    from hesbus_cli.io.vehicle_files import load_vehicle
+    return load_vehicle("tv")
+
+
+@pytest.fixture(scope="session")
+def ccbc():
+    from hesbus_cli.io.cycle_files import load_cycle
+    return load_cycle("ccbc")
+
+
+def run_cli(*args, cwd=None, timeout=120):
+    """Run the installed command line as a user would."""
+    return subprocess.run([sys.executable, "-m", "hesbus_cli", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, timeout=timeout)
+
+
+@pytest.fixture
+def cli():
+    return run_cli

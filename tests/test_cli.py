@@ -1,0 +1,108 @@
+"""The command line is a contract: exit codes, JSON keys, files written whole."""
+
+import csv
+import json
+
+import pytest
+
+from conftest import reference_file
+
+SIM_KEYS = {"vehicle", "cycle", "distance_km", "fuel_l_per_100km", "fuel_kg",
+            "max_speed_error_kmh", "energy_audit_error"}
+
+
+def test_simulate_json_and_csv(cli, tmp_path):
+    out = tmp_path / "run.csv"
+    r = cli("simulate", "tv", "--cycle", "ccbc", "--json", "--out", out, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert SIM_KEYS <= set(data)
+    assert data["vehicle"] == "tv" and data["cycle"] == "ccbc"
+    assert abs(data["energy_audit_error"]) < 0.005
+    with open(out) as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 1313
+    for col in ("time_start_s", "target_speed_kmh", "achieved_speed_kmh", "gear", "engine_speed_rpm",
+                "engine_torque_nm", "fuel_rate_g_per_s", "brake_power_kw"):
+        assert col in rows[0]
+    fuel_kg = sum(float(r["fuel_rate_g_per_s"]) * (float(r["time_end_s"]) - float(r["time_start_s"]))
+                  for r in rows) / 1000
+    assert fuel_kg == pytest.approx(data["fuel_kg"], rel=1e-4)
+
+
+def test_simulate_table(cli):
+    r = cli("simulate", "tv", "--cycle", "ccbc")
+    assert r.returncode == 0 and "L/100 km" in r.stdout and "energy audit" in r.stdout
+
+
+def test_simulate_by_path(cli, tmp_path):
+    from hesbus_cli import bundled
+    ref = reference_file("cycles", "manhattan_bus.csv")
+    r = cli("simulate", bundled.folder("vehicles") / "tv.yaml", "--cycle", ref, "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["cycle"] == "manhattan_bus"
+
+
+def test_performance_json(cli):
+    r = cli("performance", "tv", "--json")
+    assert r.returncode == 0
+    data = json.loads(r.stdout)
+    assert {"vehicle", "accel_0_40_s", "max_grade_15kmh_pct", "top_speed_kmh"} <= set(data)
+
+
+def test_cycles_json(cli):
+    r = cli("cycles", "--json")
+    assert r.returncode == 0
+    rows = json.loads(r.stdout)
+    names = {row["cycle"] for row in rows}
+    assert {"ccbc", "manhattan_bus", "orange_county_bus", "cbd_bus_sae_j1376"} <= names
+    for row in rows:
+        assert {"duration_s", "distance_km", "max_speed_kmh", "mean_speed_kmh", "idle_fraction", "stops"} <= set(row)
+
+
+@pytest.mark.parametrize("args,expect", [
+    (("simulate", "tvv", "--cycle", "ccbc"), "unknown vehicle 'tvv'"),
+    (("simulate", "tv", "--cycle", "cbbc"), "bundled cycles:"),
+    (("simulate", "tv", "--cycle", "missing.csv"), "does not exist"),
+    (("performance", "nope.yaml"), "does not exist"),
+])
+def test_bad_input_exit_2_without_traceback(cli, tmp_path, args, expect):
+    r = cli(*args, cwd=tmp_path)
+    assert r.returncode == 2
+    assert expect in r.stderr
+    assert "Traceback" not in r.stderr and r.stdout == ""
+
+
+def test_bad_file_leaves_no_output(cli, tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time_s,speed_kmh\n0,0\n1,5\n0.5,3\n")
+    out = tmp_path / "run.csv"
+    r = cli("simulate", "tv", "--cycle", bad, "--out", out)
+    assert r.returncode == 2
+    assert f"{bad}:4" in r.stderr and "time must increase" in r.stderr
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == [bad]
+
+
+def test_unwritable_output_refused_before_work(cli, tmp_path):
+    r = cli("simulate", "tv", "--cycle", "ccbc", "--out", tmp_path / "no_dir" / "run.csv")
+    assert r.returncode == 2 and "does not exist" in r.stderr
+    r = cli("simulate", "tv", "--cycle", "ccbc", "--out", tmp_path)
+    assert r.returncode == 2 and "is a directory" in r.stderr
+
+
+def test_usage_error_is_exit_2(cli):
+    r = cli("simulate")
+    assert r.returncode == 2
+
+
+def test_cycles_simplify_command(cli, tmp_path):
+    ref = reference_file("cycles", "china_city_bus_ccbc.csv")
+    out = tmp_path / "ccbc.yaml"
+    r = cli("cycles", "simplify", ref, "--out", out, "--name", "ccbc2", "--json")
+    assert r.returncode == 0, r.stderr
+    figures = json.loads(r.stdout)
+    assert figures["max_deviation_kmh"] <= 0.5
+    assert abs(figures["distance_error_pct"]) < 0.3
+    r = cli("simulate", "tv", "--cycle", out, "--json")
+    assert r.returncode == 0 and json.loads(r.stdout)["cycle"] == "ccbc2"

@@ -1,0 +1,81 @@
+"""The fitted engine model against its reference map, and scaling physics."""
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import reference_file
+from hesbus_cli import bundled
+from hesbus_cli.components.engine import ScaledEngineModel
+from hesbus_cli.io.engine_files import read_engine_model
+
+RPM = math.pi / 30
+
+
+@pytest.fixture(scope="module")
+def model():
+    return read_engine_model(bundled.folder("maps") / "diesel_cat3126e_willans.yaml")
+
+
+@pytest.fixture(scope="module")
+def reference():
+    fuel = np.genfromtxt(reference_file("maps", "engine_advisor_fc_ci205_cat3126e_205kw_fuel.csv"),
+                         delimiter=",", names=True)
+    fl = np.genfromtxt(reference_file("maps", "engine_advisor_fc_ci205_cat3126e_205kw_full_load.csv"),
+                       delimiter=",", names=True)
+    return fuel, fl
+
+
+def test_bsfc_error_inside_full_load(model, reference):
+    fuel, fl = reference
+    n, t = fuel["speed_rpm"], fuel["torque_nm"]
+    tmax = np.interp(n, fl["speed_rpm"], fl["max_torque_nm"])
+    inside = t <= tmax
+    pred = model.fuel_rate(n * RPM, t) * 1000
+    rel = np.abs(pred / fuel["fuel_g_per_s"] - 1)
+    for load, mean_max, p95_max, worst_max in [(0.15, 0.02, 0.05, 0.10), (0.25, 0.02, 0.05, 0.08)]:
+        m = inside & (t >= load * tmax)
+        assert rel[m].mean() <= mean_max
+        assert np.percentile(rel[m], 95) <= p95_max
+        assert rel[m].max() <= worst_max
+
+
+def test_full_load_and_closed_throttle(model, reference):
+    _, fl = reference
+    w = fl["speed_rpm"] * RPM
+    assert np.max(np.abs(model.max_torque(w) / fl["max_torque_nm"] - 1)) < 0.015
+    assert np.max(np.abs(model.closed_throttle_torque(w) - fl["closed_throttle_torque_nm"])) < 1.0
+    p, w_rated = model.rated_power()
+    assert p / 1000 == pytest.approx(205.7, rel=0.02)
+
+
+def test_fuel_rises_with_torque_and_vanishes_on_overrun(model):
+    w = np.linspace(model.speed_min, model.speed_max, 30)[:, None]
+    t = np.linspace(0, 1, 50)[None, :] * model.max_torque(w)
+    f = model.fuel_rate(np.broadcast_to(w, t.shape), t)
+    assert np.all(np.diff(f, axis=1) > 0)
+    assert np.all(f[:, 0] > 0)       # idle (zero-load) fuel is the friction work
+    assert np.all(model.fuel_rate(w[:, 0], model.closed_throttle_torque(w[:, 0])) == 0)
+
+
+def test_brake_efficiency_is_physical(model):
+    w = np.linspace(model.speed_min, model.speed_max, 30)[:, None]
+    t = np.linspace(0.05, 1, 50)[None, :] * model.max_torque(w)
+    eff = w * t / (model.fuel_rate(np.broadcast_to(w, t.shape), t) * model.lhv_j_per_kg)
+    assert eff.max() < 0.45 and eff.max() > 0.38
+
+
+def test_two_scalings_of_one_model_keep_bsfc_at_corresponding_points(model):
+    a = ScaledEngineModel.to_rating(model, 199e3, 3300 * RPM)
+    b = ScaledEngineModel.to_rating(model, 150e3, 3300 * RPM)
+    assert a.rated_power()[0] == pytest.approx(199e3, rel=1e-6)
+    assert b.rated_power()[0] == pytest.approx(150e3, rel=1e-6)
+    w = np.linspace(1500, 3000, 7) * RPM
+    la = 0.6 * a.max_torque(w)
+    lb = 0.6 * b.max_torque(w)
+    bsfc_a = a.fuel_rate(w, la) / (w * la)
+    bsfc_b = b.fuel_rate(w, lb) / (w * lb)
+    np.testing.assert_allclose(bsfc_a, bsfc_b, rtol=1e-12)
+    ref = model.fuel_rate(w / a.s_n, la / a.s_t) / (w / a.s_n * la / a.s_t)
+    np.testing.assert_allclose(bsfc_a, ref, rtol=1e-12)

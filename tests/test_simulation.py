@@ -1,0 +1,139 @@
+"""The conventional bus over drive cycles: energy conservation, the forward
+check, monotone trends, and the paper's Table 5 value for the TV."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from conftest import reference_file
+from hesbus_cli import bundled
+from hesbus_cli.analyses.energy_audit import energy_audit
+from hesbus_cli.analyses.fuel import summary
+from hesbus_cli.components.engine import ScaledEngineModel
+from hesbus_cli.io.cycle_files import Cycle, load_cycle, read_cycle_csv
+from hesbus_cli.io.vehicle_files import load_vehicle
+from hesbus_cli.simulation.quasi_static import CLUTCH_OPEN, simulate
+
+PAPER_TV_CCBC = 31.8     # L/100 km, Table 5 (ADVISOR 31.7)
+
+
+@pytest.fixture(scope="module")
+def tv_ccbc(tv, ccbc):
+    return simulate(tv, ccbc)
+
+
+@pytest.mark.parametrize("name", bundled.names("cycles"))
+def test_energy_audit_closes_on_every_bundled_cycle(tv, name):
+    r = simulate(tv, load_cycle(name))
+    audit = energy_audit(r)
+    assert abs(audit.residual_fraction) < 0.005
+    for key, value in audit.terms_kwh.items():
+        if key.endswith("_loss") or key in ("friction_brake", "road_load"):
+            assert value >= -1e-9, key
+    assert r.fuel_kg > 0
+
+
+def test_losses_never_negative_step_by_step(tv_ccbc):
+    for loss in tv_ccbc.steps.element_loss:
+        assert loss.min() >= -1e-6
+    assert tv_ccbc.steps.brake_torque.max() <= 0
+    assert tv_ccbc.steps.fuel_rate.min() >= 0
+
+
+def test_tv_follows_the_ccbc(tv_ccbc):
+    assert tv_ccbc.corrected_steps == 0
+    assert tv_ccbc.max_speed_error_kmh < 1e-9
+    assert tv_ccbc.distance_m == pytest.approx(5896.5, abs=1.0)
+
+
+def test_tv_ccbc_fuel_value(tv_ccbc):
+    # hesbus's own result with the Cat 3126E model (golden value, +-1 %): the
+    # paper's 31.8 L/100 km needs an engine about 20 % more efficient at part
+    # load (see test_tv_ccbc_within_ten_percent_of_paper and the issue note).
+    assert tv_ccbc.fuel_l_per_100km == pytest.approx(39.7, rel=0.01)
+
+
+@pytest.mark.xfail(strict=True, reason="the Cat 3126E map burns ~25 % more than the paper's "
+                   "unpublished engine map on the CCBC; a Euro VI-era map lands within 5 %")
+def test_tv_ccbc_within_ten_percent_of_paper(tv_ccbc):
+    assert tv_ccbc.fuel_l_per_100km == pytest.approx(PAPER_TV_CCBC, rel=0.10)
+
+
+def test_bundled_ccbc_matches_reference_trace(tv, tv_ccbc):
+    ref = read_cycle_csv(reference_file("cycles", "china_city_bus_ccbc.csv"))
+    r = simulate(tv, ref)
+    assert tv_ccbc.fuel_l_per_100km == pytest.approx(r.fuel_l_per_100km, rel=0.005)
+
+
+def test_finer_time_step_agrees(tv, ccbc):
+    t = np.arange(ccbc.time_s[0], ccbc.time_s[-1] + 1e-9, 0.1)
+    fine = Cycle("ccbc_0p1s", t, np.interp(t, ccbc.time_s, ccbc.speed_mps), np.zeros_like(t))
+    a = simulate(tv, ccbc).fuel_l_per_100km
+    b = simulate(tv, fine).fuel_l_per_100km
+    assert b == pytest.approx(a, rel=0.02)
+
+
+def test_idle_and_fuel_cut(tv_ccbc, tv):
+    s = tv_ccbc.steps
+    still = (s.vm == 0)
+    assert np.all(s.clutch_state[still] == CLUTCH_OPEN)
+    eng = tv.primary.source
+    np.testing.assert_allclose(s.engine_speed[still], eng.idle_speed)
+    idle_fuel = float(eng.fuel_rate(np.array([eng.idle_speed]), np.array([0.0]))[0])
+    np.testing.assert_allclose(s.fuel_rate[still], idle_fuel)
+    hard_braking = s.accel < -0.6
+    engaged = s.clutch_state != CLUTCH_OPEN
+    assert np.any(hard_braking & engaged)
+    assert np.all(s.fuel_rate[hard_braking & engaged] == 0)
+
+
+def test_deterministic(tv, ccbc):
+    a = summary(simulate(tv, ccbc))
+    b = summary(simulate(tv, ccbc))
+    assert a == b
+
+
+def _variant(graph, **chassis):
+    return dataclasses.replace(graph, chassis=dataclasses.replace(graph.chassis, **chassis))
+
+
+def test_heavier_bus_burns_more(tv, ccbc):
+    base = simulate(tv, ccbc).fuel_kg
+    heavy = simulate(_variant(tv, mass_kg=18000.0), ccbc).fuel_kg
+    light = simulate(_variant(tv, mass_kg=12000.0), ccbc).fuel_kg
+    assert light < base < heavy
+
+
+def test_rolling_resistance_and_accessories_raise_fuel(tv, ccbc):
+    base = simulate(tv, ccbc).fuel_kg
+    rl = dataclasses.replace(tv.chassis.road_load, b0=tv.chassis.road_load.b0 * 1.3)
+    assert simulate(_variant(tv, road_load=rl), ccbc).fuel_kg > base
+    assert simulate(_variant(tv, accessory_power_w=5000.0), ccbc).fuel_kg > base * 1.1
+
+
+def test_uphill_costs_and_downhill_saves(tv, ccbc):
+    base = simulate(tv, ccbc)
+    up = simulate(tv, dataclasses.replace(ccbc, grade=np.full_like(ccbc.grade, 0.02)))
+    down = simulate(tv, dataclasses.replace(ccbc, grade=np.full_like(ccbc.grade, -0.01)))
+    assert down.fuel_kg < base.fuel_kg < up.fuel_kg
+    a = energy_audit(up)
+    assert a.terms_kwh["potential_energy"] == pytest.approx(
+        15500 * 9.81 * 0.02 / np.sqrt(1 + 0.02 ** 2) * up.distance_m / 3.6e6, rel=1e-6)
+    assert abs(a.residual_fraction) < 0.005
+
+
+def test_weak_engine_falls_behind_and_says_so(tv, ccbc):
+    path = tv.primary
+    weak_model = ScaledEngineModel.to_rating(path.source.model.base, 60e3, 3300 * np.pi / 30)
+    weak_engine = dataclasses.replace(path.source, model=weak_model)
+    weak_path = dataclasses.replace(path, source=weak_engine)
+    weak = dataclasses.replace(tv, paths={"engine": weak_path})
+    r = simulate(weak, ccbc)
+    assert r.corrected_steps > 0
+    assert r.max_speed_error_kmh > 2.0
+    assert np.all(r.achieved_speed <= r.target_speed + 1e-9)
+    assert r.distance_m < simulate(tv, ccbc).distance_m
+    assert abs(energy_audit(r).residual_fraction) < 0.005
+    s = r.steps
+    assert np.all(s.engine_torque <= s.engine_max_torque + 1e-6)
