@@ -127,8 +127,9 @@ def read_engine_map(fuel_csv: Path, full_load_csv: Path, lhv_j_per_kg: float,
     for k in range(1, len(s)):
         if s[k] <= s[k - 1]:
             raise InputError("speed_rpm must increase from row to row", file=full_load_csv, line=fl_lines[k])
-    if np.any(fl["max_torque_nm"] <= 0):
-        raise InputError("max_torque_nm must be positive", file=full_load_csv)
+    if np.any(fl["max_torque_nm"] < 0) or not np.any(fl["max_torque_nm"] > 0):
+        raise InputError("max_torque_nm must be >= 0 and positive somewhere (0 only where "
+                         "the governor cuts off)", file=full_load_csv)
     if np.any(fl["closed_throttle_torque_nm"] > 0):
         raise InputError("closed_throttle_torque_nm must be <= 0 (a drag)", file=full_load_csv)
     return MapEngineModel(fuel_csv.stem, speeds, torques, grid, s, fl["max_torque_nm"],

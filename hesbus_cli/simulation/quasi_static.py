@@ -188,10 +188,6 @@ class SimulationResult:
         return float(np.sqrt(np.mean(self.speed_error_kmh ** 2)))
 
 
-def _states(path: SourcePath, vm):
-    return path.states(vm)
-
-
 def simulate(graph: ModelGraph, cycle: Cycle, *, candidates: int = 64) -> SimulationResult:
     """Run the vehicle over the cycle (quasi-static with forward check)."""
     path = graph.primary
@@ -200,7 +196,7 @@ def simulate(graph: ModelGraph, cycle: Cycle, *, candidates: int = 64) -> Simula
     grade = 0.5 * (cycle.grade[1:] + cycle.grade[:-1])
     v = cycle.speed_mps.astype(float).copy()
     vm = 0.5 * (v[1:] + v[:-1])
-    states = _states(path, vm)
+    states = path.states(vm)
     steps = evaluate(graph, path, v[:-1], v[1:], dt, grade, states)
     corrected = 0
     k0 = 0
@@ -219,7 +215,7 @@ def simulate(graph: ModelGraph, cycle: Cycle, *, candidates: int = 64) -> Simula
                 f"from {v[k] * 3.6:.1f} km/h (engine over its speed or torque limit in every gear)")
         v[k + 1] = v1
         vm = 0.5 * (v[1:] + v[:-1])
-        states = _states(path, vm)
+        states = path.states(vm)
         tail = evaluate(graph, path, v[k:-1], v[k + 1:], dt[k:], grade[k:], [s[k:] for s in states])
         steps.splice(k, tail)
         k0 = k
