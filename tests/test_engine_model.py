@@ -79,3 +79,31 @@ def test_two_scalings_of_one_model_keep_bsfc_at_corresponding_points(model):
     np.testing.assert_allclose(bsfc_a, bsfc_b, rtol=1e-12)
     ref = model.fuel_rate(w / a.s_n, la / a.s_t) / (w / a.s_n * la / a.s_t)
     np.testing.assert_allclose(bsfc_a, ref, rtol=1e-12)
+
+
+def test_measured_map_exact_at_grid_points_and_clamped_outside(tmp_path):
+    from hesbus_cli.io.engine_files import read_engine_map
+    fuel = tmp_path / "fuel.csv"
+    fuel.write_text("speed_rpm,torque_nm,fuel_g_per_s\n"
+                    "1000,0,0.5\n1000,500,4\n2000,0,1.2\n2000,500,8\n")
+    fl = tmp_path / "fl.csv"
+    fl.write_text("speed_rpm,max_torque_nm,closed_throttle_torque_nm\n1000,500,-50\n2000,500,-100\n")
+    m = read_engine_map(fuel, fl, 42.8e6, 840.0)
+    w = np.array([1000, 1000, 2000, 2000]) * RPM
+    t = np.array([0, 500, 0, 500.0])
+    np.testing.assert_allclose(m.fuel_rate(w, t) * 1000, [0.5, 4, 1.2, 8], rtol=1e-12)
+    assert m.fuel_rate(np.array([1500 * RPM]), np.array([250.0]))[0] * 1000 == pytest.approx((0.5 + 4 + 1.2 + 8) / 4)
+    # held at the edge outside the grid; zero fuel on the motoring line
+    assert m.fuel_rate(np.array([2500 * RPM]), np.array([500.0]))[0] * 1000 == pytest.approx(8)
+    assert m.fuel_rate(np.array([1000 * RPM]), np.array([-50.0]))[0] == 0
+
+
+def test_map_with_a_hole_is_refused(tmp_path):
+    from hesbus_cli.errors import InputError
+    from hesbus_cli.io.engine_files import read_engine_map
+    fuel = tmp_path / "fuel.csv"
+    fuel.write_text("speed_rpm,torque_nm,fuel_g_per_s\n1000,0,0.5\n1000,500,4\n2000,0,1.2\n")
+    fl = tmp_path / "fl.csv"
+    fl.write_text("speed_rpm,max_torque_nm,closed_throttle_torque_nm\n1000,500,-50\n2000,500,-100\n")
+    with pytest.raises(InputError, match="hole"):
+        read_engine_map(fuel, fl, 42.8e6, 840.0)

@@ -137,3 +137,14 @@ def test_weak_engine_falls_behind_and_says_so(tv, ccbc):
     assert abs(energy_audit(r).residual_fraction) < 0.005
     s = r.steps
     assert np.all(s.engine_torque <= s.engine_max_torque + 1e-6)
+
+
+def test_declared_rotating_mass_factor(tmp_path, ccbc):
+    from hesbus_cli.io.vehicle_files import read_vehicle
+    text = (bundled.folder("vehicles") / "tv.yaml").read_text()
+    path = tmp_path / "tv_delta.yaml"
+    path.write_text(text.replace("  adhesion_coefficient: 0.7", "  rotating_mass_factor: 1.1\n  adhesion_coefficient: 0.7", 1))
+    g = read_vehicle(path)
+    r = simulate(g, ccbc)
+    assert abs(energy_audit(r).residual_fraction) < 0.005
+    assert g.equivalent_mass(g.primary, g.primary.constant_states(1, 0))[0] == pytest.approx(1.1 * 15500)
