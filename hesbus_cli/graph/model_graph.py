@@ -24,9 +24,13 @@ import numpy as np
 
 from hesbus_cli.components.chassis import Chassis
 from hesbus_cli.components.driveline import FixedGear, FrictionBrake, FrictionClutch, Gearbox, Wheels
+from hesbus_cli.components.electric import Battery, ElectricMachine
 from hesbus_cli.components.engine import Engine
+from hesbus_cli.components.hydraulic import Accumulator, PumpMotor
 
 TWO_PORT = (FixedGear, Gearbox, FrictionClutch)
+SOURCES = (Engine, ElectricMachine, PumpMotor)
+STORAGES = (Battery, Accumulator)
 
 
 class TopologyError(ValueError):
@@ -43,7 +47,7 @@ class SourcePath:
     """A power source and the elements from its shaft to the wheel shaft."""
 
     source_name: str
-    source: Engine
+    source: object            # Engine, ElectricMachine or PumpMotor
     elements: list            # source side first
     shafts: list              # shafts[0] = source shaft, shafts[k+1] = output of elements[k]
 
@@ -96,7 +100,17 @@ class ModelGraph:
     shafts: dict                      # shaft name -> component names attached
     shaft_inertia: dict               # shaft name -> kg m²
     paths: dict = field(default_factory=dict)   # source name -> SourcePath
+    storages: dict = field(default_factory=dict)  # storage name -> Battery / Accumulator
     description: str = ""
+    strategy: object = None
+    initial_levels: dict = field(default_factory=dict)  # storage name -> SOC [-] or pressure [Pa]
+
+    @property
+    def engine_path(self) -> SourcePath | None:
+        return next((p for p in self.paths.values() if isinstance(p.source, Engine)), None)
+
+    def machine_paths(self) -> list:
+        return [p for p in self.paths.values() if not isinstance(p.source, Engine)]
 
     @property
     def wheel_shaft(self) -> str:
@@ -104,7 +118,7 @@ class ModelGraph:
 
     @property
     def primary(self) -> SourcePath:
-        return next(iter(self.paths.values()))
+        return self.engine_path or next(iter(self.paths.values()))
 
     def equivalent_mass(self, path: SourcePath, states, decoupled_shafts: int = 0) -> np.ndarray:
         """m + Σ J_shaft (ω_shaft/v)² over the shafts turning with the wheels,
@@ -135,12 +149,23 @@ def build_graph(name, powertrain, chassis, components: dict, description="") -> 
     if len(wheels) != 1:
         raise TopologyError(f"a vehicle needs exactly one 'wheels' component, found {len(wheels)}")
     brakes = [n for n, c in components.items() if isinstance(c, FrictionBrake)]
-    sources = [n for n, c in components.items() if isinstance(c, Engine)]
-    if not sources:
-        raise TopologyError("a vehicle needs a power source (a diesel_engine component)")
+    sources = [n for n, c in components.items() if isinstance(c, SOURCES)]
+    if not any(isinstance(components[n], Engine) for n in sources):
+        raise TopologyError("a vehicle needs an engine (a diesel_engine component)")
+    storages = {n: c for n, c in components.items() if isinstance(c, STORAGES)}
+    for n in sources:
+        c = components[n]
+        if not isinstance(c, Engine):
+            if c.storage not in storages:
+                raise TopologyError(f"storage {c.storage!r} is not a battery or accumulator in this "
+                                    f"file (storages: {', '.join(sorted(storages)) or 'none'})", n, "storage")
+            kind = Battery if isinstance(c, ElectricMachine) else Accumulator
+            if not isinstance(storages[c.storage], kind):
+                raise TopologyError(f"{n!r} needs a {'battery' if kind is Battery else 'hydraulic_accumulator'} "
+                                    f"as its storage; {c.storage!r} is not one", n, "storage")
     by_input: dict[str, list[str]] = {}
     for cname, c in components.items():
-        if isinstance(c, Engine):
+        if isinstance(c, SOURCES):
             attach(c.shaft, cname, c.inertia_kg_m2)
         elif isinstance(c, Wheels):
             attach(c.shaft, cname, c.inertia_kg_m2)
@@ -177,13 +202,15 @@ def build_graph(name, powertrain, chassis, components: dict, description="") -> 
             if len(nxt) > 1:
                 raise TopologyError(f"shaft {shaft!r} drives several elements ({', '.join(nxt)}); "
                                     "a source path must be a chain", nxt[1], "input")
+            if isinstance(components[nxt[0]], FrictionClutch) and not isinstance(eng, Engine):
+                raise TopologyError("a friction clutch belongs next to the engine", nxt[0], "input")
             seen.add(nxt[0])
             e = components[nxt[0]]
             elements.append(e)
             shaft = e.output
             path_shafts.append(shaft)
         clutches = [e for e in elements if isinstance(e, FrictionClutch)]
-        if clutches and elements[0] is not clutches[0]:
+        if isinstance(eng, Engine) and clutches and elements[0] is not clutches[0]:
             raise TopologyError("the friction clutch must sit directly on the engine shaft",
                                 clutches[0].name, "input")
         paths[s] = SourcePath(s, eng, elements, path_shafts)
@@ -194,7 +221,8 @@ def build_graph(name, powertrain, chassis, components: dict, description="") -> 
                                 cname, "input")
     return ModelGraph(name=name, powertrain=powertrain, chassis=chassis, wheels=wheel,
                       brake=components[brakes[0]] if brakes else None, components=components,
-                      shafts=shafts, shaft_inertia=inertia, paths=paths, description=description)
+                      shafts=shafts, shaft_inertia=inertia, paths=paths, storages=storages,
+                      description=description)
 
 
 def _shaft_key(component, shaft):

@@ -117,6 +117,53 @@ class EngineModelFile(Spec):
         return self
 
 
+class MachineEnvelope(Spec):
+    max_torque_nm: Positive
+    max_power_kw: Positive
+    max_speed_rpm: Positive
+
+
+class MachineLosses(Spec):
+    constant_w: NonNegative
+    per_rad_s_w: NonNegative
+    per_rad_s_squared_w: NonNegative
+    per_nm_squared_w: NonNegative
+
+
+class MachineModelFile(Spec):
+    kind: Literal["machine_model"]
+    name: str
+    description: str = ""
+    reference: dict = Field(default_factory=dict)
+    envelope: MachineEnvelope
+    loss_model: MachineLosses
+    fit: dict = Field(default_factory=dict)
+
+
+class PumpMotorCoefficients(Spec):
+    coulomb_friction: NonNegative
+    hydrodynamic: NonNegative
+    viscous: NonNegative
+    laminar_slip: NonNegative
+    turbulent_slip: NonNegative
+
+
+class HydraulicFluid(Spec):
+    dynamic_viscosity_pa_s: Positive
+    bulk_modulus_pa: Positive
+    density_kg_per_m3: Positive
+
+
+class PumpMotorModelFile(Spec):
+    kind: Literal["pump_motor_model"]
+    name: str
+    description: str = ""
+    reference: dict = Field(default_factory=dict)
+    displacement_cm3_per_rev: Positive
+    coefficients: PumpMotorCoefficients
+    fluid: HydraulicFluid
+
+
 # --------------------------------------------------------------------------- vehicles
 class PsiRoadLoad(Spec):
     """Eq. (1): F = m g ψ, ψ = b0 + b1 u + b2 u², u in km/h."""
@@ -242,6 +289,85 @@ class FrictionBrakeSpec(Spec):
     notes: Notes = None
 
 
+class MachineScaling(Spec):
+    """Scale the model's torque axis to max_torque_nm and its base speed so that
+    constant power begins at max_power_kw / max_torque_nm."""
+
+    max_power_kw: Annotated[float, Field(gt=0, le=2000)]
+    max_torque_nm: Annotated[float, Field(gt=0, le=20000)]
+    reason: Notes = None
+
+
+class ElectricMachineSpec(Spec):
+    type: Literal["electric_machine"]
+    shaft: str
+    model: str
+    scaling: Optional[MachineScaling] = None
+    storage: str
+    inertia_kg_m2: Annotated[float, Field(ge=0, le=100)] = 0.0
+    time_constant_s: Annotated[float, Field(ge=0, le=10)] = 0.0
+    notes: Notes = None
+
+
+class BatterySpec(Spec):
+    type: Literal["battery"]
+    open_circuit_voltage_v: Annotated[float, Field(gt=0, le=2000)]
+    capacity_kwh: Annotated[float, Field(gt=0, le=2000)]
+    internal_resistance_ohm: Annotated[float, Field(ge=0, le=10)]
+    max_c_rate: Annotated[float, Field(gt=0, le=100)]
+    soc_min: Annotated[float, Field(ge=0, lt=1)]
+    soc_max: Annotated[float, Field(gt=0, le=1)]
+    initial_soc: Annotated[float, Field(ge=0, le=1)]
+    notes: Notes = None
+
+    @model_validator(mode="after")
+    def _window(self):
+        if self.soc_min >= self.soc_max:
+            raise ValueError("soc_min must be below soc_max")
+        if not (self.soc_min <= self.initial_soc <= self.soc_max):
+            raise ValueError("initial_soc must lie inside [soc_min, soc_max]")
+        return self
+
+
+class PumpMotorSpec(Spec):
+    type: Literal["hydraulic_pump_motor"]
+    shaft: str
+    model: str
+    displacement_cm3_per_rev: Annotated[float, Field(gt=0, le=5000)]
+    max_torque_nm: Annotated[float, Field(gt=0, le=20000)]
+    max_power_kw: Annotated[float, Field(gt=0, le=2000)]
+    max_speed_rpm: Annotated[float, Field(gt=0, le=20000)]
+    reservoir_pressure_bar: Annotated[float, Field(ge=0, le=50)] = 1.0
+    storage: str
+    inertia_kg_m2: Annotated[float, Field(ge=0, le=100)] = 0.0
+    notes: Notes = None
+
+
+class AccumulatorSpec(Spec):
+    type: Literal["hydraulic_accumulator"]
+    precharge_pressure_bar: Annotated[float, Field(gt=0, le=1000)]
+    gas_volume_max_l: Annotated[float, Field(gt=0, le=10000)]
+    gas_volume_min_l: Annotated[float, Field(gt=0, le=10000)]
+    polytropic_index: Annotated[float, Field(ge=1, le=1.67)] = 1.4
+    efficiency: Efficiency
+    max_pressure_bar: Annotated[float, Field(gt=0, le=1000)]
+    initial_pressure_bar: Annotated[float, Field(gt=0, le=1000)]
+    notes: Notes = None
+
+    @model_validator(mode="after")
+    def _volumes(self):
+        if self.gas_volume_min_l >= self.gas_volume_max_l:
+            raise ValueError("gas_volume_min_l must be below gas_volume_max_l")
+        full = self.precharge_pressure_bar * (self.gas_volume_max_l / self.gas_volume_min_l) ** self.polytropic_index
+        if full > self.max_pressure_bar * (1 + 1e-9):
+            raise ValueError(f"at the minimum gas volume the pressure would be {full:.1f} bar, "
+                             f"above max_pressure_bar {self.max_pressure_bar:g}")
+        if not (self.precharge_pressure_bar <= self.initial_pressure_bar <= full + 1e-9):
+            raise ValueError(f"initial_pressure_bar must lie between the precharge "
+                             f"{self.precharge_pressure_bar:g} bar and the full pressure {full:.1f} bar")
+        return self
+
+
 COMPONENT_TYPES = {
     "diesel_engine": EngineSpec,
     "friction_clutch": FrictionClutchSpec,
@@ -249,9 +375,62 @@ COMPONENT_TYPES = {
     "fixed_gear": FixedGearSpec,
     "wheels": WheelsSpec,
     "friction_brake": FrictionBrakeSpec,
+    "electric_machine": ElectricMachineSpec,
+    "battery": BatterySpec,
+    "hydraulic_pump_motor": PumpMotorSpec,
+    "hydraulic_accumulator": AccumulatorSpec,
 }
 
-POWERTRAIN_TYPES = ("conventional",)
+POWERTRAIN_TYPES = ("conventional", "parallel_hybrid")
+
+
+class StorageThreshold(Spec):
+    """A storage level: state of charge [-] or accumulator pressure [bar]."""
+
+    soc: Optional[Annotated[float, Field(ge=0, le=1)]] = None
+    pressure_bar: Optional[Annotated[float, Field(gt=0, le=1000)]] = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        if (self.soc is None) == (self.pressure_bar is None):
+            raise ValueError("give exactly one of soc or pressure_bar")
+        return self
+
+
+class BalanceSpec(Spec):
+    """Charge sustaining: search the threshold until the final storage level
+    equals the initial one (the paper tuned v0 by hand)."""
+
+    threshold: Literal["machine_first_below_kmh", "machine_alone_below_kw"]
+    range: list[float] = Field(min_length=2, max_length=2)
+    soc_tolerance: Annotated[float, Field(gt=0, le=0.1)] = 0.005
+    max_iterations: Annotated[int, Field(ge=1, le=100)] = 40
+
+    @field_validator("range")
+    @classmethod
+    def _rng(cls, r):
+        if not (0 <= r[0] < r[1]):
+            raise ValueError("range must be [low, high] with 0 <= low < high")
+        return r
+
+
+class ParallelStrategySpec(Spec):
+    """Rule-based torque split of a parallel hybrid (paper Sections 5.1 and 5.2)."""
+
+    type: Literal["parallel_rule_based"]
+    machine: str
+    machine_first_below_kmh: Optional[NonNegative] = Field(
+        default=None, description="v0: below it the machine drives first and the engine tops up; "
+                                  "omitted: at every speed")
+    machine_alone_below_kw: Optional[NonNegative] = Field(
+        default=None, description="P0: above v0 the machine drives alone while the demand power is below it")
+    machine_off_below: StorageThreshold
+    regeneration_off_above: StorageThreshold
+    regeneration_min_speed_kmh: NonNegative = 5.0
+    stop_engine_when_not_needed: bool = True
+    equivalent_fuel_conversion_efficiency: Efficiency
+    balance: Optional[BalanceSpec] = None
+    notes: Notes = None
 
 
 class VehicleHeader(Spec):
@@ -260,7 +439,16 @@ class VehicleHeader(Spec):
     kind: Literal["vehicle"]
     name: str
     description: str = ""
-    powertrain: Literal["conventional"]
+    powertrain: Literal["conventional", "parallel_hybrid"]
     chassis: ChassisSpec
     components: dict[str, dict]
+    strategy: Optional[ParallelStrategySpec] = None
     notes: Notes = None
+
+    @model_validator(mode="after")
+    def _strategy(self):
+        if self.powertrain == "parallel_hybrid" and self.strategy is None:
+            raise ValueError("a parallel_hybrid needs a strategy (type: parallel_rule_based)")
+        if self.powertrain == "conventional" and self.strategy is not None:
+            raise ValueError("a conventional bus has no strategy section")
+        return self

@@ -11,7 +11,9 @@ import numpy as np
 from hesbus_cli import bundled
 from hesbus_cli.components.chassis import Chassis, PsiRoadLoad, RollingAeroRoadLoad
 from hesbus_cli.components.driveline import FixedGear, FrictionBrake, FrictionClutch, Gearbox, Wheels
+from hesbus_cli.components.electric import Battery, ElectricMachine, MachineLossModel
 from hesbus_cli.components.engine import Engine, ScaledEngineModel
+from hesbus_cli.components.hydraulic import Accumulator, PumpMotor, PumpMotorLosses
 from hesbus_cli.errors import InputError
 from hesbus_cli.graph.model_graph import ModelGraph, TopologyError, build_graph
 from hesbus_cli.io import specs
@@ -39,15 +41,56 @@ def read_vehicle(path: str | Path) -> ModelGraph:
     header = validate(specs.VehicleHeader, data, doc)
     chassis = _chassis(header.chassis)
     components = {}
+    initial = {}
     for cname, raw in header.components.items():
-        components[cname] = _component(cname, raw, doc)
+        comp = _component(cname, raw, doc)
+        if isinstance(comp, tuple):      # a storage and its initial level
+            comp, initial[cname] = comp
+        components[cname] = comp
     try:
         graph = build_graph(header.name, header.powertrain, chassis, components, header.description)
     except TopologyError as exc:
         keys = ["components"] + ([exc.component] if exc.component else []) + ([exc.key] if exc.key else [])
         raise doc.error(keys if exc.component else ["components"], str(exc)) from None
+    graph.initial_levels = initial
     _check_vehicle(graph, doc)
+    if header.powertrain == "parallel_hybrid" and not graph.machine_paths():
+        raise doc.error(["components"], "a parallel_hybrid needs an electric_machine or hydraulic_pump_motor")
+    if header.powertrain == "conventional" and graph.machine_paths():
+        raise doc.error(["powertrain"], "this vehicle has a machine: its powertrain is parallel_hybrid")
+    if header.strategy is not None:
+        graph.strategy = _strategy(header.strategy, graph, doc)
     return graph
+
+
+def _strategy(spec: specs.ParallelStrategySpec, graph: ModelGraph, doc: YamlDocument):
+    from hesbus_cli.strategies.parallel_rule_based import from_spec
+
+    where = ["strategy"]
+    machine = graph.components.get(spec.machine)
+    if not isinstance(machine, (ElectricMachine, PumpMotor)):
+        machines = [n for n, c in graph.components.items() if isinstance(c, (ElectricMachine, PumpMotor))]
+        raise doc.error(where + ["machine"], f"{spec.machine!r} is not an electric machine or pump/motor "
+                        f"of this vehicle (machines: {', '.join(machines) or 'none'})")
+    if len(graph.machine_paths()) != 1:
+        raise doc.error(where, "parallel_rule_based drives one machine beside the engine; "
+                        f"this vehicle has {len(graph.machine_paths())}")
+    kind = "soc" if isinstance(machine, ElectricMachine) else "pressure"
+    for key in ("machine_off_below", "regeneration_off_above"):
+        th = getattr(spec, key)
+        if (kind == "soc") != (th.soc is not None):
+            want = "soc" if kind == "soc" else "pressure_bar"
+            raise doc.error(where + [key], f"the machine's storage is a "
+                            f"{'battery' if kind == 'soc' else 'hydraulic accumulator'}: give {want}")
+    strat = from_spec(spec, kind)
+    if strat.machine_off_below >= strat.regeneration_off_above:
+        raise doc.error(where + ["machine_off_below"],
+                        "machine_off_below must be below regeneration_off_above")
+    if spec.balance is not None and spec.balance.threshold == "machine_first_below_kmh" \
+            and spec.machine_first_below_kmh is None:
+        raise doc.error(where + ["balance", "threshold"],
+                        "balancing on machine_first_below_kmh needs that threshold in the strategy")
+    return strat
 
 
 def _chassis(c: specs.ChassisSpec) -> Chassis:
@@ -92,7 +135,45 @@ def _component(cname: str, raw, doc: YamlDocument):
         return Wheels(cname, spec.shaft, spec.radius_m, spec.inertia_kg_m2)
     if isinstance(spec, specs.FrictionBrakeSpec):
         return FrictionBrake(cname, spec.shaft)
+    if isinstance(spec, specs.ElectricMachineSpec):
+        model = read_machine_model(_find_file(spec.model, doc, where + ["model"]))
+        if spec.scaling is not None:
+            model = model.scaled(spec.scaling.max_power_kw * 1000.0, spec.scaling.max_torque_nm)
+        return ElectricMachine(cname, spec.shaft, model, spec.storage, spec.inertia_kg_m2, spec.time_constant_s)
+    if isinstance(spec, specs.BatterySpec):
+        ah = spec.capacity_kwh * 1000.0 / spec.open_circuit_voltage_v
+        return Battery(cname, spec.open_circuit_voltage_v, ah, spec.internal_resistance_ohm,
+                       spec.max_c_rate * ah, spec.soc_min, spec.soc_max), spec.initial_soc
+    if isinstance(spec, specs.PumpMotorSpec):
+        losses = read_pump_motor_model(_find_file(spec.model, doc, where + ["model"]))
+        return PumpMotor(cname, spec.shaft, spec.displacement_cm3_per_rev * 1e-6 / (2 * math.pi), losses,
+                         spec.max_speed_rpm * RPM, spec.max_torque_nm, spec.max_power_kw * 1000.0,
+                         spec.storage, spec.reservoir_pressure_bar * 1e5, spec.inertia_kg_m2)
+    if isinstance(spec, specs.AccumulatorSpec):
+        return Accumulator(cname, spec.precharge_pressure_bar * 1e5, spec.gas_volume_max_l / 1000.0,
+                           spec.gas_volume_min_l / 1000.0, spec.polytropic_index, spec.efficiency,
+                           spec.max_pressure_bar * 1e5), spec.initial_pressure_bar * 1e5
     raise AssertionError(ctype)
+
+
+def read_machine_model(path: Path) -> MachineLossModel:
+    doc = load_yaml(path, "machine model")
+    if not isinstance(doc.data, dict):
+        raise doc.error([], "expected a mapping with kind: machine_model")
+    spec = validate(specs.MachineModelFile, doc.data, doc)
+    env, lm = spec.envelope, spec.loss_model
+    return MachineLossModel(spec.name, env.max_torque_nm, env.max_power_kw * 1000.0, env.max_speed_rpm * RPM,
+                            lm.constant_w, lm.per_rad_s_w, lm.per_rad_s_squared_w, lm.per_nm_squared_w)
+
+
+def read_pump_motor_model(path: Path) -> PumpMotorLosses:
+    doc = load_yaml(path, "pump/motor model")
+    if not isinstance(doc.data, dict):
+        raise doc.error([], "expected a mapping with kind: pump_motor_model")
+    spec = validate(specs.PumpMotorModelFile, doc.data, doc)
+    c, f = spec.coefficients, spec.fluid
+    return PumpMotorLosses(spec.name, c.coulomb_friction, c.hydrodynamic, c.viscous, c.laminar_slip,
+                           c.turbulent_slip, f.dynamic_viscosity_pa_s, f.bulk_modulus_pa, f.density_kg_per_m3)
 
 
 def _find_file(ref: str, doc: YamlDocument, keys, kind="maps") -> Path:

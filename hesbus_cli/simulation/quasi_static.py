@@ -53,8 +53,17 @@ class Intervals:
                 self.data[key][k:] = arr
 
 
-def evaluate(graph: ModelGraph, path: SourcePath, v0, v1, dt, grade, states) -> Intervals:
-    """Every quantity of the intervals (v0 → v1 over dt) for given element states."""
+def evaluate(graph: ModelGraph, path: SourcePath, v0, v1, dt, grade, states, *,
+             t_wheel_share=None, engine_off=None, inertia_shafts=None) -> Intervals:
+    """Every quantity of the intervals (v0 → v1 over dt) for given element states.
+
+    Alone on its path the engine supplies the whole wheel torque.  In a hybrid
+    the strategy gives this path its share at the wheel shaft
+    (``t_wheel_share``), says where the engine is stopped (``engine_off``:
+    clutch open, no fuel), and the shafts that turn with the wheels whatever
+    the clutch does are counted in the vehicle's inertia instead, so only
+    ``inertia_shafts`` (the engine side of the clutch) are counted here.
+    """
     ch = graph.chassis
     r = graph.wheels.radius_m
     eng = path.source
@@ -77,16 +86,17 @@ def evaluate(graph: ModelGraph, path: SourcePath, v0, v1, dt, grade, states) -> 
         j = graph.shaft_inertia
     j_wheel = j.get(graph.wheel_shaft, 0.0)
     t_wheel = (f_road + f_grade + f_acc) * r + j_wheel * al_wheel
+    t_path = t_wheel if t_wheel_share is None else t_wheel_share
 
     ratios = path.ratio_to_wheel(states)
     w = [rk * w_wheel for rk in ratios]
     al = [rk * al_wheel for rk in ratios]
-    js = [j.get(s, 0.0) for s in path.shafts]
+    js = [j.get(s, 0.0) if inertia_shafts is None or s in inertia_shafts else 0.0 for s in path.shafts]
 
     # Backward: torque each element must receive at its input.
     t_in = [None] * nel
     t_out_need = [None] * nel
-    t = t_wheel
+    t = t_path
     clutch_state = np.full(len(vm), CLUTCH_ENGAGED, np.int8)
     for k in range(nel - 1, -1, -1):
         e = els[k]
@@ -94,7 +104,11 @@ def evaluate(graph: ModelGraph, path: SourcePath, v0, v1, dt, grade, states) -> 
         if isinstance(e, FrictionClutch):
             launch = e.launch_speed if e.launch_speed is not None else eng.idle_speed
             below = w[k + 1] < launch
+            if engine_off is not None:
+                below = below | engine_off
             slip = below & (t > 0)
+            if engine_off is not None:
+                slip = slip & ~engine_off
             clutch_state = np.where(slip, CLUTCH_SLIP, np.where(below, CLUTCH_OPEN, CLUTCH_ENGAGED))
             t_in[k] = np.where(below & ~slip, 0.0, t)
             w[k] = np.where(slip, launch, np.where(below, eng.idle_speed, w[k]))
@@ -111,6 +125,13 @@ def evaluate(graph: ModelGraph, path: SourcePath, v0, v1, dt, grade, states) -> 
     speed_ok = w_e <= eng.speed_max * (1 + 1e-9)
     t_e = np.minimum(np.maximum(t_e_demand, t_ct), t_max)
     fuel = eng.fuel_rate(np.minimum(w_e, eng.speed_max), t_e)
+    if engine_off is not None:
+        # A stopped engine: no speed, no torque, no fuel, no accessories on its shaft.
+        w_e = w[0] = np.where(engine_off, 0.0, w_e)
+        t_e = np.where(engine_off, 0.0, t_e)
+        t_acc = np.where(engine_off, 0.0, t_acc)
+        t_e_demand = np.where(engine_off, 0.0, t_e_demand)
+        fuel = np.where(engine_off, 0.0, fuel)
 
     # Forward: what actually reaches each shaft from the engine's torque.
     t = t_e - t_acc - js[0] * al[0]
@@ -128,7 +149,7 @@ def evaluate(graph: ModelGraph, path: SourcePath, v0, v1, dt, grade, states) -> 
         loss.append(t_in_k * w[k] - t_out * w[k + 1])
         t = t_out - (js[k + 1] * al[k + 1] if k + 1 < nel else 0.0)
     t_delivered = t
-    t_brake = t_wheel - t_delivered
+    t_brake = t_path - t_delivered
     feasible = speed_ok & (t_e_demand <= t_max + TORQUE_TOL) & (t_brake <= TORQUE_TOL * max(1.0, r))
     t_brake = np.minimum(t_brake, 0.0)
 

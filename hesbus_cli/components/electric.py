@@ -1,0 +1,126 @@
+"""Electric drive: motor/generator and battery (paper Section 4.2).
+
+``ElectricMachine``: torque envelope (constant torque to the base speed, then
+constant power) and the loss model ``P_loss = c0 + c1 ω + c2 ω² + c3 T²``
+(fitted by ``tools/fit_machine_losses.py``), scaled to a rating like the engine
+(speed by ``s_n``, torque by ``s_t``, losses by ``s_n s_t`` at corresponding
+points, so efficiency is unchanged there).  Electrical power at the DC bus:
+``P_el = T ω + P_loss`` (positive drawing from the battery).
+
+``Battery``: internal-resistance model at a constant open-circuit voltage
+(600 V in the paper); SOC by Ah counting, Eq. (4); the current limit (10 C).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass
+class MachineLossModel:
+    name: str
+    max_torque: float     # N·m
+    max_power: float      # W
+    max_speed: float      # rad/s
+    c0: float             # W
+    c1: float             # W per rad/s
+    c2: float             # W per (rad/s)²
+    c3: float             # W per (N·m)²
+
+    def scaled(self, max_power: float, max_torque: float) -> "MachineLossModel":
+        s_t = max_torque / self.max_torque
+        s_n = (max_power / max_torque) / (self.max_power / self.max_torque)
+        return MachineLossModel(self.name, max_torque, max_power, self.max_speed * s_n,
+                                self.c0 * s_n * s_t, self.c1 * s_t, self.c2 * s_t / s_n,
+                                self.c3 * s_n / s_t)
+
+
+@dataclass
+class ElectricMachine:
+    name: str
+    shaft: str
+    model: MachineLossModel
+    storage: str
+    inertia_kg_m2: float = 0.0
+    time_constant_s: float = 0.0
+
+    @property
+    def base_speed(self) -> float:
+        return self.model.max_power / self.model.max_torque
+
+    def max_torque(self, w: float) -> float:
+        """Largest torque magnitude at a speed (motoring or generating) [N·m]."""
+        w = abs(w)
+        m = self.model
+        if w > m.max_speed * (1 + 1e-9):
+            return 0.0
+        return m.max_torque if w <= 1e-9 else min(m.max_torque, m.max_power / w)
+
+    def loss(self, w: float, t: float) -> float:
+        m = self.model
+        w = abs(w)
+        return m.c0 + m.c1 * w + m.c2 * w * w + m.c3 * t * t
+
+    def electric_power(self, w: float, t: float) -> float:
+        """DC power drawn (> 0) or returned (< 0) for shaft torque t at speed w."""
+        if t == 0.0 and w == 0.0:
+            return 0.0
+        return t * w + self.loss(w, t)
+
+    def torque_for_power(self, w: float, p_el: float) -> float:
+        """Shaft torque whose electrical power is p_el: the root of
+        c3 T² + ωT + L0 − P = 0 nearest zero (the efficient side); 0 if the
+        machine cannot reach that power at this speed."""
+        m = self.model
+        w = abs(w)
+        l0 = m.c0 + m.c1 * w + m.c2 * w * w
+        if m.c3 <= 0:
+            return (p_el - l0) / w if w > 0 else 0.0
+        disc = w * w - 4 * m.c3 * (l0 - p_el)
+        if disc < 0:
+            return 0.0
+        return (-w + math.sqrt(disc)) / (2 * m.c3)
+
+
+@dataclass
+class Battery:
+    name: str
+    open_circuit_voltage: float   # V
+    capacity_ah: float
+    internal_resistance: float    # Ω
+    max_current: float            # A (both directions)
+    soc_min: float
+    soc_max: float
+
+    @property
+    def energy_j(self) -> float:
+        return self.open_circuit_voltage * self.capacity_ah * 3600.0
+
+    def current(self, p_terminal: float) -> float:
+        """Current for a terminal power (> 0 discharging): V_oc I − R I² = P."""
+        v, r = self.open_circuit_voltage, self.internal_resistance
+        if r <= 0:
+            return p_terminal / v
+        disc = v * v - 4 * r * p_terminal
+        if disc < 0:
+            return v / (2 * r)
+        return (v - math.sqrt(disc)) / (2 * r)
+
+    def power_limits(self, soc: float, dt: float) -> tuple[float, float]:
+        """(largest discharge, largest charge) terminal power [W] this step, from the
+        current limit and the SOC window (the charge a step may move)."""
+        v, r, q = self.open_circuit_voltage, self.internal_resistance, self.capacity_ah * 3600.0
+        i_dis = min(self.max_current, max(0.0, (soc - self.soc_min) * q / dt))
+        i_chg = min(self.max_current, max(0.0, (self.soc_max - soc) * q / dt))
+        return v * i_dis - r * i_dis * i_dis, v * i_chg + r * i_chg * i_chg
+
+
+def severity_factor(c_rate):
+    """Eq. (6): σ = 1.6/625 · I_c² + 1, I_c the C-rate (A per Ah)."""
+    return 1.6 / 625.0 * c_rate * c_rate + 1.0
+
+
+def battery_life_cycles(ah_eff_as: float, capacity_ah: float) -> float:
+    """Eq. (8): L = Γ / Ah_eff = 20000·3600·Q / (2.3·Ah_eff), Ah_eff in A·s per cycle."""
+    return 20000.0 * 3600.0 * capacity_ah / (2.3 * ah_eff_as) if ah_eff_as > 0 else math.inf

@@ -1,0 +1,131 @@
+"""Hydraulic drive: pump/motor (Eq. 9) and gas accumulator (Eq. 10).
+
+``PumpMotor``: a displacement-controlled axial-piston unit.  Ideal torque
+``x·d·Δp`` (Eq. 9 with η folded into the losses), ideal flow ``x·d·ω``, and
+the Wilson-type losses of Pourmovahed et al. (1992)::
+
+    flow loss   Q_L = Cs·d·Δp/μ + x·d·ω·Δp/B + Cst·d^(2/3)·√(2Δp/ρ)
+    torque loss T_L = Cv·μ·d·ω + Cf·d·Δp + Ch·x·ρ·d^(5/3)·ω²/2
+
+motoring: T = x d Δp − T_L, Q = x d ω + Q_L;  pumping: |T| = x d Δp + T_L,
+Q = x d ω − Q_L.  d is the displacement per radian; the dimensionless
+coefficients are the same for a larger unit, so the losses grow with d.
+
+``Accumulator``: adiabatic gas spring p·V^n = p0·V0^n with the gas volume
+between its maximum (precharge) and minimum; the paper's 96 % efficiency is a
+lumped port loss, √η each way (discharging the unit sees p·√η, charging it
+pushes against p/√η), so a full round trip returns 96 %.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass
+class PumpMotorLosses:
+    name: str
+    cf: float
+    ch: float
+    cv: float
+    cs: float
+    cst: float
+    mu: float      # Pa·s
+    bulk: float    # Pa
+    rho: float     # kg/m³
+
+
+@dataclass
+class PumpMotor:
+    name: str
+    shaft: str
+    displacement_m3_per_rad: float
+    losses: PumpMotorLosses
+    max_speed: float            # rad/s
+    max_torque: float           # N·m (rating)
+    max_power: float            # W (rating)
+    storage: str
+    reservoir_pressure: float = 1e5
+    inertia_kg_m2: float = 0.0
+
+    def _torque_loss(self, x, w, dp):
+        m, d = self.losses, self.displacement_m3_per_rad
+        return m.cv * m.mu * d * abs(w) + m.cf * d * dp + m.ch * x * m.rho * d ** (5 / 3) * w * w / 2
+
+    def _flow_loss(self, x, w, dp):
+        m, d = self.losses, self.displacement_m3_per_rad
+        return (m.cs * d * dp / m.mu + x * d * abs(w) * dp / m.bulk
+                + m.cst * d ** (2 / 3) * math.sqrt(2 * max(dp, 0.0) / m.rho))
+
+    def torque_limits(self, w: float, dp: float) -> tuple[float, float]:
+        """(largest motoring torque, largest braking torque as a positive number) at x = 1,
+        also within the rating (torque and power)."""
+        if abs(w) > self.max_speed * (1 + 1e-9) or dp <= 0:
+            return 0.0, 0.0
+        d = self.displacement_m3_per_rad
+        rating = self.max_torque if abs(w) < 1e-9 else min(self.max_torque, self.max_power / abs(w))
+        t_mot = max(0.0, d * dp - self._torque_loss(1.0, w, dp))
+        t_pump = max(0.0, d * dp + self._torque_loss(1.0, w, dp))
+        return min(t_mot, rating), min(t_pump, rating)
+
+    def operate(self, w: float, t: float, dp: float) -> tuple[float, float]:
+        """Displacement fraction x and flow Q [m³/s] (> 0 out of the accumulator)
+        for shaft torque t (> 0 motoring, < 0 pumping) at speed w and pressure dp."""
+        if t == 0.0 or dp <= 0:
+            return 0.0, 0.0
+        m, d = self.losses, self.displacement_m3_per_rad
+        hyd = m.ch * m.rho * d ** (5 / 3) * w * w / 2
+        fixed = m.cv * m.mu * d * abs(w) + m.cf * d * dp
+        w = abs(w)
+        if t > 0:
+            x = (t + fixed) / (d * dp - hyd)
+            return x, x * d * w + self._flow_loss(x, w, dp)
+        x = max(0.0, (-t - fixed) / (d * dp + hyd))
+        return x, -(x * d * w - self._flow_loss(x, w, dp))
+
+    def efficiency(self, x: float, w: float, dp: float, motoring: bool) -> float:
+        """Overall efficiency at displacement fraction x (volumetric × mechanical)."""
+        d = self.displacement_m3_per_rad
+        qi, ti = x * d * w, x * d * dp
+        ql, tl = self._flow_loss(x, w, dp), self._torque_loss(x, w, dp)
+        if motoring:
+            t, q = ti - tl, qi + ql
+            return max(0.0, t * w / (q * dp)) if q > 0 else 0.0
+        t, q = ti + tl, qi - ql
+        return max(0.0, q * dp / (t * w)) if t * w > 0 else 0.0
+
+
+@dataclass
+class Accumulator:
+    name: str
+    precharge_pressure: float    # Pa, at the largest gas volume
+    gas_volume_max: float        # m³
+    gas_volume_min: float        # m³
+    polytropic_index: float
+    efficiency: float            # round trip
+    max_pressure: float          # Pa
+
+    def pressure(self, gas_volume: float) -> float:
+        """Eq. (10): p V^n = p0 V0^n."""
+        return self.precharge_pressure * (self.gas_volume_max / gas_volume) ** self.polytropic_index
+
+    def gas_volume(self, pressure: float) -> float:
+        return self.gas_volume_max * (self.precharge_pressure / pressure) ** (1 / self.polytropic_index)
+
+    def stored_energy(self, gas_volume: float) -> float:
+        """Work done on the gas from precharge: (p V − p0 V0) / (n − 1) [J]."""
+        n = self.polytropic_index
+        return (self.pressure(gas_volume) * gas_volume - self.precharge_pressure * self.gas_volume_max) / (n - 1)
+
+    @property
+    def port_factor(self) -> float:
+        return math.sqrt(self.efficiency)
+
+    @property
+    def min_pressure(self) -> float:
+        return self.precharge_pressure
+
+    @property
+    def full_pressure(self) -> float:
+        return min(self.pressure(self.gas_volume_min), self.max_pressure)

@@ -1,0 +1,1 @@
+"""Energy-management strategies, described by data in the vehicle file."""

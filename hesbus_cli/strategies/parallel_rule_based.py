@@ -1,0 +1,88 @@
+"""Rule-based torque split of a parallel hybrid (paper Sections 5.1 and 5.2).
+
+One rule set serves the HEV and the HHV; only the thresholds differ, and they
+come from the vehicle file:
+
+traction (wheel torque wanted > 0):
+  - below ``machine_first_below`` (v0; every speed when omitted) the machine
+    drives first and the engine adds what the machine cannot give;
+  - above it, the machine drives alone while the demand power is below
+    ``machine_alone_below`` (P0), otherwise the engine drives and the machine
+    assists above the engine's limit;
+  - the machine is off while its storage is below ``machine_off_below``
+    (SOC, or p1 for an accumulator).
+braking (< 0):
+  - the machine regenerates as much as it and its storage can take, the
+    friction brake does the rest; regeneration is off below
+    ``regeneration_min_speed`` (5 km/h) and above ``regeneration_off_above``
+    (a full battery, or p_h).
+the engine stops whenever the rules give it nothing to do.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+
+@dataclass(frozen=True)
+class ParallelRuleBased:
+    machine: str
+    machine_first_below: float        # m/s; math.inf: at every speed
+    machine_alone_below: float        # W; 0: never
+    machine_off_below: float          # storage level (SOC [-] or pressure [Pa])
+    regeneration_off_above: float     # storage level
+    regeneration_min_speed: float     # m/s
+    stop_engine_when_not_needed: bool
+    equivalent_fuel_conversion_efficiency: float
+    level_kind: str                   # "soc" or "pressure"
+    balance: object = None            # BalanceSpec or None
+
+    def with_threshold(self, name: str, value: float) -> "ParallelRuleBased":
+        """A copy with one threshold changed (values in the file's units)."""
+        if name == "machine_first_below_kmh":
+            return replace(self, machine_first_below=value / 3.6)
+        if name == "machine_alone_below_kw":
+            return replace(self, machine_alone_below=value * 1000.0)
+        raise KeyError(name)
+
+    def threshold_value(self, name: str) -> float:
+        if name == "machine_first_below_kmh":
+            return self.machine_first_below * 3.6
+        if name == "machine_alone_below_kw":
+            return self.machine_alone_below / 1000.0
+        raise KeyError(name)
+
+    def split_traction(self, speed, demand, wheel_speed, engine_cap, machine_cap, machine_ok):
+        """(engine share, machine share) of a positive wheel torque demand."""
+        if not machine_ok:
+            machine_cap = 0.0
+        if speed < self.machine_first_below or demand * wheel_speed < self.machine_alone_below:
+            t_m = min(demand, machine_cap)
+            return demand - t_m, t_m
+        t_e = min(demand, engine_cap)
+        return t_e, min(demand - t_e, machine_cap)
+
+    def regeneration_allowed(self, speed, level) -> bool:
+        return speed >= self.regeneration_min_speed and level < self.regeneration_off_above
+
+
+def from_spec(spec, level_kind: str) -> ParallelRuleBased:
+    def level(th):
+        if level_kind == "soc":
+            return th.soc
+        return th.pressure_bar * 1e5
+    v0 = spec.machine_first_below_kmh
+    p0 = spec.machine_alone_below_kw
+    return ParallelRuleBased(
+        machine=spec.machine,
+        machine_first_below=math.inf if v0 is None else v0 / 3.6,
+        machine_alone_below=0.0 if p0 is None else p0 * 1000.0,
+        machine_off_below=level(spec.machine_off_below),
+        regeneration_off_above=level(spec.regeneration_off_above),
+        regeneration_min_speed=spec.regeneration_min_speed_kmh / 3.6,
+        stop_engine_when_not_needed=spec.stop_engine_when_not_needed,
+        equivalent_fuel_conversion_efficiency=spec.equivalent_fuel_conversion_efficiency,
+        level_kind=level_kind,
+        balance=spec.balance,
+    )
