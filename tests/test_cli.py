@@ -106,3 +106,41 @@ def test_cycles_simplify_command(cli, tmp_path):
     assert abs(figures["distance_error_pct"]) < 0.3
     r = cli("simulate", "tv", "--cycle", out, "--json")
     assert r.returncode == 0 and json.loads(r.stdout)["cycle"] == "ccbc2"
+
+
+HEV_KEYS = {"engine_fuel_l_per_100km", "equivalent_fuel_l_per_100km", "soc_initial", "soc_final",
+            "battery_life_cycles", "battery_ah_eff_per_cycle", "regen_energy_kwh"}
+
+
+def test_simulate_hev_json_and_series(cli, tmp_path):
+    out = tmp_path / "hev.csv"
+    r = cli("simulate", "hev", "--cycle", "ccbc", "--json", "--out", out)
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert HEV_KEYS | SIM_KEYS <= set(data)
+    assert abs(data["soc_final"] - data["soc_initial"]) <= 0.005
+    with open(out) as fh:
+        row = next(csv.DictReader(fh))
+    for col in ("soc_start", "battery_current_a", "machine_speed_rpm", "machine_torque_nm", "engine_on"):
+        assert col in row
+
+
+def test_simulate_hhv_json(cli):
+    r = cli("simulate", "hhv", "--cycle", "ccbc", "--json")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert {"pressure_initial_bar", "pressure_final_bar", "engine_fuel_l_per_100km",
+            "equivalent_fuel_l_per_100km"} <= set(data)
+
+
+def test_balance_flags_and_initial_soc(cli):
+    r = cli("simulate", "hev", "--cycle", "ccbc", "--json", "--no-balance", "--initial-soc", "0.5")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["soc_initial"] == 0.5 and data["balance"] is None
+    for args, expect in [(("--initial-soc", "1.5"), "outside the battery's window"),
+                         (("--initial-pressure-bar", "200"), "use --initial-soc")]:
+        r = cli("simulate", "hev", "--cycle", "ccbc", *args)
+        assert r.returncode == 2 and expect in r.stderr and "Traceback" not in r.stderr
+    r = cli("simulate", "tv", "--cycle", "ccbc", "--balance")
+    assert r.returncode == 2 and "no storage" in r.stderr

@@ -157,3 +157,39 @@ def test_cycle_yaml_errors(tmp_path):
     path.write_text("kind: drive_cycle\nname: x\nknots_time_s_speed_kmh:\n  - [0, 0, 1, 2]\n  - [10, 20]\n")
     with pytest.raises(InputError, match="knot 0"):
         read_cycle(path)
+
+
+HEV = (bundled.folder("vehicles") / "hev.yaml").read_text()
+HHV = (bundled.folder("vehicles") / "hhv.yaml").read_text()
+
+
+@pytest.mark.parametrize("text,old,new,where,expect", [
+    (HEV, "initial_soc: 0.6", "initial_soc: 0.95", "components.battery", "initial_soc must lie inside"),
+    (HEV, "soc_min: 0.3", "soc_min: 0.95", "components.battery", "soc_min must be below soc_max"),
+    (HEV, "capacity_kwh: 10 ", "capacity_kwh: -10 ", "components.battery.capacity_kwh", "greater than 0"),
+    (HEV, "storage: battery", "storage: batery", "components.motor_generator.storage", "storages: battery"),
+    (HEV, "machine: motor_generator", "machine: motor", "strategy.machine", "not an electric machine"),
+    (HEV, "machine_off_below: {soc: 0.35}", "machine_off_below: {pressure_bar: 150}",
+     "strategy.machine_off_below", "give soc"),
+    (HEV, "machine_off_below: {soc: 0.35}", "machine_off_below: {soc: 0.9}", "strategy.machine_off_below",
+     "must be below regeneration_off_above"),
+    (HEV, "equivalent_fuel_conversion_efficiency: 0.30", "equivalent_fuel_conversion_efficiency: 1.3",
+     "strategy.equivalent_fuel_conversion_efficiency", "less than or equal to 1"),
+    (HEV, "max_torque_nm: 642\n", "max_torque_nm: 0\n", "components.motor_generator.scaling.max_torque_nm",
+     "greater than 0"),
+    (HHV, "gas_volume_min_l: 63.5 ", "gas_volume_min_l: 150 ", "components.accumulator",
+     "gas_volume_min_l must be below gas_volume_max_l"),
+    (HHV, "max_pressure_bar: 360", "max_pressure_bar: 300", "components.accumulator", "above max_pressure_bar"),
+    (HHV, "initial_pressure_bar: 150", "initial_pressure_bar: 100", "components.accumulator",
+     "initial_pressure_bar must lie between"),
+    (HHV, "efficiency: 0.96 ", "efficiency: 1.96 ", "components.accumulator.efficiency", "less than or equal to 1"),
+    (HHV, "storage: accumulator", "storage: brakes", "components.pump_motor.storage", "not a battery or accumulator"),
+])
+def test_bad_hybrid_values(tmp_path, text, old, new, where, expect):
+    assert old in text, old
+    path = tmp_path / "bad.yaml"
+    path.write_text(text.replace(old, new, 1))
+    err = load_error(path)
+    assert err.where == where, err
+    assert expect in err.message, err
+    assert err.line is not None

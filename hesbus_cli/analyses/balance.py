@@ -8,7 +8,7 @@ stopping when the final SOC is within the tolerance of the initial SOC.
 
 from __future__ import annotations
 
-from hesbus_cli.errors import SimulationError
+from hesbus_cli.errors import InputError, SimulationError
 from hesbus_cli.simulation.hybrid import simulate_hybrid
 
 
@@ -20,8 +20,8 @@ def balanced_run(graph, cycle, *, initial_level=None):
     strategy = graph.strategy
     spec = strategy.balance
     if spec is None:
-        raise SimulationError(f"{graph.name}: the strategy has no balance section "
-                              "(threshold, range) to search")
+        raise InputError(f"{graph.name}: the strategy has no balance section (threshold, range) "
+                         "to search; add strategy.balance to the vehicle file or run with --no-balance")
     name = spec.threshold
     tol = spec.soc_tolerance
     lo, hi = spec.range

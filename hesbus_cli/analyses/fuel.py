@@ -21,7 +21,7 @@ def summary(result: SimulationResult) -> dict:
     pos = p_e > 0
     work_kwh = float(np.sum(p_e[pos] * dt[pos])) / 3.6e6
     fuel_pos_g = float(np.sum(s.fuel_rate[pos] * dt[pos])) * 1000
-    return {
+    out = {
         "vehicle": result.vehicle,
         "cycle": result.cycle,
         "duration_s": float(result.time_s[-1] - result.time_s[0]),
@@ -32,7 +32,7 @@ def summary(result: SimulationResult) -> dict:
         "fuel_l": result.fuel_l,
         "engine_work_kwh": work_kwh,
         "mean_bsfc_g_per_kwh": fuel_pos_g / work_kwh if work_kwh > 0 else None,
-        "engine_idle_s": float(np.sum(dt[s.clutch_state == CLUTCH_OPEN])),
+        "engine_idle_s": float(np.sum(dt[(s.clutch_state == CLUTCH_OPEN) & (s.engine_speed > 0)])),
         "fuel_cut_s": float(np.sum(dt[s.fuel_rate <= 0])),
         "max_speed_error_kmh": result.max_speed_error_kmh,
         "rms_speed_error_kmh": result.rms_speed_error_kmh,
@@ -41,6 +41,36 @@ def summary(result: SimulationResult) -> dict:
         "energy_audit": audit.as_dict(),
         "engine": eng.scaling_note,
     }
+    if hasattr(result, "drive"):
+        out.update(hybrid_summary(result))
+    return out
+
+
+def hybrid_summary(result) -> dict:
+    """The hybrid keys: engine and equivalent fuel, storage levels, battery life, regeneration."""
+    from hesbus_cli.analyses.storage import battery_life, equivalent_fuel_kg, regen_energy_j
+
+    d_100km = result.distance_m / 1e5
+    rho = result.path.source.model.density_kg_per_m3
+    eq_kg = equivalent_fuel_kg(result)
+    out = {
+        "powertrain": result.graph.powertrain,
+        "engine_fuel_l_per_100km": result.fuel_l_per_100km,
+        "equivalent_fuel_l_per_100km": eq_kg / rho * 1000 / d_100km if d_100km > 0 else None,
+        "equivalent_fuel_kg": eq_kg,
+        "regen_energy_kwh": regen_energy_j(result) / 3.6e6,
+        "engine_on_s": float(np.sum(result.steps.dt[result.machine["engine_on"]])),
+        "balance": getattr(result, "balance", None),
+    }
+    if result.is_electric:
+        ah_eff, life = battery_life(result)
+        out.update({"soc_initial": float(result.level[0]), "soc_final": float(result.level[-1]),
+                    "battery_life_cycles": life, "battery_ah_eff_per_cycle": ah_eff / 3600.0,
+                    "battery_ah_eff_as_per_cycle": ah_eff})
+    else:
+        out.update({"pressure_initial_bar": float(result.level[0]) / 1e5,
+                    "pressure_final_bar": float(result.level[-1]) / 1e5})
+    return out
 
 
 def time_series(result: SimulationResult) -> dict:
@@ -52,7 +82,7 @@ def time_series(result: SimulationResult) -> dict:
         if isinstance(e, Gearbox):
             gear_col = st + 1
     n = len(s.dt)
-    return {
+    cols = {
         "time_start_s": t[:-1],
         "time_end_s": t[1:],
         "target_speed_kmh": result.target_speed[1:] * 3.6,
@@ -71,3 +101,22 @@ def time_series(result: SimulationResult) -> dict:
         "brake_power_kw": -s.brake_torque * s.w_wheel / 1000,
         "road_load_n": s.f_road,
     }
+    if hasattr(result, "drive"):
+        cols.update(hybrid_time_series(result))
+    return cols
+
+
+def hybrid_time_series(result) -> dict:
+    m = result.machine
+    lv = result.level
+    out = {"engine_on": m["engine_on"].astype(int),
+           "machine_speed_rpm": m["speed"] * 30 / np.pi,
+           "machine_torque_nm": m["torque"],
+           "machine_wheel_torque_nm": m["wheel_torque"]}
+    if result.is_electric:
+        out.update({"battery_current_a": m["current"], "battery_power_kw": m["terminal_power"] / 1000,
+                    "soc_start": lv[:-1], "soc_end": lv[1:]})
+    else:
+        out.update({"pump_motor_flow_l_per_s": m["flow"] * 1000, "displacement_fraction": m["displacement"],
+                    "pressure_start_bar": lv[:-1] / 1e5, "pressure_end_bar": lv[1:] / 1e5})
+    return out

@@ -59,6 +59,36 @@ def full_load_force(graph: ModelGraph, path: SourcePath, v_mps, gear: int, *, al
     return np.where(ok, f, 0.0)
 
 
+def machine_force(graph: ModelGraph, v_mps) -> np.ndarray:
+    """Largest steady drive force [N] of the machines at full storage: the
+    strategy lets them assist at every speed while storage is above its
+    lowest level; here the storage stands at the highest level the strategy
+    allows (regeneration_off_above)."""
+    v = np.atleast_1d(np.asarray(v_mps, dtype=float))
+    out = np.zeros(len(v))
+    r = graph.wheels.radius_m
+    for mp in graph.machine_paths():
+        drive = _performance_drive(graph, mp)
+        states = mp.constant_states(len(v), 0)
+        w_m = mp.overall_ratio(states) * v / r
+        t = np.array([drive[0].traction_cap(w, drive[1], 1.0) for w in w_m.tolist()])
+        out = out + mp.forward_torque(t, states) / r
+    return out
+
+
+def _performance_drive(graph, mp):
+    from hesbus_cli.simulation.hybrid import make_drive
+    drive = make_drive(graph, mp)
+    level = graph.strategy.regeneration_off_above if graph.strategy is not None else graph.initial_levels[mp.source.storage]
+    return drive, drive.state_of(level)
+
+
+def total_force(graph, path, v, gear, *, allow_slip=True, grade=0.0):
+    f = full_load_force(graph, path, v, gear, allow_slip=allow_slip, grade=grade)
+    f = f + machine_force(graph, v)
+    return np.minimum(f, graph.chassis.adhesion_limit(grade))
+
+
 def top_speed(graph: ModelGraph, path: SourcePath | None = None):
     """Highest steady speed on the flat: (km/h, gear index, limiting factor)."""
     path = path or graph.primary
@@ -68,7 +98,7 @@ def top_speed(graph: ModelGraph, path: SourcePath | None = None):
         ratio = float(path.overall_ratio(path.constant_states(1, g))[0])
         v_lim = path.source.speed_max * r / ratio
         v = np.linspace(0.1, v_lim, 2000)
-        surplus = full_load_force(graph, path, v, g, allow_slip=False) - graph.chassis.road_force(v)
+        surplus = total_force(graph, path, v, g, allow_slip=False) - graph.chassis.road_force(v)
         if surplus[-1] >= 0:
             cand = (v_lim, g, "engine speed")
         else:
@@ -78,7 +108,7 @@ def top_speed(graph: ModelGraph, path: SourcePath | None = None):
             lo, hi = v[ok[-1]], v[ok[-1] + 1]
             for _ in range(50):
                 mid = 0.5 * (lo + hi)
-                s = (full_load_force(graph, path, mid, g, allow_slip=False)
+                s = (total_force(graph, path, mid, g, allow_slip=False)
                      - graph.chassis.road_force(mid))[0]
                 lo, hi = (mid, hi) if s >= 0 else (lo, mid)
             cand = (lo, g, "power")
@@ -96,7 +126,7 @@ def max_grade(graph: ModelGraph, speed_kmh: float = 15.0, path: SourcePath | Non
     for g in range(_gears(path)):
         def surplus(alpha):
             grade = math.tan(alpha)
-            f = full_load_force(graph, path, v, g, allow_slip=False, grade=grade)[0]
+            f = total_force(graph, path, v, g, allow_slip=False, grade=grade)[0]
             return f - ch.road_force(v, grade) - ch.grade_force(grade)
         if surplus(0.0) <= 0:
             continue
@@ -128,6 +158,8 @@ def acceleration(graph: ModelGraph, v_end_kmh: float = 40.0, dt: float = 0.01,
     upshift = gb.upshift_mps if gb is not None else np.array([])
     shift_time = gb.shift_time_s if gb is not None else 0.0
     tau = eng.time_constant_s
+    machines = [(mp, *_performance_drive(graph, mp)) for mp in graph.machine_paths()]
+    t_mach = [0.0] * len(machines)
     mass_cache = {}
     v, t, gear, shift_left, t_act = 0.0, 0.0, 0, 0.0, 0.0
     trace = {"time_s": [], "speed_kmh": [], "gear": [], "engine_speed_rpm": [], "engine_torque_nm": []}
@@ -145,6 +177,14 @@ def acceleration(graph: ModelGraph, v_end_kmh: float = 40.0, dt: float = 0.01,
         t_cmd = 0.0 if shifting else float(eng.max_torque(np.array([w_e]))[0]) - ch.accessory_power_w / w_e
         t_act = t_cmd if tau <= 0 else t_act + (t_cmd - t_act) * min(1.0, dt / tau)
         t_wheel = float(path.forward_torque(np.array([t_act]), states)[0]) if not shifting else 0.0
+        for j, (mp, drive, level) in enumerate(machines):
+            # behind the gearbox the machines keep driving through the shifts (Eq. 3 lag)
+            mst = mp.constant_states(1, 0)
+            w_m = float(mp.overall_ratio(mst)[0]) * v / r
+            cmd = drive.traction_cap(w_m, level, dt)
+            tau_m = getattr(mp.source, "time_constant_s", 0.0)
+            t_mach[j] = cmd if tau_m <= 0 else t_mach[j] + (cmd - t_mach[j]) * min(1.0, dt / tau_m)
+            t_wheel += float(mp.forward_torque(np.array([t_mach[j]]), mst)[0])
         f = min(t_wheel / r, float(ch.adhesion_limit()))
         decoupled = 1 if (slipping or shifting) else 0
         key = (gear, decoupled)

@@ -21,7 +21,7 @@ cycles_app = typer.Typer(help="Bundled drive cycles: statistics, and making new 
                          invoke_without_command=True)
 app.add_typer(cycles_app, name="cycles")
 
-VEHICLE_HELP = "bundled vehicle name (tv) or path to a vehicle YAML file"
+VEHICLE_HELP = "bundled vehicle name (tv, hev, hhv) or path to a vehicle YAML file"
 CYCLE_HELP = "bundled cycle name (ccbc, manhattan_bus, ...) or path to a cycle CSV/YAML"
 
 
@@ -34,18 +34,28 @@ def _print(text: str) -> None:
 def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
              cycle: str = typer.Option(..., "--cycle", "-c", help=CYCLE_HELP),
              json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
-             out: Optional[Path] = typer.Option(None, "--out", help="write the time series as CSV")):
+             out: Optional[Path] = typer.Option(None, "--out", help="write the time series as CSV"),
+             balance: Optional[bool] = typer.Option(
+                 None, "--balance/--no-balance",
+                 help="hybrids: search the strategy threshold until the storage ends where it "
+                      "started (default: as the vehicle file's strategy.balance says)"),
+             initial_soc: Optional[float] = typer.Option(None, help="hybrids: initial state of charge [0-1]"),
+             initial_pressure_bar: Optional[float] = typer.Option(
+                 None, help="hydraulic hybrids: initial accumulator pressure [bar]")):
     """Fuel consumption of a vehicle over a drive cycle, with energy audit."""
     from hesbus_cli.analyses.fuel import summary, time_series
     from hesbus_cli.cli.output import check_writable, csv_text, json_text, write_atomic
     from hesbus_cli.io.cycle_files import load_cycle
     from hesbus_cli.io.vehicle_files import load_vehicle
-    from hesbus_cli.simulation.quasi_static import simulate as run
+    from hesbus_cli.simulation import run
 
     check_writable(out, "--out file")
     graph = load_vehicle(vehicle)
     cyc = load_cycle(cycle)
-    result = run(graph, cyc)
+    level = _initial_level(graph, vehicle, initial_soc, initial_pressure_bar)
+    if graph.powertrain == "conventional" and balance:
+        raise InputError(f"--balance: {vehicle!r} is a conventional bus with no storage to balance")
+    result = run(graph, cyc, balance=balance, initial_level=level)
     summ = summary(result)
     if out is not None:
         write_atomic(out, csv_text(time_series(result)))
@@ -54,6 +64,31 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
     else:
         from hesbus_cli.cli.render import simulation_table
         simulation_table(summ)
+
+
+def _initial_level(graph, vehicle, soc, pressure_bar):
+    """Check --initial-soc / --initial-pressure-bar against the vehicle before any work."""
+    if soc is None and pressure_bar is None:
+        return None
+    machines = graph.machine_paths()
+    if not machines:
+        raise InputError(f"--initial-soc/--initial-pressure-bar: {vehicle!r} has no storage")
+    storage = graph.storages[machines[0].source.storage]
+    from hesbus_cli.components.electric import Battery
+    if isinstance(storage, Battery):
+        if pressure_bar is not None:
+            raise InputError(f"--initial-pressure-bar: {vehicle!r} stores energy in a battery; use --initial-soc")
+        if not (storage.soc_min <= soc <= storage.soc_max):
+            raise InputError(f"--initial-soc {soc:g} is outside the battery's window "
+                             f"[{storage.soc_min:g}, {storage.soc_max:g}]")
+        return soc
+    if soc is not None:
+        raise InputError(f"--initial-soc: {vehicle!r} stores energy in an accumulator; use --initial-pressure-bar")
+    lo, hi = storage.min_pressure / 1e5, storage.full_pressure / 1e5
+    if not (lo <= pressure_bar <= hi):
+        raise InputError(f"--initial-pressure-bar {pressure_bar:g} is outside the accumulator's range "
+                         f"[{lo:g}, {hi:.1f}] bar")
+    return pressure_bar * 1e5
 
 
 @app.command()
@@ -143,6 +178,9 @@ def cycles_simplify(reference: Path = typer.Argument(..., help="reference trace 
 
 
 def main() -> None:
+    # The command line process loads no pydantic plugins (their discovery scans
+    # every installed package's metadata, about 20 ms); library users keep theirs.
+    os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
     # Typer (standalone) handles usage errors (exit 2) and --help itself;
     # hesbus's own errors come out here.
     try:

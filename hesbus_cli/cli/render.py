@@ -27,7 +27,7 @@ def simulation_table(s: dict) -> None:
         ("engine idling", f"{s['engine_idle_s']:.0f} s"),
         ("speed error max / RMS", f"{s['max_speed_error_kmh']:.2f} / {s['rms_speed_error_kmh']:.2f} km/h"),
         ("energy audit residual", f"{100 * s['energy_audit_error']:.4f} %"),
-    ])
+    ] + _hybrid_rows(s))
     t = Table(title="energy audit", header_style="bold")
     t.add_column("where the fuel energy went")
     t.add_column("kWh", justify="right")
@@ -38,6 +38,24 @@ def simulation_table(s: dict) -> None:
             t.add_row(k[:-4].replace("_", " "), f"{v:.3f}", f"{100 * v / fuel:.1f} %" if fuel else "")
     t.add_row("fuel energy", f"{fuel:.3f}", "100 %")
     console.print(t)
+
+
+def _hybrid_rows(s: dict) -> list:
+    if "engine_fuel_l_per_100km" not in s:
+        return []
+    rows = [("equivalent fuel", f"{s['equivalent_fuel_l_per_100km']:.2f} L/100 km"),
+            ("engine running", f"{s['engine_on_s']:.0f} s"),
+            ("regenerated into storage", f"{s['regen_energy_kwh']:.3f} kWh")]
+    if "soc_initial" in s:
+        rows += [("SOC start / end", f"{s['soc_initial']:.3f} / {s['soc_final']:.3f}"),
+                 ("battery life (Eq. 8)", f"{s['battery_life_cycles']:.0f} cycles "
+                                          f"(Ah_eff {s['battery_ah_eff_per_cycle']:.2f} Ah per cycle)")]
+    else:
+        rows.append(("pressure start / end", f"{s['pressure_initial_bar']:.1f} / {s['pressure_final_bar']:.1f} bar"))
+    if s.get("balance"):
+        b = s["balance"]
+        rows.append(("charge balance", f"{b['threshold']} = {b['value']:.2f} ({b['evaluations']} runs)"))
+    return rows
 
 
 def performance_table(p: dict) -> None:

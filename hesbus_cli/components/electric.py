@@ -16,9 +16,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass
 class MachineLossModel:
+    """P_loss = c0 + c1 ω + c2 ω² + c3 T² with a torque/power/speed envelope."""
+
     name: str
     max_torque: float     # N·m
     max_power: float      # W
@@ -35,12 +39,112 @@ class MachineLossModel:
                                 self.c0 * s_n * s_t, self.c1 * s_t, self.c2 * s_t / s_n,
                                 self.c3 * s_n / s_t)
 
+    def envelope(self, w: float) -> float:
+        w = abs(w)
+        if w > self.max_speed * (1 + 1e-9):
+            return 0.0
+        return self.max_torque if w <= 1e-9 else min(self.max_torque, self.max_power / w)
+
+    def loss(self, w: float, t: float) -> float:
+        w = abs(w)
+        return self.c0 + self.c1 * w + self.c2 * w * w + self.c3 * t * t
+
+    def torque_for_power(self, w: float, p_el: float) -> float:
+        """The root of c3 T² + ωT + L0 − P = 0 nearest zero (the efficient side);
+        0 if the machine cannot reach that power at this speed."""
+        w = abs(w)
+        l0 = self.c0 + self.c1 * w + self.c2 * w * w
+        if self.c3 <= 0:
+            return (p_el - l0) / w if w > 0 else 0.0
+        disc = w * w - 4 * self.c3 * (l0 - p_el)
+        if disc < 0:
+            return 0.0
+        return (-w + math.sqrt(disc)) / (2 * self.c3)
+
+    def best_regen_torque(self, w: float) -> float:
+        """Braking torque (positive) that returns the most power: ω / (2 c3)."""
+        return abs(w) / (2 * self.c3) if self.c3 > 0 else self.envelope(w)
+
+
+class MachineMap:
+    """A measured machine: efficiency over speed × torque (both signs) and the
+    torque envelope, from CSV.  Bilinear, exact at the grid points, held at the
+    edges outside; scaled like the loss model."""
+
+    def __init__(self, name, speed_rpm, torque_nm, efficiency, env_speed_rpm, env_torque_nm,
+                 s_n=1.0, s_t=1.0):
+        from hesbus_cli.components.maps import Grid2D
+        self.name = name
+        self._grid = Grid2D(np.asarray(speed_rpm) * math.pi / 30, torque_nm, efficiency)
+        self._env_w = np.asarray(env_speed_rpm, dtype=float) * math.pi / 30
+        self._env_t = np.asarray(env_torque_nm, dtype=float)
+        self.s_n, self.s_t = s_n, s_t
+        p = self._env_w * self._env_t
+        self.max_torque = float(self._env_t.max()) * s_t
+        self.max_power = float(p.max()) * s_t * s_n
+        self.max_speed = float(self._env_w[-1]) * s_n
+        self._args = (name, speed_rpm, torque_nm, efficiency, env_speed_rpm, env_torque_nm)
+
+    def scaled(self, max_power: float, max_torque: float) -> "MachineMap":
+        s_t = max_torque / (self.max_torque / self.s_t)
+        base_speed = (self.max_power / self.s_t / self.s_n) / (self.max_torque / self.s_t)
+        s_n = (max_power / max_torque) / base_speed
+        return MachineMap(*self._args, s_n=s_n, s_t=s_t)
+
+    def envelope(self, w: float) -> float:
+        w = abs(w) / self.s_n
+        if w > self._env_w[-1] * (1 + 1e-9):
+            return 0.0
+        return float(np.interp(w, self._env_w, self._env_t)) * self.s_t
+
+    def efficiency(self, w: float, t: float) -> float:
+        return float(self._grid(abs(w) / self.s_n, t / self.s_t))
+
+    def loss(self, w: float, t: float) -> float:
+        p = abs(t * w)
+        if p == 0:
+            return 0.0
+        eta = min(max(self.efficiency(w, t), 1e-3), 1.0)
+        return p * (1 / eta - 1) if t * w > 0 else p * (1 - eta)
+
+    def _p_el(self, w, t):
+        return t * abs(w) + self.loss(w, t)
+
+    def torque_for_power(self, w: float, p_el: float) -> float:
+        """Bisection on the efficient side of the envelope."""
+        env = self.envelope(w)
+        if env <= 0 or w == 0:
+            return 0.0
+        if p_el >= 0:
+            lo, hi = 0.0, env
+            if self._p_el(w, hi) <= p_el:
+                return hi
+        else:
+            lo, hi = -self.best_regen_torque(w), 0.0
+            if self._p_el(w, lo) >= p_el:
+                return 0.0
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if (self._p_el(w, mid) < p_el) == (p_el >= 0):
+                lo = mid
+            else:
+                hi = mid
+        return hi if p_el >= 0 else lo if self._p_el(w, lo) <= p_el else hi
+
+    def best_regen_torque(self, w: float) -> float:
+        env = self.envelope(w)
+        if env <= 0:
+            return 0.0
+        ts = np.linspace(0.0, env, 41)
+        p = [self._p_el(w, -t) for t in ts]
+        return float(ts[int(np.argmin(p))])
+
 
 @dataclass
 class ElectricMachine:
     name: str
     shaft: str
-    model: MachineLossModel
+    model: object          # MachineLossModel or MachineMap
     storage: str
     inertia_kg_m2: float = 0.0
     time_constant_s: float = 0.0
@@ -51,36 +155,22 @@ class ElectricMachine:
 
     def max_torque(self, w: float) -> float:
         """Largest torque magnitude at a speed (motoring or generating) [N·m]."""
-        w = abs(w)
-        m = self.model
-        if w > m.max_speed * (1 + 1e-9):
-            return 0.0
-        return m.max_torque if w <= 1e-9 else min(m.max_torque, m.max_power / w)
+        return self.model.envelope(w)
 
     def loss(self, w: float, t: float) -> float:
-        m = self.model
-        w = abs(w)
-        return m.c0 + m.c1 * w + m.c2 * w * w + m.c3 * t * t
+        return self.model.loss(w, t)
 
     def electric_power(self, w: float, t: float) -> float:
         """DC power drawn (> 0) or returned (< 0) for shaft torque t at speed w."""
         if t == 0.0 and w == 0.0:
             return 0.0
-        return t * w + self.loss(w, t)
+        return t * abs(w) + self.model.loss(w, t)
 
     def torque_for_power(self, w: float, p_el: float) -> float:
-        """Shaft torque whose electrical power is p_el: the root of
-        c3 T² + ωT + L0 − P = 0 nearest zero (the efficient side); 0 if the
-        machine cannot reach that power at this speed."""
-        m = self.model
-        w = abs(w)
-        l0 = m.c0 + m.c1 * w + m.c2 * w * w
-        if m.c3 <= 0:
-            return (p_el - l0) / w if w > 0 else 0.0
-        disc = w * w - 4 * m.c3 * (l0 - p_el)
-        if disc < 0:
-            return 0.0
-        return (-w + math.sqrt(disc)) / (2 * m.c3)
+        return self.model.torque_for_power(w, p_el)
+
+    def best_regen_torque(self, w: float) -> float:
+        return self.model.best_regen_torque(w)
 
 
 @dataclass

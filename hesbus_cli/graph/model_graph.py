@@ -133,6 +133,14 @@ class ModelGraph:
         pairs = list(zip(path.shafts[:-1], path.ratio_to_wheel(states)[:-1]))
         for shaft, ratio in pairs[decoupled_shafts:]:
             m = m + self.shaft_inertia.get(shaft, 0.0) * (ratio / r) ** 2
+        seen = set(path.shafts)
+        for other in self.machine_paths():    # machine rotors turn with the wheels
+            if other is path:
+                continue
+            for shaft, ratio in zip(other.shafts[:-1], other.ratio_to_wheel(other.constant_states(n, 0))[:-1]):
+                if shaft not in seen:
+                    seen.add(shaft)
+                    m = m + self.shaft_inertia.get(shaft, 0.0) * (ratio / r) ** 2
         return m
 
 

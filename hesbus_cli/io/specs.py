@@ -301,7 +301,8 @@ class MachineScaling(Spec):
 class ElectricMachineSpec(Spec):
     type: Literal["electric_machine"]
     shaft: str
-    model: str
+    model: str = Field(description="bundled machine model name, a model .yaml or an efficiency map .csv")
+    max_torque_csv: Optional[str] = None
     scaling: Optional[MachineScaling] = None
     storage: str
     inertia_kg_m2: Annotated[float, Field(ge=0, le=100)] = 0.0

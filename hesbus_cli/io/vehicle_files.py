@@ -11,13 +11,14 @@ import numpy as np
 from hesbus_cli import bundled
 from hesbus_cli.components.chassis import Chassis, PsiRoadLoad, RollingAeroRoadLoad
 from hesbus_cli.components.driveline import FixedGear, FrictionBrake, FrictionClutch, Gearbox, Wheels
-from hesbus_cli.components.electric import Battery, ElectricMachine, MachineLossModel
+from hesbus_cli.components.electric import Battery, ElectricMachine
 from hesbus_cli.components.engine import Engine, ScaledEngineModel
-from hesbus_cli.components.hydraulic import Accumulator, PumpMotor, PumpMotorLosses
+from hesbus_cli.components.hydraulic import Accumulator, PumpMotor
 from hesbus_cli.errors import InputError
 from hesbus_cli.graph.model_graph import ModelGraph, TopologyError, build_graph
 from hesbus_cli.io import specs
 from hesbus_cli.io.engine_files import read_engine_map, read_engine_model
+from hesbus_cli.io.machine_files import read_machine_map, read_machine_model, read_pump_motor_model
 from hesbus_cli.io.schema import validate
 from hesbus_cli.io.yaml_source import YamlDocument, load_yaml
 
@@ -136,7 +137,14 @@ def _component(cname: str, raw, doc: YamlDocument):
     if isinstance(spec, specs.FrictionBrakeSpec):
         return FrictionBrake(cname, spec.shaft)
     if isinstance(spec, specs.ElectricMachineSpec):
-        model = read_machine_model(_find_file(spec.model, doc, where + ["model"]))
+        path = _find_file(spec.model, doc, where + ["model"])
+        if path.suffix.lower() == ".csv":
+            if spec.max_torque_csv is None:
+                raise doc.error(where, "an efficiency map CSV needs max_torque_csv "
+                                "(speed_rpm,max_torque_nm) beside it")
+            model = read_machine_map(path, _find_file(spec.max_torque_csv, doc, where + ["max_torque_csv"]))
+        else:
+            model = read_machine_model(path)
         if spec.scaling is not None:
             model = model.scaled(spec.scaling.max_power_kw * 1000.0, spec.scaling.max_torque_nm)
         return ElectricMachine(cname, spec.shaft, model, spec.storage, spec.inertia_kg_m2, spec.time_constant_s)
@@ -154,26 +162,6 @@ def _component(cname: str, raw, doc: YamlDocument):
                            spec.gas_volume_min_l / 1000.0, spec.polytropic_index, spec.efficiency,
                            spec.max_pressure_bar * 1e5), spec.initial_pressure_bar * 1e5
     raise AssertionError(ctype)
-
-
-def read_machine_model(path: Path) -> MachineLossModel:
-    doc = load_yaml(path, "machine model")
-    if not isinstance(doc.data, dict):
-        raise doc.error([], "expected a mapping with kind: machine_model")
-    spec = validate(specs.MachineModelFile, doc.data, doc)
-    env, lm = spec.envelope, spec.loss_model
-    return MachineLossModel(spec.name, env.max_torque_nm, env.max_power_kw * 1000.0, env.max_speed_rpm * RPM,
-                            lm.constant_w, lm.per_rad_s_w, lm.per_rad_s_squared_w, lm.per_nm_squared_w)
-
-
-def read_pump_motor_model(path: Path) -> PumpMotorLosses:
-    doc = load_yaml(path, "pump/motor model")
-    if not isinstance(doc.data, dict):
-        raise doc.error([], "expected a mapping with kind: pump_motor_model")
-    spec = validate(specs.PumpMotorModelFile, doc.data, doc)
-    c, f = spec.coefficients, spec.fluid
-    return PumpMotorLosses(spec.name, c.coulomb_friction, c.hydrodynamic, c.viscous, c.laminar_slip,
-                           c.turbulent_slip, f.dynamic_viscosity_pa_s, f.bulk_modulus_pa, f.density_kg_per_m3)
 
 
 def _find_file(ref: str, doc: YamlDocument, keys, kind="maps") -> Path:

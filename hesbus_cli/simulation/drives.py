@@ -42,11 +42,9 @@ class ElectricDrive:
         power (beyond it the copper loss eats what extra braking brings)."""
         _, p_chg = self.battery.power_limits(soc, dt)
         env = self.machine.max_torque(w)
-        m = self.machine.model
         if env <= 0 or p_chg <= 0 or w <= 0:
             return 0.0
-        best = w / (2 * m.c3) if m.c3 > 0 else env
-        cap = min(env, best)
+        cap = min(env, self.machine.best_regen_torque(w))
         if -self.machine.electric_power(w, -cap) > p_chg:
             # the battery takes less than the machine could return: the torque that returns p_chg
             cap = -self.machine.torque_for_power(w, -p_chg)

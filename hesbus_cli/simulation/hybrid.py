@@ -101,7 +101,7 @@ def _precompute(graph, ep, mp, drive, lumped, v0, v1, dt, grade):
             "r_m": r_m, "eta_m": eta_m, "w_m": r_m * w_wheel, "states": states, "j_lumped": j_lumped}
 
 
-def _step(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m):
+def step_decision(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m):
     """One interval: (t_engine_wheel, t_machine_wheel, t_machine_shaft, t_brake_wheel, feasible, engine_on)."""
     level = drive.level_of(state)
     if demand > 0:
@@ -147,7 +147,7 @@ def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_l
         st = state[k]
         for i in range(k, n):
             vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m = (c[i] for c in cols)
-            t_e, t_mw, t_m, t_b, ok, on = _step(strategy, drive, st, vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m)
+            t_e, t_mw, t_m, t_b, ok, on = step_decision(strategy, drive, st, vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m)
             if not ok:
                 restart = i
                 break
@@ -207,7 +207,7 @@ def _best_end_speed(graph, ep, mp, drive, lumped, strategy, state, v0, v_target,
     for _ in range(3):
         cand = np.linspace(lo, hi, n)
         pre = _precompute(graph, ep, mp, drive, lumped, np.full(n, v0), cand, np.full(n, dt), np.full(n, grade))
-        ok = [j for j in range(n) if _step(strategy, drive, state, pre["vm"][j], dt, pre["t_wheel"][j],
+        ok = [j for j in range(n) if step_decision(strategy, drive, state, pre["vm"][j], dt, pre["t_wheel"][j],
                                            pre["w_wheel"][j], pre["cap_e"][j], pre["r_m"][j],
                                            pre["eta_m"][j], pre["w_m"][j])[4]]
         if not ok:

@@ -1,0 +1,68 @@
+"""Machine models from files: the fitted electric-machine loss model (YAML), a
+measured efficiency map (CSV), and pump/motor loss coefficients (YAML)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from hesbus_cli.components.electric import MachineLossModel, MachineMap
+from hesbus_cli.components.hydraulic import PumpMotorLosses
+from hesbus_cli.errors import InputError
+from hesbus_cli.io import specs
+from hesbus_cli.io.engine_files import _read_csv_table
+from hesbus_cli.io.schema import validate
+from hesbus_cli.io.yaml_source import load_yaml
+
+RPM = math.pi / 30.0
+
+
+def read_machine_model(path: Path) -> MachineLossModel:
+    doc = load_yaml(path, "machine model")
+    if not isinstance(doc.data, dict):
+        raise doc.error([], "expected a mapping with kind: machine_model")
+    spec = validate(specs.MachineModelFile, doc.data, doc)
+    env, lm = spec.envelope, spec.loss_model
+    return MachineLossModel(spec.name, env.max_torque_nm, env.max_power_kw * 1000.0, env.max_speed_rpm * RPM,
+                            lm.constant_w, lm.per_rad_s_w, lm.per_rad_s_squared_w, lm.per_nm_squared_w)
+
+
+def read_pump_motor_model(path: Path) -> PumpMotorLosses:
+    doc = load_yaml(path, "pump/motor model")
+    if not isinstance(doc.data, dict):
+        raise doc.error([], "expected a mapping with kind: pump_motor_model")
+    spec = validate(specs.PumpMotorModelFile, doc.data, doc)
+    c, f = spec.coefficients, spec.fluid
+    return PumpMotorLosses(spec.name, c.coulomb_friction, c.hydrodynamic, c.viscous, c.laminar_slip,
+                           c.turbulent_slip, f.dynamic_viscosity_pa_s, f.bulk_modulus_pa, f.density_kg_per_m3)
+
+
+def read_machine_map(eff_csv: Path, max_torque_csv: Path) -> MachineMap:
+    """``speed_rpm,torque_nm,efficiency`` on a full grid (torque of both signs:
+    negative is generating) and ``speed_rpm,max_torque_nm``."""
+    cols, lines = _read_csv_table(eff_csv, ("speed_rpm", "torque_nm", "efficiency"), "machine efficiency map")
+    speeds, torques = np.unique(cols["speed_rpm"]), np.unique(cols["torque_nm"])
+    grid = np.full((len(speeds), len(torques)), np.nan)
+    i = np.searchsorted(speeds, cols["speed_rpm"])
+    j = np.searchsorted(torques, cols["torque_nm"])
+    for k in range(len(i)):
+        e = cols["efficiency"][k]
+        if not (0 < e <= 1):
+            raise InputError(f"efficiency must be in (0, 1], got {e:g}", file=eff_csv, line=lines[k])
+        if not np.isnan(grid[i[k], j[k]]):
+            raise InputError("this speed and torque appear twice in the map", file=eff_csv, line=lines[k])
+        grid[i[k], j[k]] = e
+    if np.isnan(grid).any():
+        a, b = np.argwhere(np.isnan(grid))[0]
+        raise InputError(f"the map has a hole: no row for speed_rpm {speeds[a]:g}, torque_nm {torques[b]:g} "
+                         "(a full speed x torque grid is expected)", file=eff_csv)
+    env, env_lines = _read_csv_table(max_torque_csv, ("speed_rpm", "max_torque_nm"), "machine torque envelope")
+    s = env["speed_rpm"]
+    for k in range(1, len(s)):
+        if s[k] <= s[k - 1]:
+            raise InputError("speed_rpm must increase from row to row", file=max_torque_csv, line=env_lines[k])
+    if np.any(env["max_torque_nm"] < 0) or not np.any(env["max_torque_nm"] > 0):
+        raise InputError("max_torque_nm must be >= 0 and positive somewhere", file=max_torque_csv)
+    return MachineMap(eff_csv.stem, speeds, torques, grid, s, env["max_torque_nm"])

@@ -1,0 +1,224 @@
+"""The HEV and the HHV over the CCBC: strategy choices, charge balancing,
+storage limits, the energy audit, and the paper's Tables 3 and 5."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from hesbus_cli.analyses.energy_audit import energy_audit
+from hesbus_cli.analyses.fuel import summary
+from hesbus_cli.analyses.performance import performance
+from hesbus_cli.analyses.storage import battery_life, equivalent_fuel_kg
+from hesbus_cli.errors import InputError, SimulationError
+from hesbus_cli.io.cycle_files import Cycle
+from hesbus_cli.io.vehicle_files import load_vehicle
+from hesbus_cli.simulation import run
+from hesbus_cli.simulation.hybrid import make_drive, simulate_hybrid, step_decision
+from hesbus_cli.simulation.quasi_static import simulate
+
+KMH = 1 / 3.6
+PAPER_T5 = {"tv": 31.8, "hhv": 22.7, "hev": 22.0}
+PAPER_IMPROVEMENT = {"hhv": 28.8, "hev": 30.9}
+
+
+@pytest.fixture(scope="module")
+def hev():
+    return load_vehicle("hev")
+
+
+@pytest.fixture(scope="module")
+def hhv():
+    return load_vehicle("hhv")
+
+
+@pytest.fixture(scope="module")
+def hev_balanced(hev, ccbc):
+    return run(hev, ccbc)
+
+
+@pytest.fixture(scope="module")
+def hhv_run(hhv, ccbc):
+    return run(hhv, ccbc)
+
+
+@pytest.fixture(scope="module")
+def tv_fuel(tv, ccbc):
+    return simulate(tv, ccbc).fuel_l_per_100km
+
+
+# ------------------------------------------------------------------ strategy choices
+def _decide(graph, speed_kmh, demand_nm, level, cap_e=20000.0):
+    mp = graph.machine_paths()[0]
+    drive = make_drive(graph, mp)
+    r_m = float(mp.overall_ratio(mp.constant_states(1, 0))[0])
+    eta = 1.0
+    for e in mp.elements:
+        eta *= e.efficiency
+    v = speed_kmh * KMH
+    ww = v / graph.wheels.radius_m
+    return step_decision(graph.strategy, drive, drive.state_of(level), v, 1.0, demand_nm, ww, cap_e,
+                         r_m, eta, r_m * ww)
+
+
+def test_hev_start_up_is_electric(hev):
+    t_e, t_mw, t_m, t_b, ok, on = _decide(hev, 5.0, 2000.0, 0.6)
+    assert ok and not on and t_e == 0 and t_mw == pytest.approx(2000.0)
+
+
+def test_hev_start_up_engine_tops_up_above_machine_limit(hev):
+    t_e, t_mw, t_m, t_b, ok, on = _decide(hev, 5.0, 9000.0, 0.6)
+    assert ok and on and t_m == pytest.approx(642.0, rel=1e-6)
+    assert t_e == pytest.approx(9000.0 - t_mw)
+
+
+def test_hev_cruise_above_v0(hev):
+    v0 = hev.strategy.machine_first_below * 3.6
+    # demand power above P0: engine alone
+    t_e, t_mw, *_ , on = _decide(hev, v0 + 20, 3000.0, 0.6)
+    assert on and t_e == pytest.approx(3000.0) and t_mw == 0
+    # demand power below P0: machine alone
+    small = 0.5 * hev.strategy.machine_alone_below / ((v0 + 20) * KMH / hev.wheels.radius_m)
+    t_e, t_mw, *_ , on = _decide(hev, v0 + 20, small, 0.6)
+    assert not on and t_e == 0 and t_mw == pytest.approx(small)
+
+
+def test_hev_low_soc_engine_alone(hev):
+    t_e, t_mw, *_ , on = _decide(hev, 5.0, 2000.0, hev.strategy.machine_off_below - 0.01)
+    assert on and t_mw == 0 and t_e == pytest.approx(2000.0)
+
+
+def test_braking_regenerates_then_friction(hev, hhv):
+    t_e, t_mw, t_m, t_b, ok, on = _decide(hev, 30.0, -2000.0, 0.6)
+    assert t_e == 0 and t_mw == pytest.approx(-2000.0) and t_b == 0 and t_m < 0
+    t_e, t_mw, t_m, t_b, ok, on = _decide(hev, 30.0, -20000.0, 0.6)
+    assert t_mw > -20000.0 and t_b < 0 and t_mw + t_b == pytest.approx(-20000.0)
+
+
+def test_below_5_kmh_friction_only(hev, hhv):
+    for g, level in ((hev, 0.6), (hhv, 200e5)):
+        t_e, t_mw, t_m, t_b, ok, on = _decide(g, 4.0, -3000.0, level)
+        assert t_mw == 0 and t_b == pytest.approx(-3000.0)
+
+
+def test_hhv_braking_near_p_h(hhv):
+    p_h = hhv.strategy.regeneration_off_above
+    _, t_mw, _, t_b, _, _ = _decide(hhv, 30.0, -3000.0, p_h - 5e5)
+    assert t_mw < 0
+    _, t_mw, _, t_b, _, _ = _decide(hhv, 30.0, -3000.0, p_h + 1e5)
+    assert t_mw == 0 and t_b == pytest.approx(-3000.0)
+
+
+def test_hhv_pump_motor_off_below_p1(hhv):
+    p1 = hhv.strategy.machine_off_below
+    _, t_mw, *_ = _decide(hhv, 30.0, 2000.0, p1 + 20e5)
+    assert t_mw == pytest.approx(2000.0)
+    t_e, t_mw, *_ = _decide(hhv, 30.0, 2000.0, p1 - 1e5)
+    assert t_mw == 0 and t_e == pytest.approx(2000.0)
+
+
+# ------------------------------------------------------------------ balancing
+def test_hev_balanced_within_half_a_percent_soc(hev_balanced):
+    r = hev_balanced
+    assert abs(r.level[-1] - r.level[0]) <= 0.005
+    assert r.balance["threshold"] == "machine_first_below_kmh"
+    assert 0 < r.balance["value"] < 60
+
+
+def test_balance_threshold_moves_soc_monotonically(hev, ccbc):
+    finals = [simulate_hybrid(hev, ccbc, strategy=hev.strategy.with_threshold("machine_first_below_kmh", v)).level[-1]
+              for v in (5, 15, 30)]
+    assert finals[0] > finals[1] > finals[2]
+
+
+def test_balance_failure_names_threshold_and_range(hev, ccbc):
+    spec = hev.strategy.balance.model_copy(update={"range": [40.0, 60.0]})
+    g = dataclasses.replace(hev, strategy=dataclasses.replace(hev.strategy, balance=spec))
+    with pytest.raises(SimulationError, match=r"machine_first_below_kmh in \[40, 60\]"):
+        run(g, ccbc)
+
+
+def test_balance_without_section_is_input_error(hhv, ccbc):
+    with pytest.raises(InputError, match="no balance section"):
+        run(hhv, ccbc, balance=True)
+
+
+# ------------------------------------------------------------------ physics of the runs
+@pytest.mark.parametrize("name", ["hev_balanced", "hhv_run"])
+def test_audit_and_limits(request, name):
+    r = request.getfixturevalue(name)
+    audit = energy_audit(r)
+    assert abs(audit.residual_fraction) < 0.005
+    for key, value in audit.terms_kwh.items():
+        if key.endswith("_loss") and key != "reservoir_backflow":
+            assert value >= -1e-9, key
+    lv = r.level
+    if r.is_electric:
+        b = r.drive.battery
+        assert lv.min() >= b.soc_min - 1e-9 and lv.max() <= b.soc_max + 1e-9
+        assert np.abs(r.machine["current"]).max() <= b.max_current + 1e-6
+    else:
+        acc = r.drive.acc
+        assert lv.min() >= acc.min_pressure - 1 and lv.max() <= acc.full_pressure + 1
+    assert r.max_speed_error_kmh < 1.0
+    s = r.steps
+    assert np.all(s.fuel_rate[~r.machine["engine_on"]] == 0)
+    assert np.all(s.brake_torque <= 0)
+
+
+def test_hev_unbalanced_from_other_initial_soc(hev, ccbc):
+    r = run(hev, ccbc, balance=False, initial_level=0.5)
+    assert r.level[0] == 0.5
+    assert abs(energy_audit(r).residual_fraction) < 0.005
+
+
+def test_equivalent_fuel_accounts_for_storage(hhv_run):
+    r = hhv_run
+    d_e = r.drive.acc.stored_energy(r.drive.acc.gas_volume(r.level[-1])) - \
+        r.drive.acc.stored_energy(r.drive.acc.gas_volume(r.level[0]))
+    lhv = r.path.source.model.lhv_j_per_kg
+    assert equivalent_fuel_kg(r) == pytest.approx(r.fuel_kg - d_e / (0.30 * lhv), rel=1e-12)
+
+
+def test_regeneration_saves_fuel(hev, ccbc, hev_balanced):
+    no_regen = dataclasses.replace(hev.strategy, regeneration_off_above=0.0, machine_off_below=-1.0)
+    r = simulate_hybrid(hev, ccbc, strategy=no_regen)
+    assert equivalent_fuel_kg(r) > equivalent_fuel_kg(hev_balanced)
+
+
+# ------------------------------------------------------------------ the paper's tables
+def test_improvement_over_tv_near_paper(hev_balanced, hhv_run, tv_fuel):
+    # Table 5's last row: the hybrids' saving over the TV (equivalent fuel)
+    for name, r in (("hev", hev_balanced), ("hhv", hhv_run)):
+        s = summary(r)
+        improvement = 100 * (1 - s["equivalent_fuel_l_per_100km"] / tv_fuel)
+        assert improvement == pytest.approx(PAPER_IMPROVEMENT[name], abs=4.0), name
+
+
+def test_fuel_values(hev_balanced, hhv_run):
+    # hesbus's own results (golden, +-2 %); the paper's absolute values need a
+    # ~20 % more efficient engine map, as for the TV
+    assert summary(hev_balanced)["engine_fuel_l_per_100km"] == pytest.approx(26.95, rel=0.02)
+    assert summary(hhv_run)["engine_fuel_l_per_100km"] == pytest.approx(29.14, rel=0.02)
+
+
+@pytest.mark.xfail(strict=True, reason="same engine map gap as the TV: ~+22-28 % on absolute fuel")
+def test_fuel_within_twelve_percent_of_paper(hev_balanced, hhv_run):
+    assert summary(hev_balanced)["engine_fuel_l_per_100km"] == pytest.approx(PAPER_T5["hev"], rel=0.12)
+    assert summary(hhv_run)["engine_fuel_l_per_100km"] == pytest.approx(PAPER_T5["hhv"], rel=0.12)
+
+
+def test_battery_life_order_of_paper(hev_balanced):
+    ah_eff, life = battery_life(hev_balanced)
+    assert life == pytest.approx(22_591, rel=0.35)
+    assert ah_eff / 3600 == pytest.approx(6.4, rel=0.35)
+
+
+def test_table3_hybrids(hev, hhv, tv):
+    p_tv, p_hev, p_hhv = performance(tv), performance(hev), performance(hhv)
+    assert p_hev.accel_0_40_s < p_tv.accel_0_40_s and p_hhv.accel_0_40_s < p_hev.accel_0_40_s
+    assert p_hev.max_grade_15kmh_pct == pytest.approx(24.22, rel=0.02)
+    assert p_hhv.max_grade_15kmh_pct == pytest.approx(31.13, rel=0.02)
+    for p in (p_hev, p_hhv):
+        assert p.top_speed_kmh == pytest.approx(96.69, rel=0.01)
