@@ -107,3 +107,34 @@ def test_map_with_a_hole_is_refused(tmp_path):
     fl.write_text("speed_rpm,max_torque_nm,closed_throttle_torque_nm\n1000,500,-50\n2000,500,-100\n")
     with pytest.raises(InputError, match="hole"):
         read_engine_map(fuel, fl, 42.8e6, 840.0)
+
+
+def test_euro6_model_against_its_reference():
+    fuel = np.genfromtxt(reference_file("maps", "engine_lotus_tumftm_diesel_euro6_2231nm_bsfc.csv"),
+                         delimiter=",", names=True)
+    fl = np.genfromtxt(reference_file("maps", "engine_lotus_tumftm_diesel_euro6_2231nm_full_load.csv"),
+                       delimiter=",", names=True)
+    m = read_engine_model(bundled.folder("maps") / "diesel_euro6_lotus_willans.yaml")
+    n, t = fuel["speed_rpm"], fuel["torque_nm"]
+    tmax = np.interp(n, fl["speed_rpm"], fl["max_torque_nm"])
+    sel = (t <= tmax) & (t >= 0.15 * tmax)
+    rel = np.abs(m.fuel_rate(n[sel] * RPM, t[sel]) * 1000 / fuel["fuel_g_per_s"][sel] - 1)
+    assert rel.mean() < 0.01 and rel.max() < 0.06
+
+
+def test_euro6_engine_lands_the_paper_table5(tmp_path):
+    # The same buses with the current-technology engine model: the paper's
+    # absolute values within their bands (shows the gap is the engine map).
+    from hesbus_cli.analyses.fuel import summary
+    from hesbus_cli.io.cycle_files import load_cycle
+    from hesbus_cli.io.vehicle_files import read_vehicle
+    from hesbus_cli.simulation import run
+    cycle = load_cycle("ccbc")
+    paper = {"tv": (31.8, 0.10), "hhv": (22.7, 0.12), "hev": (22.0, 0.12)}
+    for name, (value, band) in paper.items():
+        text = (bundled.folder("vehicles") / f"{name}.yaml").read_text()
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(text.replace("model: diesel_cat3126e_willans", "model: diesel_euro6_lotus_willans"))
+        s = summary(run(read_vehicle(path), cycle))
+        fuel = s.get("equivalent_fuel_l_per_100km", s["fuel_l_per_100km"])
+        assert fuel == pytest.approx(value, rel=band), name

@@ -24,6 +24,7 @@ from hesbus_cli import bundled
 from hesbus_cli.analyses.fuel import summary
 from hesbus_cli.io.cycle_files import load_cycle
 from hesbus_cli.io.vehicle_files import read_vehicle
+from hesbus_cli.simulation import run
 from hesbus_cli.simulation.quasi_static import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -74,10 +75,24 @@ def main(argv=None):
         for label, path in runs:
             s = summary(simulate(read_vehicle(path), cycle))
             rows.append((label, s["fuel_l_per_100km"], s["mean_bsfc_g_per_kwh"], s["engine_work_kwh"]))
-    print(f"TV on {args.cycle}; paper Table 5: 31.8 L/100 km (ADVISOR 31.7)")
-    print(f"{'engine map':58s} {'L/100 km':>9s} {'vs paper':>9s} {'BSFC g/kWh':>11s} {'work kWh':>9s}")
-    for label, fuel, bsfc, work in rows:
-        print(f"{label:58s} {fuel:9.2f} {100 * (fuel / 31.8 - 1):+8.1f}% {bsfc:11.1f} {work:9.2f}")
+        print(f"TV on {args.cycle}; paper Table 5: 31.8 L/100 km (ADVISOR 31.7)")
+        print(f"{'engine map':58s} {'L/100 km':>9s} {'vs paper':>9s} {'BSFC g/kWh':>11s} {'work kWh':>9s}")
+        for label, fuel, bsfc, work in rows:
+            print(f"{label:58s} {fuel:9.2f} {100 * (fuel / 31.8 - 1):+8.1f}% {bsfc:11.1f} {work:9.2f}")
+        # Table 5 with each of hesbus's fitted engine models in all bundled buses
+        print(f"\nTable 5 on {args.cycle} with each fitted engine model (equivalent fuel; paper in brackets)")
+        paper = {"tv": 31.8, "hhv": 22.7, "hev": 22.0}
+        for model in ("diesel_cat3126e_willans", "diesel_euro6_lotus_willans"):
+            cells = []
+            for name in ("tv", "hhv", "hev"):
+                text = (bundled.folder("vehicles") / f"{name}.yaml").read_text()
+                path = tmp / f"{name}_{model}.yaml"
+                path.write_text(text.replace("model: diesel_cat3126e_willans", f"model: {model}"))
+                s = summary(run(read_vehicle(path), cycle))
+                fuel = s.get("equivalent_fuel_l_per_100km", s["fuel_l_per_100km"])
+                extra = f", life {s['battery_life_cycles']:.0f} cycles" if "battery_life_cycles" in s else ""
+                cells.append(f"{name} {fuel:5.2f} ({paper[name]}){extra}")
+            print(f"  {model:28s} " + "; ".join(cells))
 
 
 if __name__ == "__main__":
