@@ -29,6 +29,18 @@ def tv():
 
 
 @pytest.fixture(scope="session")
+def hev():
+    from hesbus_cli.io.vehicle_files import load_vehicle
+    return load_vehicle("hev")
+
+
+@pytest.fixture(scope="session")
+def hhv():
+    from hesbus_cli.io.vehicle_files import load_vehicle
+    return load_vehicle("hhv")
+
+
+@pytest.fixture(scope="session")
 def ccbc():
     from hesbus_cli.io.cycle_files import load_cycle
     return load_cycle("ccbc")

@@ -13,16 +13,6 @@ from hesbus_cli.io.vehicle_files import load_vehicle, read_machine_model
 RPM = math.pi / 30
 
 
-@pytest.fixture(scope="module")
-def hev():
-    return load_vehicle("hev")
-
-
-@pytest.fixture(scope="module")
-def hhv():
-    return load_vehicle("hhv")
-
-
 def test_accumulator_model_md(hhv):
     acc = hhv.storages["accumulator"]
     assert acc.pressure(0.0635) / 1e5 == pytest.approx(329.9, abs=0.05)

@@ -24,16 +24,6 @@ PAPER_IMPROVEMENT = {"hhv": 28.8, "hev": 30.9}
 
 
 @pytest.fixture(scope="module")
-def hev():
-    return load_vehicle("hev")
-
-
-@pytest.fixture(scope="module")
-def hhv():
-    return load_vehicle("hhv")
-
-
-@pytest.fixture(scope="module")
 def hev_balanced(hev, ccbc):
     return run(hev, ccbc)
 

@@ -100,27 +100,36 @@ def _read_csv_table(path: Path, columns: tuple, what: str):
     return {c: np.array(v) for c, v in out.items()}, [ln for ln, _ in lines[1:]]
 
 
-def read_engine_map(fuel_csv: Path, full_load_csv: Path, lhv_j_per_kg: float,
-                    density_kg_per_m3: float) -> MapEngineModel:
-    """A measured engine: ``speed_rpm,torque_nm,fuel_g_per_s`` on a full grid and
-    ``speed_rpm,max_torque_nm,closed_throttle_torque_nm``."""
-    cols, lines = _read_csv_table(fuel_csv, ("speed_rpm", "torque_nm", "fuel_g_per_s"), "engine fuel map")
+def long_form_grid(path: Path, value: str, what: str, check):
+    """A full speed × torque grid from long-form rows ``speed_rpm,torque_nm,VALUE``;
+    ``check(v)`` returns a message for a bad value.  Refuses repeats and holes."""
+    cols, lines = _read_csv_table(path, ("speed_rpm", "torque_nm", value), what)
     speeds, torques = np.unique(cols["speed_rpm"]), np.unique(cols["torque_nm"])
+    if len(speeds) < 2 or len(torques) < 2:
+        raise InputError("the map needs at least two speeds and two torques", file=path)
     grid = np.full((len(speeds), len(torques)), np.nan)
     i = np.searchsorted(speeds, cols["speed_rpm"])
     j = np.searchsorted(torques, cols["torque_nm"])
     for k in range(len(i)):
+        problem = check(cols[value][k])
+        if problem:
+            raise InputError(problem, file=path, line=lines[k])
         if not np.isnan(grid[i[k], j[k]]):
-            raise InputError("this speed and torque appear twice in the map", file=fuel_csv, line=lines[k])
-        if cols["fuel_g_per_s"][k] < 0:
-            raise InputError("fuel_g_per_s must be >= 0", file=fuel_csv, line=lines[k])
-        grid[i[k], j[k]] = cols["fuel_g_per_s"][k]
+            raise InputError("this speed and torque appear twice in the map", file=path, line=lines[k])
+        grid[i[k], j[k]] = cols[value][k]
     if np.isnan(grid).any():
         a, b = np.argwhere(np.isnan(grid))[0]
         raise InputError(f"the map has a hole: no row for speed_rpm {speeds[a]:g}, torque_nm {torques[b]:g} "
-                         "(a full speed × torque grid is expected)", file=fuel_csv)
-    if len(speeds) < 2 or len(torques) < 2:
-        raise InputError("the map needs at least two speeds and two torques", file=fuel_csv)
+                         "(a full speed x torque grid is expected)", file=path)
+    return speeds, torques, grid
+
+
+def read_engine_map(fuel_csv: Path, full_load_csv: Path, lhv_j_per_kg: float,
+                    density_kg_per_m3: float) -> MapEngineModel:
+    """A measured engine: ``speed_rpm,torque_nm,fuel_g_per_s`` on a full grid and
+    ``speed_rpm,max_torque_nm,closed_throttle_torque_nm``."""
+    speeds, torques, grid = long_form_grid(fuel_csv, "fuel_g_per_s", "engine fuel map",
+                                           lambda v: None if v >= 0 else "fuel_g_per_s must be >= 0")
     fl, fl_lines = _read_csv_table(full_load_csv, ("speed_rpm", "max_torque_nm", "closed_throttle_torque_nm"),
                                    "engine full-load curve")
     s = fl["speed_rpm"]

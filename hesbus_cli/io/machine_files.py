@@ -12,7 +12,7 @@ from hesbus_cli.components.electric import MachineLossModel, MachineMap
 from hesbus_cli.components.hydraulic import PumpMotorLosses
 from hesbus_cli.errors import InputError
 from hesbus_cli.io import specs
-from hesbus_cli.io.engine_files import _read_csv_table
+from hesbus_cli.io.engine_files import _read_csv_table, long_form_grid
 from hesbus_cli.io.schema import validate
 from hesbus_cli.io.yaml_source import load_yaml
 
@@ -42,22 +42,9 @@ def read_pump_motor_model(path: Path) -> PumpMotorLosses:
 def read_machine_map(eff_csv: Path, max_torque_csv: Path) -> MachineMap:
     """``speed_rpm,torque_nm,efficiency`` on a full grid (torque of both signs:
     negative is generating) and ``speed_rpm,max_torque_nm``."""
-    cols, lines = _read_csv_table(eff_csv, ("speed_rpm", "torque_nm", "efficiency"), "machine efficiency map")
-    speeds, torques = np.unique(cols["speed_rpm"]), np.unique(cols["torque_nm"])
-    grid = np.full((len(speeds), len(torques)), np.nan)
-    i = np.searchsorted(speeds, cols["speed_rpm"])
-    j = np.searchsorted(torques, cols["torque_nm"])
-    for k in range(len(i)):
-        e = cols["efficiency"][k]
-        if not (0 < e <= 1):
-            raise InputError(f"efficiency must be in (0, 1], got {e:g}", file=eff_csv, line=lines[k])
-        if not np.isnan(grid[i[k], j[k]]):
-            raise InputError("this speed and torque appear twice in the map", file=eff_csv, line=lines[k])
-        grid[i[k], j[k]] = e
-    if np.isnan(grid).any():
-        a, b = np.argwhere(np.isnan(grid))[0]
-        raise InputError(f"the map has a hole: no row for speed_rpm {speeds[a]:g}, torque_nm {torques[b]:g} "
-                         "(a full speed x torque grid is expected)", file=eff_csv)
+    speeds, torques, grid = long_form_grid(
+        eff_csv, "efficiency", "machine efficiency map",
+        lambda e: None if 0 < e <= 1 else f"efficiency must be in (0, 1], got {e:g}")
     env, env_lines = _read_csv_table(max_torque_csv, ("speed_rpm", "max_torque_nm"), "machine torque envelope")
     s = env["speed_rpm"]
     for k in range(1, len(s)):
