@@ -210,6 +210,10 @@ def acceleration(graph: ModelGraph, v_end_kmh: float = 40.0, dt: float = 0.01,
 
 
 def performance(graph: ModelGraph) -> Performance:
+    if graph.powertrain == "planetary_hybrid":
+        from hesbus_cli.errors import SimulationError
+        raise SimulationError(f"{graph.name}: hesbus checks planetary hybrids (hesbus check) but does "
+                              "not yet run their performance tests; conventional and parallel_hybrid run")
     t40, trace = acceleration(graph)
     grade, g_grade = max_grade(graph)
     v_top, g_top, limit = top_speed(graph)

@@ -107,6 +107,31 @@ def performance(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
         performance_table(result.as_dict())
 
 
+@app.command("check")
+def check_vehicle(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
+                  json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
+                  strict: bool = typer.Option(False, "--strict", help="exit 1 if any mode is infeasible")):
+    """Validate a vehicle file and derive, for each mode, its degrees of freedom,
+    the ratio of each source to the output, and whether each running source has a torque path."""
+    from hesbus_cli.cli.output import json_text
+    from hesbus_cli.graph.kinematics import check
+    from hesbus_cli.io.vehicle_files import load_vehicle
+
+    graph = load_vehicle(vehicle)
+    reports = check(graph)
+    data = {"vehicle": graph.name, "powertrain": graph.powertrain,
+            "output_shaft": graph.ratio_reference_shaft or graph.wheel_shaft,
+            "modes": [r.as_dict() for r in reports],
+            "feasible_modes": sum(r.feasible for r in reports)}
+    if json_out:
+        _print(json_text(data))
+    else:
+        from hesbus_cli.cli.render import check_table
+        check_table(data)
+    if strict and data["feasible_modes"] < len(reports):
+        raise typer.Exit(1)
+
+
 @cycles_app.callback()
 def cycles(ctx: typer.Context,
            json_out: bool = typer.Option(False, "--json", help="print a JSON list")):

@@ -76,3 +76,20 @@ def cycles_table(rows) -> None:
                   f"{r['max_speed_kmh']:.1f}", f"{r['mean_speed_kmh']:.2f}",
                   f"{r['idle_fraction']:.2f}", str(r["stops"]))
     console.print(t)
+
+
+def check_table(d: dict) -> None:
+    t = Table(title=f"{d['vehicle']} ({d['powertrain']}): modes, ratios to {d['output_shaft']}",
+              header_style="bold")
+    for col in ("mode", "dof", "speed of each source", "feasible", "problems"):
+        t.add_column(col)
+    for m in d["modes"]:
+        if m["ratios"]:
+            speeds = ", ".join(f"{k} {v:g}" for k, v in m["ratios"].items())
+        elif m["speed_relations"]:
+            speeds = ", ".join(f"{k} = {a:g} out {b:+g} {m['free_speed']}" for k, (a, b) in m["speed_relations"].items())
+        else:
+            speeds = "-"
+        t.add_row(m["name"], str(m["dof"]), speeds, "yes" if m["feasible"] else "NO",
+                  "; ".join(m["problems"]) or "")
+    console.print(t)

@@ -27,6 +27,7 @@ from hesbus_cli.components.driveline import FixedGear, FrictionBrake, FrictionCl
 from hesbus_cli.components.electric import Battery, ElectricMachine
 from hesbus_cli.components.engine import Engine
 from hesbus_cli.components.hydraulic import Accumulator, PumpMotor
+from hesbus_cli.components.planetary import PlanetaryGearSet, ShaftBrake, ShaftClutch
 
 TWO_PORT = (FixedGear, Gearbox, FrictionClutch)
 SOURCES = (Engine, ElectricMachine, PumpMotor)
@@ -103,6 +104,8 @@ class ModelGraph:
     storages: dict = field(default_factory=dict)  # storage name -> Battery / Accumulator
     description: str = ""
     strategy: object = None
+    modes: list = field(default_factory=list)          # declared modes (planetary hybrids)
+    ratio_reference_shaft: str | None = None
     initial_levels: dict = field(default_factory=dict)  # storage name -> SOC [-] or pressure [Pa]
 
     @property
@@ -119,6 +122,9 @@ class ModelGraph:
     @property
     def primary(self) -> SourcePath:
         return self.engine_path or next(iter(self.paths.values()))
+
+    def source_names(self) -> list:
+        return [n for n, c in self.components.items() if isinstance(c, SOURCES)]
 
     def equivalent_mass(self, path: SourcePath, states, decoupled_shafts: int = 0) -> np.ndarray:
         """m + Σ J_shaft (ω_shaft/v)² over the shafts turning with the wheels,
@@ -179,6 +185,15 @@ def build_graph(name, powertrain, chassis, components: dict, description="") -> 
             attach(c.shaft, cname, c.inertia_kg_m2)
         elif isinstance(c, FrictionBrake):
             attach(c.shaft, cname)
+        elif isinstance(c, PlanetaryGearSet):
+            attach(c.sun, cname, c.sun_inertia_kg_m2)
+            attach(c.carrier, cname, c.carrier_inertia_kg_m2)
+            attach(c.ring, cname, c.ring_inertia_kg_m2)
+        elif isinstance(c, ShaftClutch):
+            attach(c.shafts[0], cname)
+            attach(c.shafts[1], cname)
+        elif isinstance(c, ShaftBrake):
+            attach(c.shaft, cname)
         elif isinstance(c, TWO_PORT):
             if c.input == c.output:
                 raise TopologyError(f"input and output are the same shaft {c.input!r}", cname, "output")
@@ -199,7 +214,8 @@ def build_graph(name, powertrain, chassis, components: dict, description="") -> 
             raise TopologyError(f"the friction brake must sit on the wheel shaft {wheel.shaft!r}",
                                 b, "shaft")
     paths = {}
-    for s in sources:
+    general = any(isinstance(c, (PlanetaryGearSet, ShaftClutch, ShaftBrake)) for c in components.values())
+    for s in ([] if general else sources):
         eng = components[s]
         elements, path_shafts, shaft, seen = [], [eng.shaft], eng.shaft, set()
         while shaft != wheel.shaft:
@@ -224,7 +240,7 @@ def build_graph(name, powertrain, chassis, components: dict, description="") -> 
         paths[s] = SourcePath(s, eng, elements, path_shafts)
     used = {e.name for p in paths.values() for e in p.elements}
     for cname, c in components.items():
-        if isinstance(c, TWO_PORT) and cname not in used:
+        if isinstance(c, TWO_PORT) and cname not in used and not general:
             raise TopologyError(f"{cname!r} is on no path from a power source to the wheels",
                                 cname, "input")
     return ModelGraph(name=name, powertrain=powertrain, chassis=chassis, wheels=wheel,

@@ -369,6 +369,55 @@ class AccumulatorSpec(Spec):
         return self
 
 
+class PlanetaryGearSetSpec(Spec):
+    type: Literal["planetary_gear_set"]
+    sun: str
+    carrier: str
+    ring: str
+    ring_to_sun_teeth_ratio: Annotated[float, Field(gt=1, le=20)]
+    sun_inertia_kg_m2: Annotated[float, Field(ge=0, le=100)] = 0.0
+    carrier_inertia_kg_m2: Annotated[float, Field(ge=0, le=100)] = 0.0
+    ring_inertia_kg_m2: Annotated[float, Field(ge=0, le=100)] = 0.0
+    notes: Notes = None
+
+    @model_validator(mode="after")
+    def _distinct(self):
+        if len({self.sun, self.carrier, self.ring}) != 3:
+            raise ValueError("sun, carrier and ring must be three different shafts")
+        return self
+
+
+class ShaftClutchSpec(Spec):
+    """Joins two shafts when engaged (a dog or multi-plate clutch between members)."""
+
+    type: Literal["clutch"]
+    shafts: list[str] = Field(min_length=2, max_length=2)
+    notes: Notes = None
+
+    @field_validator("shafts")
+    @classmethod
+    def _two(cls, v):
+        if v[0] == v[1]:
+            raise ValueError("a clutch joins two different shafts")
+        return v
+
+
+class ShaftBrakeSpec(Spec):
+    """Holds one shaft to the housing when engaged."""
+
+    type: Literal["brake"]
+    shaft: str
+    notes: Notes = None
+
+
+class ModeSpec(Spec):
+    engaged: list[str] = Field(default_factory=list)
+    sources_on: list[str] = Field(min_length=1)
+    drives_wheels: bool = True
+    table1_row: Optional[int] = None
+    notes: Notes = None
+
+
 COMPONENT_TYPES = {
     "diesel_engine": EngineSpec,
     "friction_clutch": FrictionClutchSpec,
@@ -380,9 +429,12 @@ COMPONENT_TYPES = {
     "battery": BatterySpec,
     "hydraulic_pump_motor": PumpMotorSpec,
     "hydraulic_accumulator": AccumulatorSpec,
+    "planetary_gear_set": PlanetaryGearSetSpec,
+    "clutch": ShaftClutchSpec,
+    "brake": ShaftBrakeSpec,
 }
 
-POWERTRAIN_TYPES = ("conventional", "parallel_hybrid")
+POWERTRAIN_TYPES = ("conventional", "parallel_hybrid", "planetary_hybrid")
 
 
 class StorageThreshold(Spec):
@@ -440,14 +492,18 @@ class VehicleHeader(Spec):
     kind: Literal["vehicle"]
     name: str
     description: str = ""
-    powertrain: Literal["conventional", "parallel_hybrid"]
+    powertrain: Literal["conventional", "parallel_hybrid", "planetary_hybrid"]
     chassis: ChassisSpec
     components: dict[str, dict]
+    modes: Optional[dict[str, ModeSpec]] = None
+    ratio_reference_shaft: Optional[str] = None
     strategy: Optional[ParallelStrategySpec] = None
     notes: Notes = None
 
     @model_validator(mode="after")
     def _strategy(self):
+        if self.powertrain == "planetary_hybrid" and not self.modes:
+            raise ValueError("a planetary_hybrid needs its modes (engaged clutches and brakes, sources on)")
         if self.powertrain == "parallel_hybrid" and self.strategy is None:
             raise ValueError("a parallel_hybrid needs a strategy (type: parallel_rule_based)")
         if self.powertrain == "conventional" and self.strategy is not None:

@@ -14,6 +14,7 @@ from hesbus_cli.components.driveline import FixedGear, FrictionBrake, FrictionCl
 from hesbus_cli.components.electric import Battery, ElectricMachine
 from hesbus_cli.components.engine import Engine, ScaledEngineModel
 from hesbus_cli.components.hydraulic import Accumulator, PumpMotor
+from hesbus_cli.components.planetary import PlanetaryGearSet, ShaftBrake, ShaftClutch
 from hesbus_cli.errors import InputError
 from hesbus_cli.graph.model_graph import ModelGraph, TopologyError, build_graph
 from hesbus_cli.io import specs
@@ -55,6 +56,13 @@ def read_vehicle(path: str | Path) -> ModelGraph:
         raise doc.error(keys if exc.component else ["components"], str(exc)) from None
     graph.initial_levels = initial
     _check_vehicle(graph, doc)
+    if header.modes:
+        graph.modes = _modes(header, graph, doc)
+    if header.ratio_reference_shaft is not None:
+        if header.ratio_reference_shaft not in graph.shafts:
+            raise doc.error(["ratio_reference_shaft"], f"no shaft {header.ratio_reference_shaft!r} in this "
+                            f"vehicle (shafts: {', '.join(sorted(graph.shafts))})")
+        graph.ratio_reference_shaft = header.ratio_reference_shaft
     if header.powertrain == "parallel_hybrid" and not graph.machine_paths():
         raise doc.error(["components"], "a parallel_hybrid needs an electric_machine or hydraulic_pump_motor")
     if header.powertrain == "conventional" and graph.machine_paths():
@@ -62,6 +70,26 @@ def read_vehicle(path: str | Path) -> ModelGraph:
     if header.strategy is not None:
         graph.strategy = _strategy(header.strategy, graph, doc)
     return graph
+
+
+def _modes(header, graph: ModelGraph, doc: YamlDocument) -> list:
+    from hesbus_cli.graph.kinematics import Mode
+
+    switches = sorted(n for n, c in graph.components.items()
+                      if isinstance(c, (ShaftClutch, ShaftBrake, FrictionClutch)))
+    sources = graph.source_names()
+    out = []
+    for name, m in header.modes.items():
+        for i, e in enumerate(m.engaged):
+            if e not in switches:
+                raise doc.error(["modes", name, "engaged", i], f"{e!r} is not a clutch or brake of this "
+                                f"vehicle (clutches and brakes: {', '.join(switches)})")
+        for i, src in enumerate(m.sources_on):
+            if src not in sources:
+                raise doc.error(["modes", name, "sources_on", i], f"{src!r} is not a power source of this "
+                                f"vehicle (sources: {', '.join(sources)})")
+        out.append(Mode(name, frozenset(m.engaged), frozenset(m.sources_on), m.drives_wheels, None, m.notes or ""))
+    return out
 
 
 def _strategy(spec: specs.ParallelStrategySpec, graph: ModelGraph, doc: YamlDocument):
@@ -157,6 +185,13 @@ def _component(cname: str, raw, doc: YamlDocument):
         return PumpMotor(cname, spec.shaft, spec.displacement_cm3_per_rev * 1e-6 / (2 * math.pi), losses,
                          spec.max_speed_rpm * RPM, spec.max_torque_nm, spec.max_power_kw * 1000.0,
                          spec.storage, spec.reservoir_pressure_bar * 1e5, spec.inertia_kg_m2)
+    if isinstance(spec, specs.PlanetaryGearSetSpec):
+        return PlanetaryGearSet(cname, spec.sun, spec.carrier, spec.ring, spec.ring_to_sun_teeth_ratio,
+                                spec.sun_inertia_kg_m2, spec.carrier_inertia_kg_m2, spec.ring_inertia_kg_m2)
+    if isinstance(spec, specs.ShaftClutchSpec):
+        return ShaftClutch(cname, tuple(spec.shafts))
+    if isinstance(spec, specs.ShaftBrakeSpec):
+        return ShaftBrake(cname, spec.shaft)
     if isinstance(spec, specs.AccumulatorSpec):
         return Accumulator(cname, spec.precharge_pressure_bar * 1e5, spec.gas_volume_max_l / 1000.0,
                            spec.gas_volume_min_l / 1000.0, spec.polytropic_index, spec.efficiency,

@@ -11,6 +11,10 @@ def run(graph, cycle, *, balance: bool | None = None, initial_level: float | Non
     (charge sustaining, see ``analyses.balance``) when ``balance`` is true or,
     if it is None, when the file asks for it.
     """
+    if graph.powertrain == "planetary_hybrid":
+        from hesbus_cli.errors import SimulationError
+        raise SimulationError(f"{graph.name}: hesbus checks planetary hybrids (hesbus check) but does not "
+                              "simulate them over a cycle yet; conventional and parallel_hybrid run")
     if graph.powertrain == "conventional":
         from hesbus_cli.simulation.quasi_static import simulate
         return simulate(graph, cycle)

@@ -1,0 +1,108 @@
+"""The general model graph: modes solved from the constraints (Eq. 11, 14)."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from hesbus_cli.errors import InputError
+from hesbus_cli.graph.kinematics import check
+from hesbus_cli.io.vehicle_files import load_vehicle, read_vehicle
+
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.fixture(scope="module")
+def hesv_modes():
+    return {r.name: r for r in check(load_vehicle("hesv"))}
+
+
+def test_parallel_mode_1_ratios_from_the_graph(hesv_modes):
+    r = hesv_modes["parallel_1"]
+    assert r.dof == 1 and r.feasible
+    assert r.ratios["engine"] == pytest.approx(2.35)            # Section 5.3
+    assert abs(r.ratios["motor_generator"]) == pytest.approx(2.51)
+    assert r.ratios["motor_generator"] < 0                     # sun 1 turns backwards (MODEL.md)
+    assert r.ratios["pump_motor"] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("mode,dof,feasible", [
+    ("parallel_1_electric", 1, True), ("parallel_1", 1, True), ("parallel_2", 1, True),
+    ("power_split", 2, True), ("regeneration_1", 1, True), ("regeneration_2", 1, True),
+    ("parking_accumulator", 1, True), ("parking_battery", 2, False),
+])
+def test_table1_modes(hesv_modes, mode, dof, feasible):
+    assert hesv_modes[mode].dof == dof
+    assert hesv_modes[mode].feasible is feasible
+
+
+def test_parking_row_without_reaction_is_found(hesv_modes):
+    problems = " ".join(hesv_modes["parking_battery"].problems)
+    assert "engine cannot carry torque" in problems and "nothing reacts it" in problems
+
+
+def test_parallel_mode_2_is_direct(hesv_modes):
+    assert hesv_modes["parallel_2"].ratios == {"engine": 1.0, "motor_generator": 1.0}
+
+
+def test_power_split_relations(hesv_modes):
+    # MODEL.md: w_mg = 3.6 w_out - 2.6 w_e, T_mg = T_e / 2.6, T_out = (3.6 / 2.6) T_e
+    r = hesv_modes["power_split"]
+    assert r.free_speed == "engine"
+    assert r.speed_relations["motor_generator"] == pytest.approx((3.6, -2.6))
+    assert r.torque_balance["motor_generator"] == pytest.approx(1 / 2.6)
+    assert r.torque_balance["output"] == pytest.approx(3.6 / 2.6)
+    # the M/G generates (speed against its torque) while w_e > 3.6/2.6 w_out = 1.385 w_out
+    w_out, w_e = 100.0, 150.0
+    a, b = r.speed_relations["motor_generator"]
+    assert (a * w_out + b * w_e) < 0
+
+
+def test_second_topology_textbook_relations():
+    g = read_vehicle(DATA / "prius_like.yaml")
+    modes = {r.name: r for r in check(g)}
+    split = modes["power_split"]
+    assert split.dof == 2 and split.feasible
+    k = 2.6
+    # Willis: w_sun = (1 + k) w_carrier - k w_ring
+    assert split.speed_relations["mg1"] == pytest.approx((-k, 1 + k))
+    assert split.speed_relations["mg2"] == pytest.approx((2.636, 0.0))
+    # torques: the sun reacts -T_e / (1 + k), the ring receives k / (1 + k) T_e (MG2 adds to it)
+    assert split.torque_balance["mg1"] == pytest.approx(-1 / (1 + k))
+    assert split.torque_balance["output"] == pytest.approx(k / (1 + k))
+    ev = modes["electric"]
+    assert ev.feasible and ev.dof == 2      # engine and generator spin freely
+
+
+def test_chain_vehicles_in_the_same_graph():
+    tv = {r.name: r for r in check(load_vehicle("tv"))}
+    assert tv["gear_1"].ratios["engine"] == pytest.approx(6.765 * 7.46)
+    assert tv["gear_6"].ratios["engine"] == pytest.approx(0.879 * 7.46)
+    hev = {r.name: r for r in check(load_vehicle("hev"))}
+    assert hev["gear_3"].ratios == pytest.approx({"engine": 2.26 * 7.46, "motor_generator": 7.46})
+    assert hev["machine_alone"].feasible
+
+
+def test_mode_naming_an_unknown_clutch(tmp_path):
+    from hesbus_cli import bundled
+    text = (bundled.folder("vehicles") / "hesv.yaml").read_text()
+    path = tmp_path / "h.yaml"
+    path.write_text(text.replace("engaged: [clutch_3, brake], sources_on: [motor_generator", "engaged: [clutch_4, brake], sources_on: [motor_generator", 1))
+    with pytest.raises(InputError, match="'clutch_4' is not a clutch or brake") as exc:
+        read_vehicle(path)
+    assert exc.value.where == "modes.parallel_1_electric.engaged[0]"
+
+
+def test_check_cli_json(cli):
+    r = cli("check", "hesv", "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["vehicle"] == "hesv"
+    names = [m["name"] for m in d["modes"]]
+    assert len(names) == 8
+    for m in d["modes"]:
+        assert {"name", "dof", "ratios", "feasible", "problems"} <= set(m)
+    assert cli("check", "hesv", "--strict").returncode == 1
+    assert cli("check", "tv", "--strict").returncode == 0
+    r = cli("simulate", "hesv", "--cycle", "ccbc")
+    assert r.returncode == 1 and "does not simulate them" in r.stderr and "Traceback" not in r.stderr
