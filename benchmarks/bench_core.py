@@ -47,9 +47,6 @@ def in_process(repeats: int) -> dict:
     out = {}
     for name in bundled.names("vehicles"):
         graph = load_vehicle(name)
-        if graph.powertrain == "planetary_hybrid":
-            out[name] = {"skipped": "planetary hybrids are checked, not yet simulated"}
-            continue
         med = median_time(lambda: run(graph, cycle, balance=False), repeats)
         row = {"single_pass_ms": round(med * 1e3, 3), "us_per_step": round(med / steps * 1e6, 3),
                "steps": steps}

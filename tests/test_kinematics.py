@@ -104,5 +104,4 @@ def test_check_cli_json(cli):
         assert {"name", "dof", "ratios", "feasible", "problems"} <= set(m)
     assert cli("check", "hesv", "--strict").returncode == 1
     assert cli("check", "tv", "--strict").returncode == 0
-    r = cli("simulate", "hesv", "--cycle", "ccbc")
-    assert r.returncode == 1 and "does not simulate them" in r.stderr and "Traceback" not in r.stderr
+

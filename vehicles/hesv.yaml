@@ -133,3 +133,31 @@ modes:                                 # Table 1, one entry per row
   regeneration_2:      {table1_row: 6, engaged: [clutch_3, brake], sources_on: [motor_generator, pump_motor]}
   parking_accumulator: {table1_row: 7, engaged: [clutch_1, clutch_3], sources_on: [engine, pump_motor], drives_wheels: false}
   parking_battery:     {table1_row: 8, engaged: [clutch_1], sources_on: [engine, motor_generator], drives_wheels: false}
+
+strategy:
+  type: synergy_rule_based             # Section 5.3
+  modes:
+    electric: parallel_1_electric
+    electric_with_engine: parallel_1
+    power_split: power_split
+    direct: parallel_2
+    regeneration_low_speed: regeneration_2
+    regeneration_high_speed: regeneration_1
+    parking_charge: parking_accumulator
+  electric_below_kmh: 20               # v1; searched by the charge balance when it is on
+  parallel_2_above_kmh: 45             # v2; assumption (engine at 1530 rpm in 1:1)
+  speed_hysteresis_kmh: 1.0
+  min_mode_dwell_s: 2.0
+  regeneration_1_above_kmh: 50         # assumption: the regeneration mode threshold
+  regeneration_min_speed_kmh: 5
+  pump_motor_off_below_bar: 150        # p1
+  pump_motor_regeneration_off_above_bar: 320   # p_h
+  machine_off_below_soc: 0.35
+  regeneration_off_above_soc: 0.85
+  parking_charge_below_bar: 140        # parking charge of the accumulator below this
+  parking_engine_speed_rpm: 1500
+  equivalent_fuel_conversion_efficiency: 0.30
+  balance:
+    threshold: electric_below_kmh
+    range: [0, 44]
+    soc_tolerance: 0.005

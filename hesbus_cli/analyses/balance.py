@@ -9,7 +9,6 @@ stopping when the final SOC is within the tolerance of the initial SOC.
 from __future__ import annotations
 
 from hesbus_cli.errors import InputError, SimulationError
-from hesbus_cli.simulation.hybrid import simulate_hybrid
 
 
 def _imbalance(result):
@@ -27,8 +26,10 @@ def balanced_run(graph, cycle, *, initial_level=None):
     lo, hi = spec.range
     runs = {}
 
+    from hesbus_cli.simulation import single_pass
+
     def f(x):
-        r = simulate_hybrid(graph, cycle, strategy=strategy.with_threshold(name, x), initial_level=initial_level)
+        r = single_pass(graph, cycle, strategy.with_threshold(name, x), initial_level)
         runs[x] = r
         return _imbalance(r)
 

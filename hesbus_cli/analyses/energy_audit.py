@@ -44,6 +44,8 @@ class EnergyAudit:
 
 
 def energy_audit(result: SimulationResult) -> EnergyAudit:
+    if isinstance(getattr(result, "audit", None), EnergyAudit):   # a planetary run keeps its own
+        return result.audit
     s = result.steps
     g = result.graph
     ch = g.chassis

@@ -13,6 +13,8 @@ CLUTCH_NAMES = {CLUTCH_OPEN: "open", 1: "slipping", CLUTCH_ENGAGED: "engaged"}
 
 def summary(result: SimulationResult) -> dict:
     """The figures a bus engineer asks for first, with units in the keys."""
+    if hasattr(result, "modes") and hasattr(result, "rec"):
+        return planetary_summary(result)
     s = result.steps
     audit = energy_audit(result)
     eng = result.path.source
@@ -75,6 +77,8 @@ def hybrid_summary(result) -> dict:
 
 def time_series(result: SimulationResult) -> dict:
     """One row per interval of the cycle, units in the column names."""
+    if hasattr(result, "modes") and hasattr(result, "rec"):
+        return planetary_time_series(result)
     s = result.steps
     t = result.time_s
     gear_col = None
@@ -120,3 +124,88 @@ def hybrid_time_series(result) -> dict:
         out.update({"pump_motor_flow_l_per_s": m["flow"] * 1000, "displacement_fraction": m["displacement"],
                     "pressure_start_bar": lv[:-1] / 1e5, "pressure_end_bar": lv[1:] / 1e5})
     return out
+
+
+def planetary_summary(result) -> dict:
+    """Summary of a planetary hybrid run (the HESV): the hybrid keys of both storages,
+    and the time in each mode."""
+    from hesbus_cli.components.electric import battery_life_cycles, severity_factor
+
+    rec, dt = result.rec, result.dt
+    g = result.graph
+    eng = next(c for c in g.components.values() if c.__class__.__name__ == "Engine")
+    mg = next(p for p in g.components.values() if p.__class__.__name__ == "ElectricMachine")
+    pm = next(p for p in g.components.values() if p.__class__.__name__ == "PumpMotor")
+    battery, acc = g.storages[mg.storage], g.storages[pm.storage]
+    rho, lhv = eng.model.density_kg_per_m3, eng.model.lhv_j_per_kg
+    d_100km = result.distance_m / 1e5
+    fuel_kg = result.fuel_kg
+    d_batt = battery.open_circuit_voltage * battery.capacity_ah * 3600 * float(result.soc[-1] - result.soc[0])
+    d_acc = acc.stored_energy(acc.gas_volume(result.pressure[-1])) - acc.stored_energy(acc.gas_volume(result.pressure[0]))
+    eq_kg = fuel_kg - (d_batt + d_acc) / (result.strategy.equivalent_fuel_conversion_efficiency * lhv)
+    i = np.abs(rec["i_batt"])
+    ah_eff = float(np.sum(severity_factor(i / battery.capacity_ah) * i * dt))
+    braking = rec["t_drive_src"] < 0
+    regen_batt = float(np.sum(np.maximum(-rec["p_mg_el"], 0.0)[braking] * dt[braking]))
+    regen_acc = float(np.sum((np.maximum(-rec["q_pm"], 0.0) * rec["p_port"])[braking] * dt[braking]))
+    p_e = rec["w_e"] * rec["t_e"]
+    pos = (p_e > 0) & (rec["engine_on"] > 0)
+    work = float(np.sum(p_e[pos] * dt[pos])) / 3.6e6
+    audit = result.audit
+    err = (result.target_speed - result.achieved_speed) * 3.6
+    return {
+        "vehicle": result.vehicle, "cycle": result.cycle, "powertrain": g.powertrain,
+        "duration_s": float(result.time_s[-1] - result.time_s[0]),
+        "distance_km": result.distance_m / 1000,
+        "fuel_l_per_100km": fuel_kg / rho * 1000 / d_100km,
+        "fuel_kg": fuel_kg, "fuel_l": fuel_kg / rho * 1000,
+        "engine_fuel_l_per_100km": fuel_kg / rho * 1000 / d_100km,
+        "equivalent_fuel_l_per_100km": eq_kg / rho * 1000 / d_100km,
+        "equivalent_fuel_kg": eq_kg,
+        "engine_work_kwh": work,
+        "mean_bsfc_g_per_kwh": float(np.sum(rec["fuel_rate"][pos] * dt[pos])) * 1000 / work if work > 0 else None,
+        "engine_on_s": float(np.sum(dt[rec["engine_on"] > 0])),
+        "max_speed_error_kmh": float(np.max(np.abs(err))),
+        "rms_speed_error_kmh": float(np.sqrt(np.mean(err ** 2))),
+        "corrected_steps": result.corrected_steps,
+        "soc_initial": float(result.soc[0]), "soc_final": float(result.soc[-1]),
+        "battery_life_cycles": battery_life_cycles(ah_eff, battery.capacity_ah),
+        "battery_ah_eff_per_cycle": ah_eff / 3600, "battery_ah_eff_as_per_cycle": ah_eff,
+        "pressure_initial_bar": float(result.pressure[0]) / 1e5,
+        "pressure_final_bar": float(result.pressure[-1]) / 1e5,
+        "regen_energy_kwh": (regen_batt + regen_acc) / 3.6e6,
+        "regen_battery_kwh": regen_batt / 3.6e6, "regen_accumulator_kwh": regen_acc / 3.6e6,
+        "mode_time_s": result.mode_time_s, "mode_switches": result.mode_switches,
+        "balance": result.balance,
+        "energy_audit_error": audit.residual_fraction,
+        "energy_audit": audit.as_dict(),
+        "engine": eng.scaling_note,
+    }
+
+
+def planetary_time_series(result) -> dict:
+    rec, t = result.rec, result.time_s
+    g = result.graph
+    modes = {m.name: m for m in g.modes}
+    switches = sorted(n for n, c in g.components.items()
+                      if c.__class__.__name__ in ("ShaftClutch", "ShaftBrake", "FrictionClutch"))
+    cols = {
+        "time_start_s": t[:-1], "time_end_s": t[1:],
+        "target_speed_kmh": result.target_speed[1:] * 3.6,
+        "achieved_speed_kmh": result.achieved_speed[1:] * 3.6,
+        "mode": result.modes,
+    }
+    for sw in switches:
+        cols[f"{sw}_engaged"] = [int(m in modes and sw in modes[m].engaged) for m in result.modes]
+    cols.update({
+        "engine_speed_rpm": rec["w_e"] * 30 / np.pi, "engine_torque_nm": rec["t_e"],
+        "fuel_rate_g_per_s": rec["fuel_rate"] * 1000,
+        "motor_generator_speed_rpm": rec["w_mg"] * 30 / np.pi, "motor_generator_torque_nm": rec["t_mg"],
+        "pump_motor_speed_rpm": rec["w_pm"] * 30 / np.pi, "pump_motor_torque_nm": rec["t_pm"],
+        "drive_shaft_speed_rpm": rec["w_wheel"] * next(c.ratio for c in g.components.values()
+                                                       if getattr(c, "output", None) == g.wheel_shaft) * 30 / np.pi,
+        "battery_current_a": rec["i_batt"], "soc_end": result.soc[1:],
+        "pressure_end_bar": result.pressure[1:] / 1e5,
+        "brake_power_kw": -rec["t_brake"] * rec["w_wheel"] / 1000,
+    })
+    return cols

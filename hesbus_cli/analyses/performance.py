@@ -209,11 +209,89 @@ def acceleration(graph: ModelGraph, v_end_kmh: float = 40.0, dt: float = 0.01,
     return float("inf"), trace
 
 
+def _planetary_context(graph):
+    from hesbus_cli.simulation.drives import ElectricDrive, HydraulicDrive
+    from hesbus_cli.simulation.planetary import _setup
+    eng, mg, pm, battery, acc, reports, gear_of, fd = _setup(graph)
+    st = graph.strategy
+    return {"eng": eng, "mg": mg, "reports": reports, "fd": fd, "st": st,
+            "ele": ElectricDrive(mg, battery), "hyd": HydraulicDrive(pm, acc),
+            "soc": graph.initial_levels[mg.storage], "vgas": acc.gas_volume(min(st.p_h, acc.full_pressure)),
+            "eta_mg": gear_of["mg"].efficiency if "mg" in gear_of else 1.0,
+            "eta_pm": gear_of["pm"].efficiency if "pm" in gear_of else 1.0}
+
+
+def planetary_drive_force(graph, v_mps, grade=0.0, ctx=None):
+    """Largest steady drive force [N] of a planetary hybrid over its traction
+    modes (the strategy's parallel mode 1 with all sources, parallel mode 2,
+    power split), the storages as full as the strategy lets them be."""
+    ctx = ctx or _planetary_context(graph)
+    eng, mg, reports, fd, st = ctx["eng"], ctx["mg"], ctx["reports"], ctx["fd"], ctx["st"]
+    ele, hyd, soc, vgas, eta_mg, eta_pm = (ctx[k] for k in ("ele", "hyd", "soc", "vgas", "eta_mg", "eta_pm"))
+    w_d = v_mps / graph.wheels.radius_m * fd.ratio
+    best = 0.0
+    for role in ("electric_with_engine", "direct", "power_split"):
+        rep = reports[st.modes[role]]
+        if role == "power_split":
+            a, b = rep.speed_relations["motor_generator"]
+            tb = rep.torque_balance
+            w = np.linspace(eng.idle_speed, eng.speed_max, 60)
+            w_sun = a * w_d + b * w
+            t_e = np.minimum(eng.max_torque(w), np.array([mg.max_torque(x) for x in w_sun]) / abs(tb["motor_generator"]))
+            t_d = float(np.max(t_e)) * tb["output"]
+        else:
+            t_d = 0.0
+            for src, ratio in rep.ratios.items():
+                w_s = abs(ratio) * w_d
+                if src == "engine":
+                    if ratio * w_d <= eng.speed_max:
+                        t_d += float(eng.max_torque(np.array([max(ratio * w_d, eng.idle_speed)]))[0]) * ratio
+                elif src == "motor_generator":
+                    t_d += ele.traction_cap(w_s, soc, 1.0) * abs(ratio) * eta_mg
+                elif src == "pump_motor":
+                    t_d += hyd.traction_cap(w_s, vgas, 1.0) * abs(ratio) * eta_pm
+        best = max(best, t_d)
+    f = best * fd.ratio * fd.efficiency / graph.wheels.radius_m
+    return min(f, float(graph.chassis.adhesion_limit(grade)))
+
+
+def planetary_performance(graph) -> Performance:
+    ch = graph.chassis
+    fd_ratio = next(c.ratio for c in graph.components.values() if getattr(c, "output", None) == graph.wheel_shaft)
+    j = graph.shaft_inertia.get(graph.wheel_shaft, 0.0)
+    m_eff = ch.mass_kg * (ch.rotating_mass_factor or 1.0) + (0.0 if ch.rotating_mass_factor else j / graph.wheels.radius_m ** 2)
+    ctx = _planetary_context(graph)
+    # 0-40 km/h at full load (modes switch at once; no gearbox, so no shift interruption)
+    v, t, dt = 0.0, 0.0, 0.01
+    trace = {"time_s": [], "speed_kmh": []}
+    while v < 40 * KMH and t < 120:
+        a = (planetary_drive_force(graph, v, 0.0, ctx) - float(ch.road_force(v))) / m_eff
+        trace["time_s"].append(t)
+        trace["speed_kmh"].append(v * 3.6)
+        v_new = v + a * dt
+        if v_new >= 40 * KMH:
+            t += dt * (40 * KMH - v) / (v_new - v)
+            break
+        v, t = v_new, t + dt
+    vg = 15 * KMH
+    lo, hi = 0.0, math.radians(60)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        g = math.tan(mid)
+        ok = planetary_drive_force(graph, vg, g, ctx) > ch.road_force(vg, g) + ch.grade_force(g)
+        lo, hi = (mid, hi) if ok else (lo, mid)
+    eng = next(c for c in graph.components.values() if c.__class__.__name__ == "Engine")
+    v_lim = eng.speed_max * graph.wheels.radius_m / fd_ratio      # the engine at full speed, 1:1
+    vs = np.linspace(1.0, v_lim, 400)
+    ok = [planetary_drive_force(graph, x, 0.0, ctx) >= float(ch.road_force(x)) for x in vs]
+    top = float(vs[max(i for i, o in enumerate(ok) if o)])
+    limited = "engine speed" if ok[-1] else "power"
+    return Performance(graph.name, t, 100 * math.tan(lo), None, top * 3.6, None, limited, trace)
+
+
 def performance(graph: ModelGraph) -> Performance:
     if graph.powertrain == "planetary_hybrid":
-        from hesbus_cli.errors import SimulationError
-        raise SimulationError(f"{graph.name}: hesbus checks planetary hybrids (hesbus check) but does "
-                              "not yet run their performance tests; conventional and parallel_hybrid run")
+        return planetary_performance(graph)
     t40, trace = acceleration(graph)
     grade, g_grade = max_grade(graph)
     v_top, g_top, limit = top_speed(graph)

@@ -71,8 +71,17 @@ def _initial_level(graph, vehicle, soc, pressure_bar):
     if soc is None and pressure_bar is None:
         return None
     machines = graph.machine_paths()
-    if not machines:
+    if not machines and graph.powertrain != "planetary_hybrid":
         raise InputError(f"--initial-soc/--initial-pressure-bar: {vehicle!r} has no storage")
+    if graph.powertrain == "planetary_hybrid":
+        if pressure_bar is not None:
+            raise InputError("--initial-pressure-bar: the HESV's accumulator starts as its file says; "
+                             "give --initial-soc for its battery")
+        battery = next(s for s in graph.storages.values() if s.__class__.__name__ == "Battery")
+        if not (battery.soc_min <= soc <= battery.soc_max):
+            raise InputError(f"--initial-soc {soc:g} is outside the battery's window "
+                             f"[{battery.soc_min:g}, {battery.soc_max:g}]")
+        return soc
     storage = graph.storages[machines[0].source.storage]
     from hesbus_cli.components.electric import Battery
     if isinstance(storage, Battery):

@@ -24,7 +24,7 @@ def simulation_table(s: dict) -> None:
         ("fuel", f"{s['fuel_l_per_100km']:.2f} L/100 km  ({s['fuel_l']:.3f} L, {s['fuel_kg']:.3f} kg)"),
         ("engine positive work", f"{s['engine_work_kwh']:.2f} kWh"),
         ("mean BSFC (positive work)", f"{s['mean_bsfc_g_per_kwh']:.0f} g/kWh" if s["mean_bsfc_g_per_kwh"] else "-"),
-        ("engine idling", f"{s['engine_idle_s']:.0f} s"),
+        ("engine idling", f"{s['engine_idle_s']:.0f} s" if "engine_idle_s" in s else "-"),
         ("speed error max / RMS", f"{s['max_speed_error_kmh']:.2f} / {s['rms_speed_error_kmh']:.2f} km/h"),
         ("energy audit residual", f"{100 * s['energy_audit_error']:.4f} %"),
     ] + _hybrid_rows(s))
@@ -46,11 +46,14 @@ def _hybrid_rows(s: dict) -> list:
     rows = [("equivalent fuel", f"{s['equivalent_fuel_l_per_100km']:.2f} L/100 km"),
             ("engine running", f"{s['engine_on_s']:.0f} s"),
             ("regenerated into storage", f"{s['regen_energy_kwh']:.3f} kWh")]
+    if "mode_time_s" in s:
+        rows.append(("time in each mode", ", ".join(f"{k} {v:.0f} s" for k, v in s["mode_time_s"].items())))
+        rows.append(("mode switches", str(s["mode_switches"])))
     if "soc_initial" in s:
         rows += [("SOC start / end", f"{s['soc_initial']:.3f} / {s['soc_final']:.3f}"),
                  ("battery life (Eq. 8)", f"{s['battery_life_cycles']:.0f} cycles "
                                           f"(Ah_eff {s['battery_ah_eff_per_cycle']:.2f} Ah per cycle)")]
-    else:
+    if "pressure_initial_bar" in s:
         rows.append(("pressure start / end", f"{s['pressure_initial_bar']:.1f} / {s['pressure_final_bar']:.1f} bar"))
     if s.get("balance"):
         b = s["balance"]
@@ -61,9 +64,11 @@ def _hybrid_rows(s: dict) -> list:
 def performance_table(p: dict) -> None:
     _kv_table(f"{p['vehicle']} performance (paper Table 3)", [
         ("0-40 km/h", f"{p['accel_0_40_s']:.2f} s"),
-        ("max grade at 15 km/h", f"{p['max_grade_15kmh_pct']:.2f} %  (gear {p['max_grade_gear']})"),
-        ("top speed", f"{p['top_speed_kmh']:.2f} km/h  (gear {p['top_speed_gear']}, "
-                      f"limited by {p['top_speed_limited_by']})"),
+        ("max grade at 15 km/h", f"{p['max_grade_15kmh_pct']:.2f} %"
+                                 + (f"  (gear {p['max_grade_gear']})" if p["max_grade_gear"] else "")),
+        ("top speed", f"{p['top_speed_kmh']:.2f} km/h  ("
+                      + (f"gear {p['top_speed_gear']}, " if p["top_speed_gear"] else "")
+                      + f"limited by {p['top_speed_limited_by']})"),
     ])
 
 

@@ -215,3 +215,23 @@ class Engine:
         p = np.asarray(w) * np.asarray(torque)
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(p > 0, self.fuel_rate(w, torque) * 3.6e9 / p, np.nan)
+
+
+def optimal_operating_line(engine: Engine, speeds: int = 60, powers: int = 60):
+    """The minimum-BSFC line: for each power, the speed and torque that burn the
+    least fuel (derived from the engine's own map).  Returns arrays
+    (power W, speed rad/s, torque N·m), power rising."""
+    w = np.linspace(engine.idle_speed, engine.speed_max, speeds)
+    t_max = engine.max_torque(w)
+    p_max = float(np.max(w * t_max))
+    p = np.linspace(0.03, 0.98, powers) * p_max
+    ww = np.repeat(w[None, :], powers, axis=0)
+    tt = p[:, None] / ww
+    ok = tt <= np.repeat(t_max[None, :], powers, axis=0)
+    fuel = np.where(ok, engine.fuel_rate(ww, np.minimum(tt, t_max[None, :])), np.inf)
+    k = np.argmin(fuel, axis=1)
+    w_best = w[k]
+    t_best = p / w_best
+    # keep it monotone in torque, so that a torque picks one point
+    t_best = np.maximum.accumulate(t_best)
+    return p, w_best, t_best

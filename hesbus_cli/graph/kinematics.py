@@ -169,6 +169,13 @@ def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeRepo
                     if sh in sidx:
                         relations[src] = (_clean(base[sidx[sh]]), _clean(free[sidx[sh]]))
                 free_name = ref
+    if not mode.drives_wheels and dof == 1 and source_shaft:
+        # no output: speeds relative to the first running source (the engine where it runs)
+        ref = "engine" if "engine" in source_shaft else next(iter(source_shaft))
+        v = n[:, 0]
+        if abs(v[sidx[source_shaft[ref]]]) > TOL:
+            for src, sh in source_shaft.items():
+                ratios[src] = _clean(v[sidx[sh]] / v[sidx[source_shaft[ref]]])
     # statics: torques on the running sources (and the output load) orthogonal to every motion
     bearing = [sh for sh in source_shaft.values() if sh in sidx]
     names = [src for src, sh in source_shaft.items() if sh in sidx]

@@ -80,6 +80,23 @@ def _describe(error: dict, cls) -> str:
     return msg
 
 
+def _strip_tags(data, loc):
+    """Drop the tag that pydantic puts in the location of a tagged union
+    (``strategy.parallel_rule_based.x`` is ``strategy.x`` in the file)."""
+    out, cur = [], data
+    for part in loc:
+        if isinstance(cur, dict) and part not in cur and part in (cur.get("type"), cur.get("model")):
+            continue
+        out.append(part)
+        if isinstance(cur, dict):
+            cur = cur.get(part)
+        elif isinstance(cur, list) and isinstance(part, int) and 0 <= part < len(cur):
+            cur = cur[part]
+        else:
+            cur = None
+    return out
+
+
 def validate(cls: type[BaseModel], data: Any, doc: YamlDocument, prefix=()) -> Any:
     """Validate ``data`` (found at ``prefix`` in ``doc``) against ``cls``."""
     try:
@@ -89,7 +106,7 @@ def validate(cls: type[BaseModel], data: Any, doc: YamlDocument, prefix=()) -> A
         # A misspelt key shows as both "unknown" and "missing": name the unknown one,
         # whose message suggests the right spelling.
         error = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
-        loc = list(prefix) + [p for p in error["loc"]]
+        loc = list(prefix) + _strip_tags(data, list(error["loc"]))
         message = _describe(error, cls)
         if error["type"] == "missing":
             where = format_key_path(loc)

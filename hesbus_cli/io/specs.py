@@ -454,7 +454,8 @@ class BalanceSpec(Spec):
     """Charge sustaining: search the threshold until the final storage level
     equals the initial one (the paper tuned v0 by hand)."""
 
-    threshold: Literal["machine_first_below_kmh", "machine_alone_below_kw"]
+    threshold: Literal["machine_first_below_kmh", "machine_alone_below_kw", "electric_below_kmh",
+                       "parallel_2_above_kmh"]
     range: list[float] = Field(min_length=2, max_length=2)
     soc_tolerance: Annotated[float, Field(gt=0, le=0.1)] = 0.005
     max_iterations: Annotated[int, Field(ge=1, le=100)] = 40
@@ -465,6 +466,50 @@ class BalanceSpec(Spec):
         if not (0 <= r[0] < r[1]):
             raise ValueError("range must be [low, high] with 0 <= low < high")
         return r
+
+
+class SynergyModes(Spec):
+    """Which declared mode plays each part of Section 5.3."""
+
+    electric: str
+    electric_with_engine: str
+    power_split: str
+    direct: str
+    regeneration_low_speed: str
+    regeneration_high_speed: str
+    parking_charge: Optional[str] = None
+
+
+class SynergyStrategySpec(Spec):
+    """Rule-based control of the hydraulic/electric synergy bus (paper Section 5.3)."""
+
+    type: Literal["synergy_rule_based"]
+    modes: SynergyModes
+    electric_below_kmh: NonNegative            # v1
+    parallel_2_above_kmh: Positive             # v2
+    speed_hysteresis_kmh: NonNegative = 1.0
+    min_mode_dwell_s: NonNegative = 2.0
+    regeneration_1_above_kmh: Positive         # the speed threshold between regeneration 2 and 1
+    regeneration_min_speed_kmh: NonNegative = 5.0
+    pump_motor_off_below_bar: Positive         # p1
+    pump_motor_regeneration_off_above_bar: Positive   # p_h
+    machine_off_below_soc: Annotated[float, Field(ge=0, le=1)]
+    regeneration_off_above_soc: Annotated[float, Field(ge=0, le=1)]
+    parking_charge_below_bar: Optional[Positive] = None
+    parking_engine_speed_rpm: Positive = 1500.0
+    equivalent_fuel_conversion_efficiency: Efficiency
+    balance: Optional[BalanceSpec] = None
+    notes: Notes = None
+
+    @model_validator(mode="after")
+    def _order(self):
+        if self.parallel_2_above_kmh <= self.electric_below_kmh:
+            raise ValueError("parallel_2_above_kmh (v2) must be above electric_below_kmh (v1)")
+        if self.pump_motor_regeneration_off_above_bar <= self.pump_motor_off_below_bar:
+            raise ValueError("pump_motor_regeneration_off_above_bar (p_h) must be above pump_motor_off_below_bar (p1)")
+        if self.regeneration_off_above_soc <= self.machine_off_below_soc:
+            raise ValueError("regeneration_off_above_soc must be above machine_off_below_soc")
+        return self
 
 
 class ParallelStrategySpec(Spec):
@@ -497,7 +542,8 @@ class VehicleHeader(Spec):
     components: dict[str, dict]
     modes: Optional[dict[str, ModeSpec]] = None
     ratio_reference_shaft: Optional[str] = None
-    strategy: Optional[ParallelStrategySpec] = None
+    strategy: Optional[Annotated[Union[ParallelStrategySpec, "SynergyStrategySpec"],
+                                 Field(discriminator="type")]] = None
     notes: Notes = None
 
     @model_validator(mode="after")

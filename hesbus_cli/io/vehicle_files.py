@@ -67,9 +67,40 @@ def read_vehicle(path: str | Path) -> ModelGraph:
         raise doc.error(["components"], "a parallel_hybrid needs an electric_machine or hydraulic_pump_motor")
     if header.powertrain == "conventional" and graph.machine_paths():
         raise doc.error(["powertrain"], "this vehicle has a machine: its powertrain is parallel_hybrid")
-    if header.strategy is not None:
+    if isinstance(header.strategy, specs.SynergyStrategySpec):
+        graph.strategy = _synergy_strategy(header.strategy, graph, doc)
+    elif header.strategy is not None:
         graph.strategy = _strategy(header.strategy, graph, doc)
     return graph
+
+
+def _synergy_strategy(spec, graph: ModelGraph, doc: YamlDocument):
+    from hesbus_cli.graph.kinematics import analyse_mode
+    from hesbus_cli.strategies.synergy_rule_based import from_spec
+
+    if graph.powertrain != "planetary_hybrid":
+        raise doc.error(["strategy", "type"], "synergy_rule_based drives a planetary_hybrid")
+    declared = {m.name: m for m in graph.modes}
+    for role, name in spec.modes.model_dump().items():
+        if name is None:
+            continue
+        if name not in declared:
+            raise doc.error(["strategy", "modes", role], f"no mode {name!r} in this vehicle "
+                            f"(modes: {', '.join(declared)})")
+        report = analyse_mode(graph, declared[name], graph.ratio_reference_shaft)
+        if not report.feasible:
+            raise doc.error(["strategy", "modes", role], f"mode {name!r} cannot be used: "
+                            + "; ".join(report.problems))
+        want = 2 if role == "power_split" else 1
+        if report.dof != want:
+            raise doc.error(["strategy", "modes", role], f"mode {name!r} has {report.dof} degrees of "
+                            f"freedom; the {role} role needs {want}")
+    if spec.parking_charge_below_bar is not None and spec.modes.parking_charge is None:
+        raise doc.error(["strategy", "parking_charge_below_bar"], "give strategy.modes.parking_charge too")
+    if spec.balance is not None and spec.balance.threshold not in ("electric_below_kmh", "parallel_2_above_kmh"):
+        raise doc.error(["strategy", "balance", "threshold"],
+                        "a synergy strategy balances on electric_below_kmh or parallel_2_above_kmh")
+    return from_spec(spec, set(declared))
 
 
 def _modes(header, graph: ModelGraph, doc: YamlDocument) -> list:

@@ -1,0 +1,425 @@
+"""Quasi-static simulation of a planetary hybrid (the HESV), mode by mode.
+
+Each time step the strategy picks a mode (Table 1); the model graph's
+kinematics of that mode (``graph.kinematics.analyse_mode``) give every
+source's speed and torque relation to the drive shaft; the strategy shares
+the drive-shaft torque among the running sources within what each can give,
+and the storages move.  The planetary sets are lossless (Eq. 11 without
+losses); the gear pairs, the final drive, the machines and the storages keep
+their losses, and an energy audit closes over all of them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hesbus_cli.analyses.energy_audit import J_PER_KWH, EnergyAudit
+from hesbus_cli.components.electric import Battery, ElectricMachine, battery_life_cycles, severity_factor
+from hesbus_cli.components.engine import optimal_operating_line
+from hesbus_cli.components.hydraulic import Accumulator, PumpMotor
+from hesbus_cli.errors import SimulationError
+from hesbus_cli.graph.kinematics import analyse_mode
+from hesbus_cli.io.cycle_files import Cycle
+from hesbus_cli.simulation.drives import ElectricDrive, HydraulicDrive
+
+MODE_NONE = "standstill"
+
+
+@dataclass
+class PlanetaryResult:
+    vehicle: str
+    cycle: str
+    time_s: np.ndarray
+    target_speed: np.ndarray
+    achieved_speed: np.ndarray
+    rec: dict
+    modes: list
+    graph: object
+    strategy: object
+    soc: np.ndarray
+    pressure: np.ndarray
+    audit: EnergyAudit
+    corrected_steps: int = 0
+    balance: dict = None
+
+    @property
+    def dt(self):
+        return np.diff(self.time_s)
+
+    @property
+    def distance_m(self) -> float:
+        return float(np.sum(0.5 * (self.achieved_speed[1:] + self.achieved_speed[:-1]) * self.dt))
+
+    @property
+    def fuel_kg(self) -> float:
+        return float(np.sum(self.rec["fuel_rate"] * self.dt))
+
+    @property
+    def level(self):
+        return self.soc
+
+    @property
+    def mode_time_s(self) -> dict:
+        out: dict = {}
+        for m, d in zip(self.modes, self.dt.tolist()):
+            out[m] = out.get(m, 0.0) + d
+        return out
+
+    @property
+    def mode_switches(self) -> int:
+        moving = [m for m in self.modes]
+        return sum(1 for a, b in zip(moving, moving[1:]) if a != b)
+
+
+def _setup(graph):
+    eng = next(c for c in graph.components.values() if c.__class__.__name__ == "Engine")
+    mg = next(c for c in graph.components.values() if isinstance(c, ElectricMachine))
+    pm = next(c for c in graph.components.values() if isinstance(c, PumpMotor))
+    battery = graph.storages[mg.storage]
+    acc = graph.storages[pm.storage]
+    modes = {m.name: m for m in graph.modes}
+    ref = graph.ratio_reference_shaft
+    reports = {name: analyse_mode(graph, modes[name], ref) for name in graph.strategy.modes.values()}
+    # gears between each machine and the gear set (their efficiency), and the final drive
+    from hesbus_cli.components.driveline import FixedGear
+    gear_of = {}
+    fd = None
+    for c in graph.components.values():
+        if isinstance(c, FixedGear):
+            if c.input == mg.shaft:
+                gear_of["mg"] = c
+            elif c.input == pm.shaft:
+                gear_of["pm"] = c
+            elif c.output == graph.wheel_shaft:
+                fd = c
+    if fd is None or fd.input != ref:
+        raise SimulationError(f"{graph.name}: expected a final drive from {ref!r} to the wheel shaft")
+    return eng, mg, pm, battery, acc, reports, gear_of, fd
+
+
+def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st):
+    """Drive-shaft shares in a one-degree-of-freedom mode: P/M, then M/G, then
+    engine in parallel mode 1; engine, then M/G in parallel mode 2."""
+    order = ["engine", "motor_generator"] if role == "direct" else ["pump_motor", "motor_generator", "engine"]
+    remaining, contrib = t_d, {}
+    for src in order:
+        if remaining <= 1e-9:
+            break
+        ratio = rep.ratios.get(src)
+        if not ratio:
+            continue
+        w_s = ratio * w_d
+        if src == "pump_motor":
+            cap = hyd.traction_cap(abs(w_s), s_vgas, dt) if pressure > st.p1 else 0.0
+            cap_d = cap * abs(ratio) * eta_pm
+        elif src == "motor_generator":
+            cap = ele.traction_cap(abs(w_s), s_soc, dt) if s_soc > st.soc_off else 0.0
+            cap_d = cap * abs(ratio) * eta_mg
+        else:
+            if w_s > eng.speed_max:
+                continue
+            # below idle the engine clutch slips with the engine at idle speed
+            cap_d = float(eng.max_torque(np.array([max(w_s, eng.idle_speed)]))[0]) * ratio
+        c = min(remaining, cap_d)
+        if c > 0:
+            contrib[src] = c
+            remaining -= c
+    return contrib, rep.name, remaining <= 1e-6, None
+
+
+def _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc, dt, st):
+    """The power split: the engine torque follows from the output torque, its
+    speed from the minimum-BSFC line, moved towards no M/G power where the
+    battery cannot take or give what the line would ask."""
+    tb = rep.torque_balance
+    a_mg, b_mg = rep.speed_relations["motor_generator"]
+    t_e = t_d / tb["output"]
+    t_sun = tb["motor_generator"] * t_e
+    lo, hi = eng.idle_speed, eng.speed_max
+    w_zero = min(hi, max(lo, -a_mg * w_d / b_mg))
+    w_e = min(hi, max(lo, float(np.interp(t_e, ool_t, ool_w))))
+
+    def mg_power(w_e):
+        w_sun = a_mg * w_d + b_mg * w_e
+        p_shaft = _machine_power(t_sun * w_sun, eta_mg)
+        t_mg = p_shaft / w_sun if abs(w_sun) > 1e-6 else t_sun
+        return w_sun, mg.electric_power(w_sun, t_mg)
+
+    w_sun, p_el = mg_power(w_e)
+    p_dis, p_chg = battery.power_limits(s_soc, dt)
+    if (p_el < 0 and (p_el < -p_chg or s_soc >= st.soc_full)) or (p_el > 0 and (p_el > p_dis or s_soc <= st.soc_off)):
+        w_e = w_zero
+        w_sun, p_el = mg_power(w_e)
+    t_max = float(eng.max_torque(np.array([w_e]))[0])
+    feasible = (t_e <= t_max * (1 + 1e-9) and abs(t_sun) <= mg.max_torque(w_sun) * (1 + 1e-9)
+                and lo <= w_e <= hi and (p_el <= p_dis + 1e-6) and (p_el >= -p_chg - 1e-6))
+    return {"engine_split": t_d}, rep.name, feasible, (w_e, t_e, w_sun, t_sun)
+
+
+def _machine_power(member_power, eta):
+    """Shaft power of a machine behind a gear pair of efficiency eta."""
+    return member_power / eta if member_power > 0 else member_power * eta
+
+
+def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, initial_pressure=None):
+    strategy = strategy or graph.strategy
+    eng, mg, pm, battery, acc, reports, gear_of, fd = _setup(graph)
+    st = strategy
+    ele = ElectricDrive(mg, battery)
+    hyd = HydraulicDrive(pm, acc)
+    r_elec = reports[st.modes["electric"]]
+    r_elec_e = reports[st.modes["electric_with_engine"]]
+    r_split = reports[st.modes["power_split"]]
+    r_direct = reports[st.modes["direct"]]
+    r_reg_lo = reports[st.modes["regeneration_low_speed"]]
+    r_reg_hi = reports[st.modes["regeneration_high_speed"]]
+    r_park = reports.get(st.modes.get("parking_charge"))
+    eta_mg = gear_of["mg"].efficiency if "mg" in gear_of else 1.0
+    eta_pm = gear_of["pm"].efficiency if "pm" in gear_of else 1.0
+    ool_p, ool_w, ool_t = optimal_operating_line(eng)
+    ch = graph.chassis
+    r = graph.wheels.radius_m
+    i_fd, eta_fd = fd.ratio, fd.efficiency
+    j = graph.shaft_inertia
+    j_wheel = j.get(graph.wheel_shaft, 0.0) + j.get(fd.input, 0.0) * i_fd ** 2
+    names = list(reports)
+
+    t = cycle.time_s
+    v = cycle.speed_mps.astype(float).copy()
+    n = len(t) - 1
+    grade_all = 0.5 * (cycle.grade[1:] + cycle.grade[:-1])
+    soc = np.empty(n + 1)
+    soc[0] = graph.initial_levels[mg.storage] if initial_soc is None else initial_soc
+    vgas = np.empty(n + 1)
+    vgas[0] = acc.gas_volume(graph.initial_levels[pm.storage] if initial_pressure is None else initial_pressure)
+    keys = ("fuel_rate", "w_e", "t_e", "w_mg", "t_mg", "p_mg_el", "i_batt", "w_pm", "t_pm", "q_pm",
+            "p_gas", "p_port", "t_brake", "t_wheel", "w_wheel", "t_drive_src", "f_road", "f_grade", "vm",
+            "gear_loss", "fd_loss", "engine_on", "clutch_loss")
+    rec = {k: np.zeros(n) for k in keys}
+    mode_of = [MODE_NONE] * n
+    current_band, since = None, 0.0
+    corrected = 0
+
+    def demand(v0, v1, dt, grade):
+        vm = 0.5 * (v0 + v1)
+        a = (v1 - v0) / dt
+        moving = vm > 0
+        f_road = float(ch.road_force(vm, grade)) if moving else 0.0
+        f_grade = float(ch.grade_force(grade)) if moving else 0.0
+        f_acc = (ch.rotating_mass_factor or 1.0) * ch.mass_kg * a
+        jw = 0.0 if ch.rotating_mass_factor is not None else j_wheel
+        return vm, a, (f_road + f_grade + f_acc) * r + jw * a / r, f_road, f_grade
+
+    def step(k, v0, v1, s_soc, s_vgas, band_state, commit):
+        dt = t[k + 1] - t[k]
+        vm, a, t_w, f_road, f_grade = demand(v0, v1, dt, grade_all[k])
+        w_w = vm / r
+        w_d = w_w * i_fd
+        out = dict(fuel_rate=0.0, w_e=0.0, t_e=0.0, w_mg=0.0, t_mg=0.0, p_mg_el=0.0, i_batt=0.0,
+                   w_pm=0.0, t_pm=0.0, q_pm=0.0, p_gas=acc.pressure(s_vgas), p_port=0.0, t_brake=0.0,
+                   t_wheel=t_w, w_wheel=w_w, t_drive_src=0.0, f_road=f_road, f_grade=f_grade, vm=vm,
+                   gear_loss=0.0, fd_loss=0.0, engine_on=0.0, clutch_loss=0.0)
+        mode = MODE_NONE
+        band, dwell = band_state
+        pressure = acc.pressure(s_vgas)
+        contrib = {}                     # source -> drive-shaft torque it delivers
+        t_e_member = None
+        split = None
+        feasible = True
+        if vm <= 0:
+            if r_park is not None and st.parking_charge_below is not None and pressure < st.parking_charge_below:
+                mode = r_park.name
+                w_e = st.parking_engine_speed
+                ratio_pm = r_park.ratios.get("pump_motor", 0.0)
+                w_pm = abs(ratio_pm) * w_e
+                cap = hyd.regen_cap(w_pm, s_vgas, dt)
+                t_e_member = min(cap * abs(ratio_pm) / eta_pm, float(eng.max_torque(np.array([w_e]))[0]))
+                # lossless gear set: the P/M's member takes the engine's power; its gear pair loses the rest
+                contrib["pump_motor_park"] = (w_pm, -t_e_member / abs(ratio_pm) if ratio_pm else 0.0)
+                out.update(w_e=w_e, t_e=t_e_member, engine_on=1.0)
+        else:
+            t_d = t_w / (i_fd * eta_fd) if t_w >= 0 else t_w * eta_fd / i_fd
+            if t_d > 0:
+                new_band = st.traction_band(vm, band)
+                if band is not None and new_band != band and dwell < st.min_dwell_s:
+                    new_band = band
+                band, dwell = (new_band, 0.0) if new_band != band else (band, dwell + dt)
+                # the band's mode first; where it cannot deliver, parallel mode 1 with the
+                # engine (all three sources), then parallel mode 2
+                tried = {"electric": ["electric", "electric_with_engine", "direct"],
+                         "power_split": ["power_split", "electric_with_engine", "direct"],
+                         "direct": ["direct", "electric_with_engine"]}[band]
+                for role in tried:
+                    if role == "power_split":
+                        res = _split_traction(r_split, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg,
+                                              s_soc, dt, st)
+                    else:
+                        res = _parallel_traction(reports[st.modes[role]], role, t_d, w_d, eng, hyd, ele,
+                                                 eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st)
+                    contrib, mode, feasible, split = res
+                    if feasible:
+                        break
+            else:
+                band, dwell = None, 0.0
+                rep = r_reg_hi if vm >= st.v_regen_1 else r_reg_lo
+                mode = rep.name
+                remaining = t_d                       # negative
+                e_ratio = rep.ratios.get("engine")
+                if e_ratio and vm >= st.regen_min_speed:
+                    # Table 1: the engine clutch stays engaged; the stopped engine is dragged (fuel cut)
+                    w_e = e_ratio * w_d
+                    drag = float(eng.closed_throttle_torque(np.array([w_e]))[0]) * e_ratio
+                    contrib["engine_drag"] = max(drag, remaining)
+                    remaining -= contrib["engine_drag"]
+                    out.update(w_e=w_e, t_e=contrib["engine_drag"] / e_ratio)
+                if vm >= st.regen_min_speed:
+                    for src in ("pump_motor", "motor_generator"):
+                        ratio = rep.ratios.get(src)
+                        if ratio is None or remaining >= -1e-9:
+                            continue
+                        w_s = abs(ratio) * w_d
+                        if src == "pump_motor":
+                            cap = hyd.regen_cap(w_s, s_vgas, dt) if pressure < st.p_h else 0.0
+                            cap_d = cap * abs(ratio) / eta_pm
+                        else:
+                            cap = ele.regen_cap(w_s, s_soc, dt) if s_soc < st.soc_full else 0.0
+                            cap_d = cap * abs(ratio) / eta_mg
+                        c = max(remaining, -cap_d)
+                        contrib[src] = c
+                        remaining -= c
+        # --- the sources' operating points from their drive-shaft shares
+        new_soc, new_vgas = s_soc, s_vgas
+        p_mg_member = 0.0
+        p_pm_member = 0.0
+        if split is not None:
+            w_e, t_e, w_sun, t_sun = split
+            out.update(w_e=w_e, t_e=t_e, engine_on=1.0)
+            p_mg_member = t_sun * w_sun
+            w_mg_shaft = w_sun
+        else:
+            w_mg_shaft = 0.0
+        if "engine" in contrib:
+            ratio = (r_elec_e if mode == r_elec_e.name else r_direct).ratios["engine"]
+            w_in = ratio * w_d
+            w_e = max(w_in, eng.idle_speed)       # below idle the engine clutch slips
+            t_e = contrib["engine"] / ratio
+            out.update(w_e=w_e, t_e=t_e, engine_on=1.0, clutch_loss=t_e * (w_e - w_in))
+        if "motor_generator" in contrib:
+            rep = {m.name: m for m in reports.values()}[mode]
+            ratio = rep.ratios["motor_generator"]
+            w_mg_shaft = ratio * w_d
+            p_mg_member = contrib["motor_generator"] * w_d
+        if "pump_motor" in contrib or "pump_motor_park" in contrib:
+            if "pump_motor_park" in contrib:
+                w_pm_shaft, t_member = contrib["pump_motor_park"]
+                p_pm_member = t_member * w_pm_shaft
+            else:
+                rep = {m.name: m for m in reports.values()}[mode]
+                w_pm_shaft = rep.ratios["pump_motor"] * w_d
+                p_pm_member = contrib["pump_motor"] * w_d
+            p_pm_shaft = _machine_power(p_pm_member, eta_pm)
+            t_pm = p_pm_shaft / abs(w_pm_shaft) if abs(w_pm_shaft) > 1e-9 else 0.0
+            new_vgas, q, x, p_gas, port = hyd.apply(abs(w_pm_shaft), t_pm, s_vgas, dt, True)
+            out.update(w_pm=abs(w_pm_shaft), t_pm=t_pm, q_pm=q, p_gas=p_gas, p_port=port,
+                       gear_loss=out["gear_loss"] + abs(p_pm_shaft - p_pm_member))
+        if p_mg_member != 0.0:
+            p_mg_shaft = _machine_power(p_mg_member, eta_mg)
+            t_mg = p_mg_shaft / w_mg_shaft if abs(w_mg_shaft) > 1e-6 else 0.0
+            new_soc, i, p_el, p_term = ele.apply(abs(w_mg_shaft), t_mg * (1 if w_mg_shaft >= 0 else -1),
+                                                 s_soc, dt, True)
+            out.update(w_mg=w_mg_shaft, t_mg=t_mg, p_mg_el=p_el, i_batt=i,
+                       gear_loss=out["gear_loss"] + abs(p_mg_shaft - p_mg_member))
+        if out["engine_on"]:
+            w_e, t_e = out["w_e"], out["t_e"]
+            out["fuel_rate"] = float(eng.fuel_rate(np.array([w_e]), np.array([t_e]))[0])
+            if t_e > float(eng.max_torque(np.array([w_e]))[0]) * (1 + 1e-9) + 1e-6 or w_e > eng.speed_max * (1 + 1e-9):
+                feasible = False
+        # --- what reaches the wheels, and the friction brake
+        if vm > 0:
+            t_src = sum(c for key, c in contrib.items() if key != "pump_motor_park")
+            t_src = t_d if split is not None and feasible else t_src
+            t_wheel_from = t_src * i_fd * eta_fd if t_src >= 0 else t_src * i_fd / eta_fd
+            out["t_drive_src"] = t_src
+            out["fd_loss"] = t_src * w_d - t_wheel_from * w_w
+            out["t_brake"] = min(0.0, t_w - t_wheel_from)
+            if t_w - t_wheel_from > 1e-6:
+                feasible = False
+        return out, mode, new_soc, new_vgas, (band, dwell), feasible
+
+    k = 0
+    band_state = (None, 0.0)
+    while k < n:
+        out, mode, s1, g1, bs, ok = step(k, v[k], v[k + 1], soc[k], vgas[k], band_state, True)
+        if not ok:
+            corrected += 1
+            # highest end speed the powertrain can reach: bisection between a feasible coast and the trace
+            lo_v, hi_v, best = 0.0, v[k + 1], None
+            o_lo = step(k, v[k], lo_v, soc[k], vgas[k], band_state, False)
+            if not o_lo[5]:
+                raise SimulationError(f"{graph.name}: at t = {t[k]:g} s no mode can follow the cycle")
+            best = (lo_v, o_lo)
+            for _ in range(30):
+                mid = 0.5 * (lo_v + hi_v)
+                o2 = step(k, v[k], mid, soc[k], vgas[k], band_state, False)
+                if o2[5]:
+                    lo_v, best = mid, (mid, o2)
+                else:
+                    hi_v = mid
+                if hi_v - lo_v < 1e-4:
+                    break
+            v[k + 1] = best[0]
+            out, mode, s1, g1, bs, ok = best[1]
+        for key in keys:
+            rec[key][k] = out[key]
+        mode_of[k] = mode
+        soc[k + 1], vgas[k + 1] = s1, g1
+        band_state = bs
+        k += 1
+    pressure = np.array([acc.pressure(x) for x in vgas])
+    audit = _audit(graph, eng, battery, acc, pm, rec, soc, vgas, v, np.diff(t))
+    return PlanetaryResult(graph.name, cycle.name, t, cycle.speed_mps, v, rec, mode_of, graph, strategy,
+                           soc, pressure, audit, corrected)
+
+
+def _audit(graph, eng, battery, acc, pm, rec, soc, vgas, v, dt) -> EnergyAudit:
+    ch = graph.chassis
+    fuel_j = float(np.sum(rec["fuel_rate"] * dt)) * eng.model.lhv_j_per_kg
+    engine_work = float(np.sum(rec["w_e"] * rec["t_e"] * dt))
+    p_mech_mg = rec["w_mg"] * rec["t_mg"]
+    mg_loss = float(np.sum((rec["p_mg_el"] - p_mech_mg) * dt))
+    batt_loss = float(np.sum(battery.internal_resistance * rec["i_batt"] ** 2 * dt))
+    batt_released = float(np.sum(battery.open_circuit_voltage * rec["i_batt"] * dt))
+    q, p, port = rec["q_pm"], rec["p_gas"], rec["p_port"]
+    pm_loss = float(np.sum((q * (port - pm.reservoir_pressure) - rec["w_pm"] * rec["t_pm"]) * dt))
+    port_loss = float(np.sum(q * (p - port) * dt))
+    backflow = float(np.sum(q * pm.reservoir_pressure * dt))
+    acc_released = acc.stored_energy(vgas[0]) - acc.stored_energy(vgas[-1])
+    r = graph.wheels.radius_m
+    jw = 0.0 if ch.rotating_mass_factor is not None else graph.shaft_inertia.get(graph.wheel_shaft, 0.0)
+    m_kin = ch.mass_kg * (ch.rotating_mass_factor or 1.0) + jw / r ** 2
+    vm = rec["vm"]
+    fd_in = graph.components  # noqa: F841 (kept for clarity of the terms below)
+    terms = {
+        "engine_loss": fuel_j - engine_work,
+        "motor_generator_loss": mg_loss, "battery_loss": batt_loss,
+        "pump_motor_loss": pm_loss, "accumulator_port_loss": port_loss, "reservoir_backflow": backflow,
+        "gear_pair_loss": float(np.sum(rec["gear_loss"] * dt)),
+        "clutch_loss": float(np.sum(rec["clutch_loss"] * dt)),
+        "final_drive_loss": float(np.sum(rec["fd_loss"] * dt)),
+        "friction_brake": float(np.sum(-rec["t_brake"] * rec["w_wheel"] * dt)),
+        "road_load": float(np.sum(rec["f_road"] * vm * dt)),
+        "potential_energy": float(np.sum(rec["f_grade"] * vm * dt)),
+        "kinetic_energy": 0.5 * m_kin * float(v[-1] ** 2 - v[0] ** 2),
+    }
+    # final-drive-side inertia is lumped with the wheels
+    jfd = 0.0 if ch.rotating_mass_factor is not None else sum(
+        graph.shaft_inertia.get(c.input, 0.0) * c.ratio ** 2 for c in graph.components.values()
+        if getattr(c, "output", None) == graph.wheel_shaft)
+    terms["driveline_inertia"] = jfd / r ** 2 * 0.5 * float(v[-1] ** 2 - v[0] ** 2)
+    released = batt_released + acc_released
+    residual = fuel_j + released - sum(terms.values())
+    return EnergyAudit({k: val / J_PER_KWH for k, val in terms.items()}, fuel_j / J_PER_KWH,
+                       residual / J_PER_KWH, released / J_PER_KWH)

@@ -1,0 +1,137 @@
+"""The HESV over drive cycles: mode choice, the power split's balance, charge
+balancing, the energy audit, and the paper's tables."""
+
+import numpy as np
+import pytest
+
+from hesbus_cli.analyses.fuel import summary
+from hesbus_cli.analyses.performance import performance
+from hesbus_cli.io.cycle_files import Cycle
+from hesbus_cli.io.vehicle_files import load_vehicle
+from hesbus_cli.simulation import run
+from hesbus_cli.simulation.planetary import simulate_planetary
+
+KMH = 1 / 3.6
+
+
+@pytest.fixture(scope="module")
+def hesv():
+    return load_vehicle("hesv")
+
+
+@pytest.fixture(scope="module")
+def hesv_ccbc(hesv, ccbc):
+    return run(hesv, ccbc)
+
+
+def _cycle(points, name="synthetic"):
+    t = np.arange(0, points[-1][0] + 1.0)
+    knots = np.array(points, float)
+    v = np.interp(t, knots[:, 0], knots[:, 1]) * KMH
+    return Cycle(name, t, v, np.zeros_like(t))
+
+
+def _modes_between(result, t0, t1):
+    return set(result.modes[int(t0):int(t1)])
+
+
+def test_mode_choice(hesv):
+    st = hesv.strategy
+    c = _cycle([(0, 0), (10, 10), (20, 10), (40, 30), (70, 30), (100, 62), (130, 62), (150, 20), (175, 0), (185, 0)])
+    r = simulate_planetary(hesv, c, initial_soc=0.6, initial_pressure=250e5)
+    assert _modes_between(r, 1, 8) <= {"parallel_1_electric", "parallel_1"}            # start-up, below v1
+    assert _modes_between(r, 45, 68) == {"power_split"}                                # cruise between v1 and v2
+    assert _modes_between(r, 105, 128) == {"parallel_2"}                               # above v2
+    assert _modes_between(r, 131, 149) <= {"regeneration_1", "regeneration_2"}
+    # below 5 km/h the friction brake alone: no flow into the accumulator, no charge into the battery
+    low_braking = (r.rec["vm"] > 0) & (r.rec["vm"] < st.regen_min_speed) & (r.rec["t_wheel"] < 0)
+    assert low_braking.any()
+    assert np.all(r.rec["p_mg_el"][low_braking] == 0)
+    assert np.all(r.rec["q_pm"][(r.rec["vm"] > 0) & (r.rec["vm"] < st.regen_min_speed) & (r.rec["t_wheel"] < 0)] == 0)
+    assert r.corrected_steps == 0
+
+
+def test_parking_charge_when_accumulator_low(hesv):
+    c = _cycle([(0, 0), (30, 0)])
+    r = simulate_planetary(hesv, c, initial_soc=0.6, initial_pressure=130e5)
+    assert "parking_accumulator" in set(r.modes)
+    assert r.pressure[-1] > r.pressure[0]
+    assert r.fuel_kg > 0
+    r2 = simulate_planetary(hesv, c, initial_soc=0.6, initial_pressure=200e5)
+    assert set(r2.modes) == {"standstill"} and r2.fuel_kg == 0
+    assert abs(r.audit.residual_fraction) < 0.005
+
+
+def test_pump_motor_regeneration_off_above_p_h(hesv):
+    c = _cycle([(0, 30), (20, 10), (21, 10)])
+    r = simulate_planetary(hesv, c, initial_soc=0.6, initial_pressure=hesv.strategy.p_h + 2e5)
+    assert np.all(r.rec["q_pm"] >= 0)           # no flow into a full accumulator
+    assert np.any(r.rec["p_mg_el"] < 0)         # the M/G takes the braking instead
+
+
+def test_power_split_balance_and_generation(hesv_ccbc, hesv):
+    r = hesv_ccbc
+    rec = r.rec
+    split = np.array([m == "power_split" for m in r.modes])
+    assert split.sum() > 50
+    fd = next(c for c in hesv.components.values() if getattr(c, "output", None) == hesv.wheel_shaft)
+    w_d = rec["w_wheel"] * fd.ratio
+    p_engine = rec["w_e"] * rec["t_e"]
+    p_out = rec["t_drive_src"] * w_d
+    p_mg_shaft = rec["w_mg"] * rec["t_mg"]
+    # engine = output + M/G (its shaft power through the 98 % gear pair), at every step
+    member = np.where(p_mg_shaft < 0, p_mg_shaft / 0.98, p_mg_shaft * 0.98)
+    np.testing.assert_allclose((p_engine + member - p_out)[split], 0.0, atol=1e-6 * np.max(np.abs(p_engine)))
+    # the M/G generates wherever the engine turns faster than 3.6/2.6 of the output
+    fast = split & (rec["w_e"] > 3.6 / 2.6 * w_d * 1.01)
+    assert fast.sum() > 10
+    assert np.all(p_mg_shaft[fast] < 0)
+    # and returns electrical power where it turns fast enough for its losses
+    assert np.all(rec["p_mg_el"][fast & (np.abs(rec["w_mg"]) > 50)] < 0)
+
+
+def test_balanced_and_audited(hesv_ccbc):
+    r = hesv_ccbc
+    assert abs(r.soc[-1] - r.soc[0]) <= 0.005
+    assert abs(r.audit.residual_fraction) < 0.005
+    b = r.graph.storages["battery"]
+    acc = r.graph.storages["accumulator"]
+    assert r.soc.min() >= b.soc_min - 1e-9 and r.soc.max() <= b.soc_max + 1e-9
+    assert r.pressure.min() >= acc.min_pressure - 1 and r.pressure.max() <= acc.full_pressure + 1
+    assert r.audit.terms_kwh["friction_brake"] >= 0
+
+
+def test_table5_hesv(hesv_ccbc):
+    s = summary(hesv_ccbc)
+    for key in ("engine_fuel_l_per_100km", "equivalent_fuel_l_per_100km", "battery_life_cycles",
+                "mode_time_s", "mode_switches", "soc_final", "pressure_final_bar"):
+        assert key in s
+    assert s["engine_fuel_l_per_100km"] == pytest.approx(21.7, rel=0.12)
+    assert s["equivalent_fuel_l_per_100km"] == pytest.approx(21.9, rel=0.12)
+    assert s["battery_life_cycles"] == pytest.approx(14_269, rel=0.5)
+    assert sum(s["mode_time_s"].values()) == pytest.approx(1313)
+
+
+def test_table3_hesv(hesv, tv):
+    p = performance(hesv)
+    assert p.top_speed_kmh == pytest.approx(96.69, rel=0.01)
+    assert p.accel_0_40_s < performance(tv).accel_0_40_s
+    assert 10 < p.max_grade_15kmh_pct < 30
+
+
+def test_cli_hesv(cli, tmp_path):
+    import csv
+    import json
+    out = tmp_path / "hesv.csv"
+    r = cli("simulate", "hesv", "--cycle", "ccbc", "--json", "--out", out)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert {"mode_time_s", "mode_switches", "engine_fuel_l_per_100km", "equivalent_fuel_l_per_100km",
+            "soc_initial", "soc_final", "pressure_initial_bar", "pressure_final_bar"} <= set(d)
+    with open(out) as fh:
+        row = next(csv.DictReader(fh))
+    for col in ("mode", "clutch_1_engaged", "clutch_3_engaged", "brake_engaged", "engine_speed_rpm",
+                "motor_generator_speed_rpm", "pump_motor_speed_rpm", "drive_shaft_speed_rpm"):
+        assert col in row
+    r = cli("performance", "hesv", "--json")
+    assert r.returncode == 0 and json.loads(r.stdout)["top_speed_kmh"] > 95
