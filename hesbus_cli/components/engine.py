@@ -41,7 +41,13 @@ from hesbus_cli.components.maps import Grid2D
 
 
 def _poly(coeffs, x):
-    """Σ c_k x^k (ascending coefficients), Horner's scheme, vectorised."""
+    """Σ c_k x^k (ascending coefficients), Horner's scheme, vectorised (plain
+    floats stay plain floats: the per-step loops of the hybrids call it)."""
+    if isinstance(x, float):
+        out = coeffs[-1]
+        for c in reversed(coeffs[:-1]):
+            out = out * x + c
+        return out
     out = np.zeros_like(np.asarray(x, dtype=float)) + coeffs[-1]
     for c in reversed(coeffs[:-1]):
         out = out * x + c
@@ -104,6 +110,8 @@ class WillansEngineModel(EngineModel):
 
     def max_torque(self, w):
         n = w * (30.0 / math.pi)
+        if isinstance(n, float):
+            return min(_poly(self.full_load_rising, n), _poly(self.full_load_falling, n))
         return np.minimum(_poly(self.full_load_rising, n), _poly(self.full_load_falling, n))
 
     def closed_throttle_torque(self, w):
@@ -120,6 +128,9 @@ class WillansEngineModel(EngineModel):
 
     def fuel_rate(self, w, torque):
         """Fuel mass flow [kg/s]; zero at and below the zero-fuel (friction) line."""
+        if isinstance(w, float) and isinstance(torque, float):
+            pmf = max(self.fuel_mep(w, torque), 0.0)
+            return pmf * self.displacement_m3 * w / (2.0 * math.pi * (self.strokes_per_cycle / 2)) / self.lhv_j_per_kg
         pmf = np.maximum(self.fuel_mep(w, torque), 0.0)
         cycles_per_s = w / (2.0 * math.pi * (self.strokes_per_cycle / 2))
         return pmf * self.displacement_m3 * cycles_per_s / self.lhv_j_per_kg

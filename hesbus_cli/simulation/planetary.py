@@ -122,7 +122,7 @@ def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc
             if w_s > eng.speed_max:
                 continue
             # below idle the engine clutch slips with the engine at idle speed
-            cap_d = float(eng.max_torque(np.array([max(w_s, eng.idle_speed)]))[0]) * ratio
+            cap_d = float(eng.max_torque(float(max(w_s, eng.idle_speed)))) * ratio
         c = min(remaining, cap_d)
         if c > 0:
             contrib[src] = c
@@ -153,7 +153,7 @@ def _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc
     if (p_el < 0 and (p_el < -p_chg or s_soc >= st.soc_full)) or (p_el > 0 and (p_el > p_dis or s_soc <= st.soc_off)):
         w_e = w_zero
         w_sun, p_el = mg_power(w_e)
-    t_max = float(eng.max_torque(np.array([w_e]))[0])
+    t_max = float(eng.max_torque(float(w_e)))
     feasible = (t_e <= t_max * (1 + 1e-9) and abs(t_sun) <= mg.max_torque(w_sun) * (1 + 1e-9)
                 and lo <= w_e <= hi and (p_el <= p_dis + 1e-6) and (p_el >= -p_chg - 1e-6))
     return {"engine_split": t_d}, rep.name, feasible, (w_e, t_e, w_sun, t_sun)
@@ -185,7 +185,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
     i_fd, eta_fd = fd.ratio, fd.efficiency
     j = graph.shaft_inertia
     j_wheel = j.get(graph.wheel_shaft, 0.0) + j.get(fd.input, 0.0) * i_fd ** 2
-    names = list(reports)
+    by_name = {m.name: m for m in reports.values()}
 
     t = cycle.time_s
     v = cycle.speed_mps.astype(float).copy()
@@ -203,12 +203,20 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
     current_band, since = None, 0.0
     corrected = 0
 
+    rl = ch.road_load
+    psi = getattr(rl, "b0", None) is not None
+    mg_ = ch.mass_kg * ch.gravity_m_per_s2
+
     def demand(v0, v1, dt, grade):
         vm = 0.5 * (v0 + v1)
         a = (v1 - v0) / dt
         moving = vm > 0
-        f_road = float(ch.road_force(vm, grade)) if moving else 0.0
-        f_grade = float(ch.grade_force(grade)) if moving else 0.0
+        if moving and psi and grade == 0.0:
+            u = vm * 3.6
+            f_road = mg_ * (rl.b0 + rl.b1_per_kmh * u + rl.b2_per_kmh2 * u * u)
+        else:
+            f_road = float(ch.road_force(vm, grade)) if moving else 0.0
+        f_grade = float(ch.grade_force(grade)) if moving and grade != 0.0 else 0.0
         f_acc = (ch.rotating_mass_factor or 1.0) * ch.mass_kg * a
         jw = 0.0 if ch.rotating_mass_factor is not None else j_wheel
         return vm, a, (f_road + f_grade + f_acc) * r + jw * a / r, f_road, f_grade
@@ -236,7 +244,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                 ratio_pm = r_park.ratios.get("pump_motor", 0.0)
                 w_pm = abs(ratio_pm) * w_e
                 cap = hyd.regen_cap(w_pm, s_vgas, dt)
-                t_e_member = min(cap * abs(ratio_pm) / eta_pm, float(eng.max_torque(np.array([w_e]))[0]))
+                t_e_member = min(cap * abs(ratio_pm) / eta_pm, float(eng.max_torque(float(w_e))))
                 # lossless gear set: the P/M's member takes the engine's power; its gear pair loses the rest
                 contrib["pump_motor_park"] = (w_pm, -t_e_member / abs(ratio_pm) if ratio_pm else 0.0)
                 out.update(w_e=w_e, t_e=t_e_member, engine_on=1.0)
@@ -271,7 +279,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                 if e_ratio and vm >= st.regen_min_speed:
                     # Table 1: the engine clutch stays engaged; the stopped engine is dragged (fuel cut)
                     w_e = e_ratio * w_d
-                    drag = float(eng.closed_throttle_torque(np.array([w_e]))[0]) * e_ratio
+                    drag = float(eng.closed_throttle_torque(float(w_e))) * e_ratio
                     contrib["engine_drag"] = max(drag, remaining)
                     remaining -= contrib["engine_drag"]
                     out.update(w_e=w_e, t_e=contrib["engine_drag"] / e_ratio)
@@ -308,7 +316,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
             t_e = contrib["engine"] / ratio
             out.update(w_e=w_e, t_e=t_e, engine_on=1.0, clutch_loss=t_e * (w_e - w_in))
         if "motor_generator" in contrib:
-            rep = {m.name: m for m in reports.values()}[mode]
+            rep = by_name[mode]
             ratio = rep.ratios["motor_generator"]
             w_mg_shaft = ratio * w_d
             p_mg_member = contrib["motor_generator"] * w_d
@@ -317,7 +325,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                 w_pm_shaft, t_member = contrib["pump_motor_park"]
                 p_pm_member = t_member * w_pm_shaft
             else:
-                rep = {m.name: m for m in reports.values()}[mode]
+                rep = by_name[mode]
                 w_pm_shaft = rep.ratios["pump_motor"] * w_d
                 p_pm_member = contrib["pump_motor"] * w_d
             p_pm_shaft = _machine_power(p_pm_member, eta_pm)
@@ -334,8 +342,8 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                        gear_loss=out["gear_loss"] + abs(p_mg_shaft - p_mg_member))
         if out["engine_on"]:
             w_e, t_e = out["w_e"], out["t_e"]
-            out["fuel_rate"] = float(eng.fuel_rate(np.array([w_e]), np.array([t_e]))[0])
-            if t_e > float(eng.max_torque(np.array([w_e]))[0]) * (1 + 1e-9) + 1e-6 or w_e > eng.speed_max * (1 + 1e-9):
+            out["fuel_rate"] = float(eng.fuel_rate(float(w_e), float(t_e)))
+            if t_e > float(eng.max_torque(float(w_e))) * (1 + 1e-9) + 1e-6 or w_e > eng.speed_max * (1 + 1e-9):
                 feasible = False
         # --- what reaches the wheels, and the friction brake
         if vm > 0:
