@@ -135,3 +135,17 @@ def test_cli_hesv(cli, tmp_path):
         assert col in row
     r = cli("performance", "hesv", "--json")
     assert r.returncode == 0 and json.loads(r.stdout)["top_speed_kmh"] > 95
+
+
+def test_component_names_are_the_users(tmp_path, hesv_ccbc, ccbc):
+    # nothing in the simulation depends on what the file calls its components
+    from hesbus_cli import bundled
+    from hesbus_cli.io.vehicle_files import read_vehicle
+    text = (bundled.folder("vehicles") / "hesv.yaml").read_text()
+    import re
+    for old, new in (("motor_generator", "mg_a"), ("pump_motor", "hyd_unit"), ("engine", "diesel")):
+        text = re.sub(rf"(?<![\w]){old}(?![\w])", new, text)
+    path = tmp_path / "renamed.yaml"
+    path.write_text(text)
+    r = run(read_vehicle(path), ccbc)
+    assert r.fuel_kg == pytest.approx(hesv_ccbc.fuel_kg, rel=1e-12)

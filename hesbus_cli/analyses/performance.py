@@ -214,7 +214,7 @@ def _planetary_context(graph):
     from hesbus_cli.simulation.planetary import _setup
     eng, mg, pm, battery, acc, reports, gear_of, fd = _setup(graph)
     st = graph.strategy
-    return {"eng": eng, "mg": mg, "reports": reports, "fd": fd, "st": st,
+    return {"eng": eng, "mg": mg, "pm": pm, "reports": reports, "fd": fd, "st": st,
             "ele": ElectricDrive(mg, battery), "hyd": HydraulicDrive(pm, acc),
             "soc": graph.initial_levels[mg.storage], "vgas": acc.gas_volume(min(st.p_h, acc.full_pressure)),
             "eta_mg": gear_of["mg"].efficiency if "mg" in gear_of else 1.0,
@@ -233,15 +233,17 @@ def planetary_drive_force(graph, v_mps, grade=0.0, ctx=None):
     for role in ("electric_with_engine", "direct", "power_split"):
         rep = reports[st.modes[role]]
         if role == "power_split":
-            a, b = rep.speed_relations["motor_generator"]
+            a, b = rep.speed_relations[mg.name]
             tb = rep.torque_balance
             w = np.linspace(eng.idle_speed, eng.speed_max, 60)
             w_sun = a * w_d + b * w
-            t_e = np.minimum(eng.max_torque(w), np.array([mg.max_torque(x) for x in w_sun]) / abs(tb["motor_generator"]))
+            t_e = np.minimum(eng.max_torque(w), np.array([mg.max_torque(x) for x in w_sun]) / abs(tb[mg.name]))
             t_d = float(np.max(t_e)) * tb["output"]
         else:
             t_d = 0.0
-            for src, ratio in rep.ratios.items():
+            kinds = {eng.name: "engine", mg.name: "motor_generator", ctx["pm"].name: "pump_motor"}
+            for name, ratio in rep.ratios.items():
+                src = kinds.get(name)
                 w_s = abs(ratio) * w_d
                 if src == "engine":
                     if ratio * w_d <= eng.speed_max:

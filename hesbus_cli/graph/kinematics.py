@@ -171,7 +171,8 @@ def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeRepo
                 free_name = ref
     if not mode.drives_wheels and dof == 1 and source_shaft:
         # no output: speeds relative to the first running source (the engine where it runs)
-        ref = "engine" if "engine" in source_shaft else next(iter(source_shaft))
+        engines = [n for n in source_shaft if graph.components[n].__class__.__name__ == "Engine"]
+        ref = engines[0] if engines else next(iter(source_shaft))
         v = n[:, 0]
         if abs(v[sidx[source_shaft[ref]]]) > TOL:
             for src, sh in source_shaft.items():

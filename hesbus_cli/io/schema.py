@@ -25,37 +25,44 @@ class Spec(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
 
-def _unwrap(annotation):
-    """The model class behind Optional[...] / list[...] / dict[str, ...]."""
+def _members(annotation) -> list:
+    """Every model class a (possibly tagged-union) annotation can hold."""
     origin = typing.get_origin(annotation)
-    if origin in (typing.Union, types.UnionType):
-        for arg in typing.get_args(annotation):
-            if arg is not type(None):
-                inner = _unwrap(arg)
-                if inner is not None:
-                    return inner
-        return None
-    if origin is typing.Annotated:
-        return _unwrap(typing.get_args(annotation)[0])
-    if origin in (list, tuple):
-        return _unwrap(typing.get_args(annotation)[0])
-    if origin is dict:
-        return _unwrap(typing.get_args(annotation)[1])
+    if origin in (typing.Union, types.UnionType, typing.Annotated, list, tuple, dict):
+        args = typing.get_args(annotation)
+        if origin is typing.Annotated:
+            args = args[:1]
+        elif origin is dict:
+            args = args[1:]
+        return [m for a in args for m in _members(a)]
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    return None
+        return [annotation]
+    return []
+
+
+def _tag_values(model) -> set:
+    out = set()
+    for key in ("type", "model"):
+        f = model.model_fields.get(key)
+        if f is not None and typing.get_origin(f.annotation) is typing.Literal:
+            out |= set(typing.get_args(f.annotation))
+    return out
 
 
 def _model_at(cls, loc) -> type[BaseModel] | None:
-    current = cls
+    current = [cls]
     for part in loc:
-        if isinstance(part, int) or current is None:
+        if isinstance(part, int) or not current:
             continue
-        field = current.model_fields.get(part)
-        if field is None:
-            continue  # a dict key: stay on the value's model
-        current = _unwrap(field.annotation) or None
-    return current
+        tagged = [m for m in current if part in _tag_values(m)]
+        if tagged:                     # the tag pydantic puts in a tagged union's location
+            current = tagged
+            continue
+        model = next((m for m in current if part in m.model_fields), None)
+        if model is None:
+            continue                   # a dict key: stay on the value's model
+        current = _members(model.model_fields[part].annotation)
+    return current[0] if current else None
 
 
 def _describe(error: dict, cls) -> str:

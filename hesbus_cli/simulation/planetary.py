@@ -100,7 +100,8 @@ def _setup(graph):
     return eng, mg, pm, battery, acc, reports, gear_of, fd
 
 
-def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st):
+def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st,
+                       names):
     """Drive-shaft shares in a one-degree-of-freedom mode: P/M, then M/G, then
     engine in parallel mode 1; engine, then M/G in parallel mode 2."""
     order = ["engine", "motor_generator"] if role == "direct" else ["pump_motor", "motor_generator", "engine"]
@@ -108,7 +109,7 @@ def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc
     for src in order:
         if remaining <= 1e-9:
             break
-        ratio = rep.ratios.get(src)
+        ratio = rep.ratios.get(names[src])
         if not ratio:
             continue
         w_s = ratio * w_d
@@ -131,13 +132,15 @@ def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc
 
 
 def _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc, dt, st):
+    if rep.free_speed != eng.name or mg.name not in rep.speed_relations:
+        return {}, rep.name, False, None
     """The power split: the engine torque follows from the output torque, its
     speed from the minimum-BSFC line, moved towards no M/G power where the
     battery cannot take or give what the line would ask."""
     tb = rep.torque_balance
-    a_mg, b_mg = rep.speed_relations["motor_generator"]
+    a_mg, b_mg = rep.speed_relations[mg.name]
     t_e = t_d / tb["output"]
-    t_sun = tb["motor_generator"] * t_e
+    t_sun = tb[mg.name] * t_e
     lo, hi = eng.idle_speed, eng.speed_max
     w_zero = min(hi, max(lo, -a_mg * w_d / b_mg))
     w_e = min(hi, max(lo, float(np.interp(t_e, ool_t, ool_w))))
@@ -186,6 +189,8 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
     j = graph.shaft_inertia
     j_wheel = j.get(graph.wheel_shaft, 0.0) + j.get(fd.input, 0.0) * i_fd ** 2
     by_name = {m.name: m for m in reports.values()}
+    # the mode reports name sources by component; the rules below speak of their kinds
+    names = {"engine": eng.name, "motor_generator": mg.name, "pump_motor": pm.name}
 
     t = cycle.time_s
     v = cycle.speed_mps.astype(float).copy()
@@ -241,7 +246,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
             if r_park is not None and st.parking_charge_below is not None and pressure < st.parking_charge_below:
                 mode = r_park.name
                 w_e = st.parking_engine_speed
-                ratio_pm = r_park.ratios.get("pump_motor", 0.0)
+                ratio_pm = r_park.ratios.get(names["pump_motor"], 0.0)
                 w_pm = abs(ratio_pm) * w_e
                 cap = hyd.regen_cap(w_pm, s_vgas, dt)
                 t_e_member = min(cap * abs(ratio_pm) / eta_pm, float(eng.max_torque(float(w_e))))
@@ -266,7 +271,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                                               s_soc, dt, st)
                     else:
                         res = _parallel_traction(reports[st.modes[role]], role, t_d, w_d, eng, hyd, ele,
-                                                 eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st)
+                                                 eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st, names)
                     contrib, mode, feasible, split = res
                     if feasible:
                         break
@@ -275,7 +280,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                 rep = r_reg_hi if vm >= st.v_regen_1 else r_reg_lo
                 mode = rep.name
                 remaining = t_d                       # negative
-                e_ratio = rep.ratios.get("engine")
+                e_ratio = rep.ratios.get(names["engine"])
                 if e_ratio and vm >= st.regen_min_speed:
                     # Table 1: the engine clutch stays engaged; the stopped engine is dragged (fuel cut)
                     w_e = e_ratio * w_d
@@ -285,7 +290,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                     out.update(w_e=w_e, t_e=contrib["engine_drag"] / e_ratio)
                 if vm >= st.regen_min_speed:
                     for src in ("pump_motor", "motor_generator"):
-                        ratio = rep.ratios.get(src)
+                        ratio = rep.ratios.get(names[src])
                         if ratio is None or remaining >= -1e-9:
                             continue
                         w_s = abs(ratio) * w_d
@@ -310,14 +315,14 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
         else:
             w_mg_shaft = 0.0
         if "engine" in contrib:
-            ratio = (r_elec_e if mode == r_elec_e.name else r_direct).ratios["engine"]
+            ratio = (r_elec_e if mode == r_elec_e.name else r_direct).ratios[names["engine"]]
             w_in = ratio * w_d
             w_e = max(w_in, eng.idle_speed)       # below idle the engine clutch slips
             t_e = contrib["engine"] / ratio
             out.update(w_e=w_e, t_e=t_e, engine_on=1.0, clutch_loss=t_e * (w_e - w_in))
         if "motor_generator" in contrib:
             rep = by_name[mode]
-            ratio = rep.ratios["motor_generator"]
+            ratio = rep.ratios[names["motor_generator"]]
             w_mg_shaft = ratio * w_d
             p_mg_member = contrib["motor_generator"] * w_d
         if "pump_motor" in contrib or "pump_motor_park" in contrib:
@@ -326,7 +331,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                 p_pm_member = t_member * w_pm_shaft
             else:
                 rep = by_name[mode]
-                w_pm_shaft = rep.ratios["pump_motor"] * w_d
+                w_pm_shaft = rep.ratios[names["pump_motor"]] * w_d
                 p_pm_member = contrib["pump_motor"] * w_d
             p_pm_shaft = _machine_power(p_pm_member, eta_pm)
             t_pm = p_pm_shaft / abs(w_pm_shaft) if abs(w_pm_shaft) > 1e-9 else 0.0
