@@ -54,3 +54,18 @@ def test_accel_trace_respects_limits(tv, perf):
     assert max(tr["engine_speed_rpm"]) <= eng.speed_max * 30 / 3.141592653589793 + 1e-6
     assert tr["gear"][0] == 1 and max(tr["gear"]) == 4
     assert all(b >= a - 1e-6 for a, b in zip(tr["time_s"], tr["time_s"][1:]))
+
+
+def test_clutch_slip_torque_eq12_limits_the_launch(tv, tmp_path):
+    from hesbus_cli import bundled
+    from hesbus_cli.io.vehicle_files import read_vehicle
+    text = (bundled.folder("vehicles") / "tv.yaml").read_text()
+    path = tmp_path / "tv_slip.yaml"
+    path.write_text(text.replace("    output: gearbox_input\n", "    output: gearbox_input\n    slip: {plates: 2, "
+                                 "friction_coefficient: 0.3, effective_area_m2: 0.05, engagement_pressure_pa: 2.0e5}\n", 1))
+    clutch = read_vehicle(path).primary.elements[0]
+    assert clutch.slip_torque == pytest.approx(2 * 0.3 * 0.05 * 2e5)      # Eq. (12): z mu A p
+    path_ = tv.primary
+    very_weak = dataclasses.replace(path_.elements[0], slip_torque=150.0)
+    g = dataclasses.replace(tv, paths={"engine": dataclasses.replace(path_, elements=[very_weak] + path_.elements[1:])})
+    assert acceleration(g)[0] > acceleration(tv)[0]

@@ -176,6 +176,8 @@ def acceleration(graph: ModelGraph, v_end_kmh: float = 40.0, dt: float = 0.01,
         w_e = launch if slipping or shifting else w_in
         t_cmd = 0.0 if shifting else float(eng.max_torque(np.array([w_e]))[0]) - ch.accessory_power_w / w_e
         t_act = t_cmd if tau <= 0 else t_act + (t_cmd - t_act) * min(1.0, dt / tau)
+        if slipping and clutch is not None and clutch.slip_torque is not None:
+            t_act = min(t_act, clutch.slip_torque)     # Eq. (12): what the slipping clutch can carry
         t_wheel = float(path.forward_torque(np.array([t_act]), states)[0]) if not shifting else 0.0
         for j, (mp, drive, level) in enumerate(machines):
             # behind the gearbox the machines keep driving through the shifts (Eq. 3 lag)

@@ -222,11 +222,21 @@ class EngineSpec(Spec):
     notes: Notes = None
 
 
+class ClutchFriction(Spec):
+    """Eq. (12): the slipping clutch carries T = z μ A p (sign of the slip)."""
+
+    plates: Annotated[int, Field(ge=1, le=40)]
+    friction_coefficient: Annotated[float, Field(gt=0, le=1)]
+    effective_area_m2: Annotated[float, Field(gt=0, le=1)]
+    engagement_pressure_pa: Annotated[float, Field(gt=0, le=1e8)]
+
+
 class FrictionClutchSpec(Spec):
     type: Literal["friction_clutch"]
     input: str
     output: str
     launch_engine_speed_rpm: Optional[Positive] = None
+    slip: Optional[ClutchFriction] = None
     notes: Notes = None
 
 

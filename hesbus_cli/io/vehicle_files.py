@@ -190,7 +190,11 @@ def _component(cname: str, raw, doc: YamlDocument):
         return FixedGear(cname, spec.input, spec.output, spec.ratio, spec.efficiency, spec.inertia_kg_m2)
     if isinstance(spec, specs.FrictionClutchSpec):
         launch = spec.launch_engine_speed_rpm * RPM if spec.launch_engine_speed_rpm else None
-        return FrictionClutch(cname, spec.input, spec.output, launch)
+        slip = None
+        if spec.slip is not None:
+            c = spec.slip
+            slip = c.plates * c.friction_coefficient * c.effective_area_m2 * c.engagement_pressure_pa
+        return FrictionClutch(cname, spec.input, spec.output, launch, slip)
     if isinstance(spec, specs.WheelsSpec):
         return Wheels(cname, spec.shaft, spec.radius_m, spec.inertia_kg_m2)
     if isinstance(spec, specs.FrictionBrakeSpec):
