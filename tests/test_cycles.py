@@ -5,7 +5,7 @@ import csv
 import numpy as np
 import pytest
 
-from conftest import REFERENCE, reference_file
+from conftest import reference_file
 from hesbus_cli import bundled
 from hesbus_cli.analyses.cycles import cycle_stats, simplify
 from hesbus_cli.io.cycle_files import load_cycle, read_cycle_csv

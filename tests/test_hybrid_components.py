@@ -8,7 +8,7 @@ import pytest
 from conftest import reference_file
 from hesbus_cli import bundled
 from hesbus_cli.components.electric import battery_life_cycles, severity_factor
-from hesbus_cli.io.vehicle_files import load_vehicle, read_machine_model
+from hesbus_cli.io.vehicle_files import read_machine_model
 
 RPM = math.pi / 30
 

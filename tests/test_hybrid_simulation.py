@@ -2,7 +2,6 @@
 storage limits, the energy audit, and the paper's Tables 3 and 5."""
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
@@ -12,8 +11,6 @@ from hesbus_cli.analyses.fuel import summary
 from hesbus_cli.analyses.performance import performance
 from hesbus_cli.analyses.storage import battery_life, equivalent_fuel_kg
 from hesbus_cli.errors import InputError, SimulationError
-from hesbus_cli.io.cycle_files import Cycle
-from hesbus_cli.io.vehicle_files import load_vehicle
 from hesbus_cli.simulation import run
 from hesbus_cli.simulation.hybrid import make_drive, simulate_hybrid, step_decision
 from hesbus_cli.simulation.quasi_static import simulate

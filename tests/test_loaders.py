@@ -1,6 +1,5 @@
 """Loaders refuse bad files at load with the file, key path, line and what is expected."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -12,7 +12,6 @@ from hesbus_cli.analyses.energy_audit import energy_audit
 from hesbus_cli.analyses.fuel import summary
 from hesbus_cli.components.engine import ScaledEngineModel
 from hesbus_cli.io.cycle_files import Cycle, load_cycle, read_cycle_csv
-from hesbus_cli.io.vehicle_files import load_vehicle
 from hesbus_cli.simulation.quasi_static import CLUTCH_OPEN, simulate
 
 PAPER_TV_CCBC = 31.8     # L/100 km, Table 5 (ADVISOR 31.7)

@@ -81,10 +81,10 @@ def main(argv=None):
             print(f"{label:58s} {fuel:9.2f} {100 * (fuel / 31.8 - 1):+8.1f}% {bsfc:11.1f} {work:9.2f}")
         # Table 5 with each of hesbus's fitted engine models in all bundled buses
         print(f"\nTable 5 on {args.cycle} with each fitted engine model (equivalent fuel; paper in brackets)")
-        paper = {"tv": 31.8, "hhv": 22.7, "hev": 22.0}
+        paper = {"tv": 31.8, "hhv": 22.7, "hev": 22.0, "hesv": 21.9}
         for model in ("diesel_cat3126e_willans", "diesel_euro6_lotus_willans"):
             cells = []
-            for name in ("tv", "hhv", "hev"):
+            for name in ("tv", "hhv", "hev", "hesv"):
                 text = (bundled.folder("vehicles") / f"{name}.yaml").read_text()
                 path = tmp / f"{name}_{model}.yaml"
                 path.write_text(text.replace("model: diesel_cat3126e_willans", f"model: {model}"))

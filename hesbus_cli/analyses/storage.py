@@ -46,9 +46,10 @@ def regen_energy_j(result: HybridResult) -> float:
     return float(np.sum(-q[into] * m["port_pressure"][into] * s.dt[into]))
 
 
-def storage_audit_terms(result: HybridResult) -> tuple[dict, float]:
-    """(loss terms in J, energy the storage released in J) for the energy audit."""
-    s, m, dt = result.steps, result.machine, result.steps.dt
+def storage_audit_terms(result: HybridResult) -> tuple[dict, float, float]:
+    """(loss terms in J, energy the storage released in J, accessory energy the
+    battery supplied in J) for the energy audit."""
+    m, dt = result.machine, result.steps.dt
     w_m, t_m = m["speed"], m["torque"]
     mech = t_m * w_m
     terms = {}

@@ -122,7 +122,6 @@ def _components(shafts, cons):
 def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeReport:
     output = output_shaft or graph.wheel_shaft
     shafts = sorted(graph.shafts)
-    idx = {s: i for i, s in enumerate(shafts)}
     cons = constraints(graph, mode)
     problems = []
     source_shaft = {n: graph.components[n].shaft for n in sorted(mode.sources_on)}

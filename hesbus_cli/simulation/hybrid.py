@@ -16,12 +16,11 @@ from there.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from hesbus_cli.components.electric import ElectricMachine, battery_life_cycles, severity_factor
+from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.errors import SimulationError
 from hesbus_cli.graph.model_graph import ModelGraph, SourcePath
 from hesbus_cli.io.cycle_files import Cycle
@@ -66,9 +65,7 @@ def _lumped_shafts(graph: ModelGraph, ep: SourcePath, mp: SourcePath):
 def _precompute(graph, ep, mp, drive, lumped, v0, v1, dt, grade):
     """Everything of the intervals that does not depend on the storage level."""
     ch = graph.chassis
-    r = graph.wheels.radius_m
     vm = 0.5 * (v0 + v1)
-    a = (v1 - v0) / dt
     states = ep.states(vm)
     base = evaluate(graph, ep, v0, v1, dt, grade, states, inertia_shafts=set(ep.shafts[:1]))
     t_wheel = base.t_wheel.copy()
@@ -97,7 +94,7 @@ def _precompute(graph, ep, mp, drive, lumped, v0, v1, dt, grade):
     eta_m = np.ones(len(vm))
     for e, s in zip(mp.elements, mst):
         eta_m = eta_m * e.efficiency_of(s)
-    return {"vm": vm, "a": a, "dt": dt, "t_wheel": t_wheel, "w_wheel": w_wheel, "cap_e": cap_e,
+    return {"vm": vm, "dt": dt, "t_wheel": t_wheel, "w_wheel": w_wheel, "cap_e": cap_e,
             "r_m": r_m, "eta_m": eta_m, "w_m": r_m * w_wheel, "states": states, "j_lumped": j_lumped}
 
 
@@ -188,7 +185,6 @@ def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_l
     steps.data["t_wheel"] = pre["t_wheel"]
     steps.data["j_lumped"] = pre["j_lumped"]
     steps.data["brake_torque"] = np.minimum(rec["t_brake"] + np.minimum(steps.brake_torque, 0.0), 0.0)
-    steps.data["feasible"] = steps.feasible & True
     machine = {"speed": pre["w_m"], "torque": rec["t_machine"], "wheel_torque": rec["t_machine_wheel"],
                "r_m": pre["r_m"], "eta_m": pre["eta_m"], "engine_on": engine_on}
     if isinstance(drive, ElectricDrive):

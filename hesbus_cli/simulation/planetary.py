@@ -11,15 +11,14 @@ their losses, and an energy audit closes over all of them.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from hesbus_cli.analyses.energy_audit import J_PER_KWH, EnergyAudit
-from hesbus_cli.components.electric import Battery, ElectricMachine, battery_life_cycles, severity_factor
+from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.components.engine import optimal_operating_line
-from hesbus_cli.components.hydraulic import Accumulator, PumpMotor
+from hesbus_cli.components.hydraulic import PumpMotor
 from hesbus_cli.errors import SimulationError
 from hesbus_cli.graph.kinematics import analyse_mode
 from hesbus_cli.io.cycle_files import Cycle
@@ -173,7 +172,6 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
     st = strategy
     ele = ElectricDrive(mg, battery)
     hyd = HydraulicDrive(pm, acc)
-    r_elec = reports[st.modes["electric"]]
     r_elec_e = reports[st.modes["electric_with_engine"]]
     r_split = reports[st.modes["power_split"]]
     r_direct = reports[st.modes["direct"]]
@@ -205,7 +203,6 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
             "gear_loss", "fd_loss", "engine_on", "clutch_loss")
     rec = {k: np.zeros(n) for k in keys}
     mode_of = [MODE_NONE] * n
-    current_band, since = None, 0.0
     corrected = 0
 
     rl = ch.road_load
@@ -226,7 +223,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
         jw = 0.0 if ch.rotating_mass_factor is not None else j_wheel
         return vm, a, (f_road + f_grade + f_acc) * r + jw * a / r, f_road, f_grade
 
-    def step(k, v0, v1, s_soc, s_vgas, band_state, commit):
+    def step(k, v0, v1, s_soc, s_vgas, band_state):
         dt = t[k + 1] - t[k]
         vm, a, t_w, f_road, f_grade = demand(v0, v1, dt, grade_all[k])
         w_w = vm / r
@@ -365,18 +362,18 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
     k = 0
     band_state = (None, 0.0)
     while k < n:
-        out, mode, s1, g1, bs, ok = step(k, v[k], v[k + 1], soc[k], vgas[k], band_state, True)
+        out, mode, s1, g1, bs, ok = step(k, v[k], v[k + 1], soc[k], vgas[k], band_state)
         if not ok:
             corrected += 1
             # highest end speed the powertrain can reach: bisection between a feasible coast and the trace
             lo_v, hi_v, best = 0.0, v[k + 1], None
-            o_lo = step(k, v[k], lo_v, soc[k], vgas[k], band_state, False)
+            o_lo = step(k, v[k], lo_v, soc[k], vgas[k], band_state)
             if not o_lo[5]:
                 raise SimulationError(f"{graph.name}: at t = {t[k]:g} s no mode can follow the cycle")
             best = (lo_v, o_lo)
             for _ in range(30):
                 mid = 0.5 * (lo_v + hi_v)
-                o2 = step(k, v[k], mid, soc[k], vgas[k], band_state, False)
+                o2 = step(k, v[k], mid, soc[k], vgas[k], band_state)
                 if o2[5]:
                     lo_v, best = mid, (mid, o2)
                 else:
@@ -414,7 +411,6 @@ def _audit(graph, eng, battery, acc, pm, rec, soc, vgas, v, dt) -> EnergyAudit:
     jw = 0.0 if ch.rotating_mass_factor is not None else graph.shaft_inertia.get(graph.wheel_shaft, 0.0)
     m_kin = ch.mass_kg * (ch.rotating_mass_factor or 1.0) + jw / r ** 2
     vm = rec["vm"]
-    fd_in = graph.components  # noqa: F841 (kept for clarity of the terms below)
     terms = {
         "engine_loss": fuel_j - engine_work,
         "motor_generator_loss": mg_loss, "battery_loss": batt_loss,
