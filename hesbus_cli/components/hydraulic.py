@@ -128,4 +128,5 @@ class Accumulator:
 
     @property
     def full_pressure(self) -> float:
-        return min(self.pressure(self.gas_volume_min), self.max_pressure)
+        """Pressure at the smallest gas volume (the file is refused where it exceeds max_pressure)."""
+        return self.pressure(self.gas_volume_min)

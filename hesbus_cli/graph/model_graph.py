@@ -123,6 +123,9 @@ class ModelGraph:
     def primary(self) -> SourcePath:
         return self.engine_path or next(iter(self.paths.values()))
 
+    def engine_component(self) -> Engine:
+        return next(c for c in self.components.values() if isinstance(c, Engine))
+
     def source_names(self) -> list:
         return [n for n, c in self.components.items() if isinstance(c, SOURCES)]
 

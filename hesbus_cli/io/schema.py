@@ -1,7 +1,8 @@
 """Schema validation of YAML documents, with errors that point at the line.
 
 Schemas are pydantic models (``extra='forbid'``: an unknown key is an error,
-with the closest valid key suggested; NaN and infinities are refused).  The
+with the closest valid key suggested; NaN and infinities are refused; strict
+types, so that ``mass_kg: true`` is not one kilogram).  The
 first validation error becomes an ``InputError`` naming the file, the key path,
 the line and what is expected.
 """
@@ -22,7 +23,8 @@ from hesbus_cli.io.yaml_source import YamlDocument, format_key_path
 class Spec(BaseModel):
     """Base of every file schema: strict keys, finite numbers."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+    # strict: a number is a number (true, "15500" or [1] are not), a flag is true/false
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, strict=True)
 
 
 def _members(annotation) -> list:

@@ -359,7 +359,7 @@ class AccumulatorSpec(Spec):
     precharge_pressure_bar: Annotated[float, Field(gt=0, le=1000)]
     gas_volume_max_l: Annotated[float, Field(gt=0, le=10000)]
     gas_volume_min_l: Annotated[float, Field(gt=0, le=10000)]
-    polytropic_index: Annotated[float, Field(ge=1, le=1.67)] = 1.4
+    polytropic_index: Annotated[float, Field(gt=1, le=1.67)] = 1.4   # > 1: an isothermal gas is not modelled
     efficiency: Efficiency
     max_pressure_bar: Annotated[float, Field(gt=0, le=1000)]
     initial_pressure_bar: Annotated[float, Field(gt=0, le=1000)]

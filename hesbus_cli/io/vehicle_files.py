@@ -95,8 +95,31 @@ def _synergy_strategy(spec, graph: ModelGraph, doc: YamlDocument):
         if report.dof != want:
             raise doc.error(["strategy", "modes", role], f"mode {name!r} has {report.dof} degrees of "
                             f"freedom; the {role} role needs {want}")
+        mode = declared[name]
+        kinds = {graph.components[s].__class__.__name__ for s in mode.sources_on}
+        needs = {"electric": ({"ElectricMachine", "PumpMotor"}, {"Engine"}, True),
+                 "electric_with_engine": ({"Engine", "ElectricMachine", "PumpMotor"}, set(), True),
+                 "power_split": ({"Engine", "ElectricMachine"}, set(), True),
+                 "direct": ({"Engine"}, set(), True),
+                 "regeneration_low_speed": (set(), {"Engine"}, True),
+                 "regeneration_high_speed": (set(), {"Engine"}, True),
+                 "parking_charge": ({"Engine", "PumpMotor"}, set(), False)}[role]
+        must, must_not, drives = needs
+        if mode.drives_wheels != drives:
+            raise doc.error(["strategy", "modes", role], f"mode {name!r} "
+                            + ("does not drive the wheels" if drives else "drives the wheels")
+                            + f"; the {role} role needs one that " + ("does" if drives else "does not"))
+        if not must <= kinds or kinds & must_not:
+            raise doc.error(["strategy", "modes", role], f"mode {name!r} runs {', '.join(sorted(mode.sources_on))}; "
+                            f"the {role} role needs {'+'.join(sorted(must)) or 'no engine'} on"
+                            + (f" and no {'/'.join(sorted(must_not))}" if must_not else ""))
     if spec.parking_charge_below_bar is not None and spec.modes.parking_charge is None:
         raise doc.error(["strategy", "parking_charge_below_bar"], "give strategy.modes.parking_charge too")
+    eng = graph.engine_component()
+    n_park = spec.parking_engine_speed_rpm * RPM
+    if not (eng.idle_speed <= n_park <= eng.speed_max):
+        raise doc.error(["strategy", "parking_engine_speed_rpm"], f"must lie in the engine's speed range "
+                        f"{eng.idle_speed / RPM:.0f}-{eng.speed_max / RPM:.0f} rpm")
     if spec.balance is not None and spec.balance.threshold not in ("electric_below_kmh", "parallel_2_above_kmh"):
         raise doc.error(["strategy", "balance", "threshold"],
                         "a synergy strategy balances on electric_below_kmh or parallel_2_above_kmh")

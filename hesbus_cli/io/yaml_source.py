@@ -15,7 +15,17 @@ import yaml
 
 from hesbus_cli.errors import InputError
 
-_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+import re
+
+
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
+    """Safe YAML, with 1e5 read as a number as YAML 1.2 does (YAML 1.1 wants 1.0e5)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
 
 
 @dataclass
@@ -118,6 +128,9 @@ def load_yaml(path: str | Path, what: str) -> YamlDocument:
         raise InputError(f"YAML syntax error: {problem}{col}", file=path, line=line) from None
     except yaml.YAMLError as exc:
         raise InputError(f"YAML error: {exc}", file=path) from None
+    except RecursionError:
+        raise InputError("YAML alias refers to itself (an anchor used inside its own value)",
+                         file=path) from None
     finally:
         loader.dispose()
     return YamlDocument(path=path, data=data, root=root)

@@ -69,8 +69,7 @@ class PlanetaryResult:
 
     @property
     def mode_switches(self) -> int:
-        moving = [m for m in self.modes]
-        return sum(1 for a, b in zip(moving, moving[1:]) if a != b)
+        return sum(1 for a, b in zip(self.modes, self.modes[1:]) if a != b)
 
 
 def _setup(graph):
@@ -131,11 +130,11 @@ def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc
 
 
 def _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc, dt, st):
-    if rep.free_speed != eng.name or mg.name not in rep.speed_relations:
-        return {}, rep.name, False, None
     """The power split: the engine torque follows from the output torque, its
     speed from the minimum-BSFC line, moved towards no M/G power where the
     battery cannot take or give what the line would ask."""
+    if rep.free_speed != eng.name or mg.name not in rep.speed_relations:
+        return {}, rep.name, False, None
     tb = rep.torque_balance
     a_mg, b_mg = rep.speed_relations[mg.name]
     t_e = t_d / tb["output"]
@@ -350,7 +349,6 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
         # --- what reaches the wheels, and the friction brake
         if vm > 0:
             t_src = sum(c for key, c in contrib.items() if key != "pump_motor_park")
-            t_src = t_d if split is not None and feasible else t_src
             t_wheel_from = t_src * i_fd * eta_fd if t_src >= 0 else t_src * i_fd / eta_fd
             out["t_drive_src"] = t_src
             out["fd_loss"] = t_src * w_d - t_wheel_from * w_w
