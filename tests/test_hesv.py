@@ -149,3 +149,35 @@ def test_component_names_are_the_users(tmp_path, hesv_ccbc, ccbc):
     path.write_text(text)
     r = run(read_vehicle(path), ccbc)
     assert r.fuel_kg == pytest.approx(hesv_ccbc.fuel_kg, rel=1e-12)
+
+
+def test_accessories_cost_fuel_and_close_the_audit(tmp_path, ccbc, hesv_ccbc):
+    from hesbus_cli import bundled
+    from hesbus_cli.io.vehicle_files import read_vehicle
+    text = (bundled.folder("vehicles") / "hesv.yaml").read_text()
+    path = tmp_path / "hesv_acc.yaml"
+    path.write_text(text.replace("accessory_power_kw: 0.0", "accessory_power_kw: 8.0"))
+    r = run(read_vehicle(path), ccbc, balance=False)
+    assert r.fuel_kg > 1.2 * hesv_ccbc.fuel_kg
+    assert r.audit.terms_kwh["accessories"] == pytest.approx(8.0 * 1313 / 3600, rel=1e-9)
+    assert abs(r.audit.residual_fraction) < 0.005
+    assert r.soc.min() >= r.graph.storages["battery"].soc_min - 1e-9
+
+
+def test_bad_synergy_strategy_roles(tmp_path):
+    from hesbus_cli import bundled
+    from hesbus_cli.errors import InputError
+    from hesbus_cli.io.vehicle_files import read_vehicle
+    text = (bundled.folder("vehicles") / "hesv.yaml").read_text()
+    for old, new, expect in [
+        ("regeneration_low_speed: regeneration_2", "regeneration_low_speed: parking_accumulator", "does not drive"),
+        ("parking_charge: parking_accumulator", "parking_charge: regeneration_1", "drives the wheels"),
+        ("direct: parallel_2", "direct: parallel_1_electric", "needs Engine on"),
+        ("parking_engine_speed_rpm: 1500", "parking_engine_speed_rpm: 9000", "speed range"),
+        ("parking_charge: parking_accumulator", "parking_charge: parking_battery", "cannot be used"),
+    ]:
+        path = tmp_path / "bad.yaml"
+        path.write_text(text.replace(old, new, 1))
+        with pytest.raises(InputError, match=expect) as exc:
+            read_vehicle(path)
+        assert exc.value.where.startswith("strategy") and exc.value.line is not None

@@ -11,6 +11,7 @@ from hesbus_cli.analyses.fuel import summary
 from hesbus_cli.analyses.performance import performance
 from hesbus_cli.analyses.storage import battery_life, equivalent_fuel_kg
 from hesbus_cli.errors import InputError, SimulationError
+from hesbus_cli.io.cycle_files import Cycle
 from hesbus_cli.simulation import run
 from hesbus_cli.simulation.hybrid import make_drive, simulate_hybrid, step_decision
 from hesbus_cli.simulation.quasi_static import simulate
@@ -209,3 +210,18 @@ def test_table3_hybrids(hev, hhv, tv):
     assert p_hhv.max_grade_15kmh_pct == pytest.approx(31.13, rel=0.02)
     for p in (p_hev, p_hhv):
         assert p.top_speed_kmh == pytest.approx(96.69, rel=0.01)
+
+
+def test_accessories_with_a_low_battery_run_the_engine(tmp_path, hev):
+    from hesbus_cli import bundled
+    from hesbus_cli.io.vehicle_files import read_vehicle
+    text = (bundled.folder("vehicles") / "hev.yaml").read_text()
+    path = tmp_path / "hev_acc.yaml"
+    path.write_text(text.replace("accessory_power_kw: 0.0 ", "accessory_power_kw: 8.0 "))
+    g = read_vehicle(path)
+    t = np.arange(0, 3031.0)
+    v = np.where((t > 3000) & (t < 3020), 5.0, 0.0)
+    r = run(g, Cycle("idle", t, v, np.zeros_like(t)), balance=False, initial_level=0.32)
+    assert r.level.min() >= g.storages["battery"].soc_min - 1e-9
+    assert r.machine["engine_on"].all()
+    assert abs(energy_audit(r).residual_fraction) < 0.005

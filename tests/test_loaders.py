@@ -192,3 +192,24 @@ def test_bad_hybrid_values(tmp_path, text, old, new, where, expect):
     assert err.where == where, err
     assert expect in err.message, err
     assert err.line is not None
+
+
+def test_strict_numbers_and_yaml_edge_cases(tmp_path):
+    err = load_error(write_tv(tmp_path, "mass_kg: 15500", "mass_kg: true"))
+    assert err.where == "chassis.mass_kg" and "valid number" in err.message
+    err = load_error(write_tv(tmp_path, "mass_kg: 15500", 'mass_kg: "15500"'))
+    assert err.where == "chassis.mass_kg"
+    # 1.55e4 and 1.55E+4 are numbers (YAML 1.2), as is 15500
+    assert read_vehicle(write_tv(tmp_path, "mass_kg: 15500", "mass_kg: 1.55e4")).chassis.mass_kg == 15500
+    assert read_vehicle(write_tv(tmp_path, "mass_kg: 15500", "mass_kg: 155e2")).chassis.mass_kg == 15500
+    path = tmp_path / "alias.yaml"
+    path.write_text("kind: vehicle\nx: &a [*a]\n")
+    with pytest.raises(InputError, match="alias refers to itself"):
+        read_vehicle(path)
+
+
+def test_isothermal_accumulator_refused(tmp_path):
+    path = tmp_path / "h.yaml"
+    path.write_text(HHV.replace("polytropic_index: 1.4", "polytropic_index: 1.0", 1))
+    err = load_error(path)
+    assert err.where == "components.accumulator.polytropic_index" and "greater than 1" in err.message

@@ -84,6 +84,20 @@ class PumpMotor:
         x = max(0.0, (-t - fixed) / (d * dp + hyd))
         return x, -(x * d * w - self._flow_loss(x, w, dp))
 
+    def torque_for_flow(self, w: float, q: float, dp: float) -> float:
+        """Shaft torque at which the unit passes flow q (> 0 out of the
+        accumulator, motoring; < 0 into it, pumping): operate() inverted."""
+        m, d = self.losses, self.displacement_m3_per_rad
+        w = abs(w)
+        if w <= 0 or dp <= 0:
+            return 0.0
+        q_l0 = m.cs * d * dp / m.mu + m.cst * d ** (2 / 3) * math.sqrt(2 * dp / m.rho)
+        if q > 0:
+            x = max(0.0, (q - q_l0) / (d * w * (1 + dp / m.bulk)))
+            return max(0.0, x * d * dp - self._torque_loss(x, w, dp))
+        x = max(0.0, (-q + q_l0) / (d * w * (1 - dp / m.bulk)))
+        return -(x * d * dp + self._torque_loss(x, w, dp))
+
     def efficiency(self, x: float, w: float, dp: float, motoring: bool) -> float:
         """Overall efficiency at displacement fraction x (volumetric × mechanical)."""
         d = self.displacement_m3_per_rad

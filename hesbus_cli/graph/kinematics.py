@@ -60,6 +60,7 @@ class ModeReport:
     torque_balance: dict
     feasible: bool
     problems: list = field(default_factory=list)
+    shaft_ratios: dict = field(default_factory=dict)   # every shaft's ω / ω_output (dof 1)
 
     def as_dict(self) -> dict:
         return {"name": self.name, "dof": self.dof, "ratios": self.ratios,
@@ -146,7 +147,7 @@ def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeRepo
         out_row = n[sidx[output]] if output in sidx else np.zeros(dof)
         if dof == 0 or np.all(np.abs(out_row) < TOL):
             problems.append(f"the output shaft {output!r} cannot turn in this mode (locked)")
-    ratios, relations, free_name = {}, {}, None
+    ratios, relations, free_name, shaft_ratios = {}, {}, None, {}
     if mode.drives_wheels and dof >= 1 and output in sidx and np.any(np.abs(n[sidx[output]]) > TOL):
         # a basis whose first vector moves the output by 1 and the others not at all
         o = n[sidx[output]]
@@ -157,6 +158,7 @@ def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeRepo
             for src, sh in source_shaft.items():
                 if sh in sidx:
                     ratios[src] = _clean(b0[sidx[sh]])
+            shaft_ratios = {sh: _clean(b0[sidx[sh]]) for sh in sub}
         elif dof == 2:
             free = others[0]
             # express the free motion by the first running source that moves in it
@@ -204,7 +206,7 @@ def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeRepo
                     balance = {src: _clean((-v[k] if src == "output" else v[k]) / v[ref_k])
                                for k, src in enumerate(sub_names)}
     feasible = not problems
-    return ModeReport(mode.name, dof, ratios, relations, free_name, balance, feasible, problems)
+    return ModeReport(mode.name, dof, ratios, relations, free_name, balance, feasible, problems, shaft_ratios)
 
 
 def _clean(x: float) -> float:

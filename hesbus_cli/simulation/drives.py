@@ -31,6 +31,7 @@ class ElectricDrive:
 
     def traction_cap(self, w: float, soc: float, dt: float) -> float:
         p_dis, _ = self.battery.power_limits(soc, dt)
+        p_dis -= self.accessory_power         # kept for the accessories while the engine is off
         env = self.machine.max_torque(w)
         if env <= 0 or p_dis <= 0:
             return 0.0
@@ -41,6 +42,7 @@ class ElectricDrive:
         battery's charge limit, and no more than the torque that returns the most
         power (beyond it the copper loss eats what extra braking brings)."""
         _, p_chg = self.battery.power_limits(soc, dt)
+        p_chg += self.accessory_power         # the accessories use part of what comes back
         env = self.machine.max_torque(w)
         if env <= 0 or p_chg <= 0 or w <= 0:
             return 0.0
@@ -81,14 +83,9 @@ class HydraulicDrive:
         t_mot, _ = self.pm.torque_limits(w, dp)
         if t_mot <= 0 or w <= 0:
             return t_mot
-        # fluid left: the gas may expand to its largest volume this step
+        # fluid left: the gas may expand to its largest volume this step (leakage included)
         q_max = (self.acc.gas_volume_max - v_gas) / dt
-        d = self.pm.displacement_m3_per_rad
-        x_flow = q_max / (d * w)
-        if x_flow < 1.0:
-            t_flow = x_flow * d * dp - self.pm._torque_loss(x_flow, w, dp)
-            t_mot = min(t_mot, max(0.0, t_flow))
-        return t_mot
+        return min(t_mot, self.pm.torque_for_flow(w, q_max, dp))
 
     def regen_cap(self, w: float, v_gas: float, dt: float) -> float:
         p = self.acc.pressure(v_gas)
@@ -96,22 +93,20 @@ class HydraulicDrive:
         _, t_pump = self.pm.torque_limits(w, dp)
         if t_pump <= 0 or w <= 0:
             return 0.0
-        q_max = (v_gas - self.acc.gas_volume_min) / dt
-        d = self.pm.displacement_m3_per_rad
-        x_flow = q_max / (d * w)
-        if x_flow < 1.0:
-            t_pump = min(t_pump, max(0.0, x_flow * d * dp + self.pm._torque_loss(x_flow, w, dp)))
+        room = (v_gas - self.acc.gas_volume_min) / dt
+        t_pump = min(t_pump, -self.pm.torque_for_flow(w, -room, dp))
         # pumping below the unit's own losses returns nothing
         x, q = self.pm.operate(w, -t_pump, dp)
         return t_pump if q < 0 else 0.0
 
     def apply(self, w: float, t: float, v_gas: float, dt: float, engine_on: bool):
         """New gas volume and the step's record (flow m³/s out of the accumulator,
-        displacement fraction, gas pressure Pa, port pressure Pa)."""
+        displacement fraction, gas pressure Pa, port pressure Pa, the shaft torque
+        achieved: less than t where the accumulator ran full or empty)."""
         acc = self.acc
         p = acc.pressure(v_gas)
         if t == 0.0:
-            return v_gas, 0.0, 0.0, p, p
+            return v_gas, 0.0, 0.0, p, p, 0.0
         factor = self.sqrt_eta if t > 0 else 1.0 / self.sqrt_eta
         e0 = acc.stored_energy(v_gas)
         # The gas pressure over the step is the mean one, (E(V0) - E(V1)) / (V1 - V0):
@@ -123,5 +118,9 @@ class HydraulicDrive:
             if abs(dv) < 1e-15:
                 break
             p = (e0 - acc.stored_energy(v_new)) / dv
+        q_asked = q
         q = (v_new - v_gas) / dt
-        return v_new, q, x, p, p * factor
+        if abs(q - q_asked) > 1e-12:
+            # the gas reached a volume limit: the unit passed less flow, so less torque
+            t = self.pm.torque_for_flow(w, q, p * factor - self.pm.reservoir_pressure)
+        return v_new, q, x, p, p * factor, t

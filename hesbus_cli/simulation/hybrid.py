@@ -137,6 +137,8 @@ def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_l
                                      "rec1", "rec2", "rec3", "rec4")}
     engine_on = np.zeros(n, bool)
     corrected = 0
+    acc_power = graph.chassis.accessory_power_w
+    electric = isinstance(drive, ElectricDrive)
     k = 0
     while k < n:
         cols = [pre[c].tolist() for c in ("vm", "dt", "t_wheel", "w_wheel", "cap_e", "r_m", "eta_m", "w_m")]
@@ -148,14 +150,27 @@ def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_l
             if not ok:
                 restart = i
                 break
-            on = on or not strategy.stop_engine_when_not_needed
-            st_new, r1, r2, r3, *r4 = drive.apply(w_m, t_m, st, dt_i, on)
+            # the engine also runs where accessories need it: an accumulator cannot power
+            # them, and a battery not below the strategy's lowest charge
+            on = (on or not strategy.stop_engine_when_not_needed
+                  or (acc_power > 0 and (not electric or drive.level_of(st) <= strategy.machine_off_below)))
+            st_new, r1, r2, r3, *more = drive.apply(w_m, t_m, st, dt_i, on)
+            if more and len(more) == 2 and more[1] != t_m:
+                # the accumulator ran full or empty within the step: the machine gave less
+                t_m_done = more[1]
+                t_mw_done = t_m_done * r_m * eta_m if t_m_done > 0 else t_m_done * r_m / eta_m
+                if t_mw < 0:
+                    t_b += t_mw - t_mw_done          # the friction brake takes what it could not
+                else:
+                    t_e += t_mw - t_mw_done          # the engine makes up the shortfall
+                    on = True
+                t_m, t_mw = t_m_done, t_mw_done
             rec["t_engine_wheel"][i] = t_e
             rec["t_machine_wheel"][i] = t_mw
             rec["t_machine"][i] = t_m
             rec["t_brake"][i] = t_b
             rec["rec1"][i], rec["rec2"][i], rec["rec3"][i] = r1, r2, r3
-            rec["rec4"][i] = r4[0] if r4 else 0.0
+            rec["rec4"][i] = more[0] if more else 0.0
             engine_on[i] = on
             st = st_new
             state[i + 1] = st

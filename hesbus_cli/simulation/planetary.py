@@ -169,10 +169,10 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
     strategy = strategy or graph.strategy
     eng, mg, pm, battery, acc, reports, gear_of, fd = _setup(graph)
     st = strategy
-    ele = ElectricDrive(mg, battery)
+    ele = ElectricDrive(mg, battery, graph.chassis.accessory_power_w)
     hyd = HydraulicDrive(pm, acc)
+    p_acc = graph.chassis.accessory_power_w
     r_elec_e = reports[st.modes["electric_with_engine"]]
-    r_split = reports[st.modes["power_split"]]
     r_direct = reports[st.modes["direct"]]
     r_reg_lo = reports[st.modes["regeneration_low_speed"]]
     r_reg_hi = reports[st.modes["regeneration_high_speed"]]
@@ -186,6 +186,13 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
     j = graph.shaft_inertia
     j_wheel = j.get(graph.wheel_shaft, 0.0) + j.get(fd.input, 0.0) * i_fd ** 2
     by_name = {m.name: m for m in reports.values()}
+    # rotating inertia turning with the drive shaft in each one-degree-of-freedom mode
+    # (the power split's rotors follow the engine speed too; their inertia is left out)
+    skip = {graph.wheel_shaft, graph.ratio_reference_shaft}
+    j_mode = {m.name: (0.0 if ch.rotating_mass_factor is not None else
+                       sum(graph.shaft_inertia.get(sh, 0.0) * ratio * ratio
+                           for sh, ratio in m.shaft_ratios.items() if sh not in skip))
+              for m in reports.values()}
     # the mode reports name sources by component; the rules below speak of their kinds
     names = {"engine": eng.name, "motor_generator": mg.name, "pump_motor": pm.name}
 
@@ -199,7 +206,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
     vgas[0] = acc.gas_volume(graph.initial_levels[pm.storage] if initial_pressure is None else initial_pressure)
     keys = ("fuel_rate", "w_e", "t_e", "w_mg", "t_mg", "p_mg_el", "i_batt", "w_pm", "t_pm", "q_pm",
             "p_gas", "p_port", "t_brake", "t_wheel", "w_wheel", "t_drive_src", "f_road", "f_grade", "vm",
-            "gear_loss", "fd_loss", "engine_on", "clutch_loss")
+            "gear_loss", "fd_loss", "engine_on", "clutch_loss", "t_acc", "inertia_power")
     rec = {k: np.zeros(n) for k in keys}
     mode_of = [MODE_NONE] * n
     corrected = 0
@@ -227,10 +234,11 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
         vm, a, t_w, f_road, f_grade = demand(v0, v1, dt, grade_all[k])
         w_w = vm / r
         w_d = w_w * i_fd
+        al_d = a / r * i_fd
         out = dict(fuel_rate=0.0, w_e=0.0, t_e=0.0, w_mg=0.0, t_mg=0.0, p_mg_el=0.0, i_batt=0.0,
                    w_pm=0.0, t_pm=0.0, q_pm=0.0, p_gas=acc.pressure(s_vgas), p_port=0.0, t_brake=0.0,
                    t_wheel=t_w, w_wheel=w_w, t_drive_src=0.0, f_road=f_road, f_grade=f_grade, vm=vm,
-                   gear_loss=0.0, fd_loss=0.0, engine_on=0.0, clutch_loss=0.0)
+                   gear_loss=0.0, fd_loss=0.0, engine_on=0.0, clutch_loss=0.0, t_acc=0.0, inertia_power=0.0)
         mode = MODE_NONE
         band, dwell = band_state
         pressure = acc.pressure(s_vgas)
@@ -261,12 +269,15 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                 tried = {"electric": ["electric", "electric_with_engine", "direct"],
                          "power_split": ["power_split", "electric_with_engine", "direct"],
                          "direct": ["direct", "electric_with_engine"]}[band]
+                t_d_road = t_d
                 for role in tried:
+                    rep = reports[st.modes[role]]
+                    t_d = t_d_road + j_mode[rep.name] * al_d
                     if role == "power_split":
-                        res = _split_traction(r_split, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg,
+                        res = _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg,
                                               s_soc, dt, st)
                     else:
-                        res = _parallel_traction(reports[st.modes[role]], role, t_d, w_d, eng, hyd, ele,
+                        res = _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele,
                                                  eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st, names)
                     contrib, mode, feasible, split = res
                     if feasible:
@@ -275,6 +286,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                 band, dwell = None, 0.0
                 rep = r_reg_hi if vm >= st.v_regen_1 else r_reg_lo
                 mode = rep.name
+                t_d += j_mode[rep.name] * al_d        # the rotors give back their energy too
                 remaining = t_d                       # negative
                 e_ratio = rep.ratios.get(names["engine"])
                 if e_ratio and vm >= st.regen_min_speed:
@@ -331,27 +343,46 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                 p_pm_member = contrib["pump_motor"] * w_d
             p_pm_shaft = _machine_power(p_pm_member, eta_pm)
             t_pm = p_pm_shaft / abs(w_pm_shaft) if abs(w_pm_shaft) > 1e-9 else 0.0
-            new_vgas, q, x, p_gas, port = hyd.apply(abs(w_pm_shaft), t_pm, s_vgas, dt, True)
+            new_vgas, q, x, p_gas, port, t_done = hyd.apply(abs(w_pm_shaft), t_pm, s_vgas, dt, True)
+            if t_done != t_pm:
+                # the accumulator ran full or empty within the step: the P/M gave less
+                p_pm_shaft = t_done * abs(w_pm_shaft)
+                p_pm_member = p_pm_shaft * eta_pm if p_pm_shaft > 0 else p_pm_shaft / eta_pm
+                t_pm = t_done
+                if "pump_motor_park" in contrib:
+                    out["t_e"] = -p_pm_member / out["w_e"] if out["w_e"] > 0 else 0.0
+                else:
+                    contrib["pump_motor"] = p_pm_member / w_d
+                    if p_pm_member > 0:
+                        feasible = False          # traction fell short: the forward check lowers the speed
             out.update(w_pm=abs(w_pm_shaft), t_pm=t_pm, q_pm=q, p_gas=p_gas, p_port=port,
                        gear_loss=out["gear_loss"] + abs(p_pm_shaft - p_pm_member))
-        if p_mg_member != 0.0:
-            p_mg_shaft = _machine_power(p_mg_member, eta_mg)
+        if p_acc > 0 and not out["engine_on"] and s_soc <= st.soc_off:
+            # a low battery cannot carry the accessories: the engine idles for them
+            out.update(w_e=eng.idle_speed, t_e=0.0, engine_on=1.0)
+        if p_mg_member != 0.0 or (p_acc > 0 and not out["engine_on"]):
+            p_mg_shaft = _machine_power(p_mg_member, eta_mg) if p_mg_member != 0.0 else 0.0
             t_mg = p_mg_shaft / w_mg_shaft if abs(w_mg_shaft) > 1e-6 else 0.0
             new_soc, i, p_el, p_term = ele.apply(abs(w_mg_shaft), t_mg * (1 if w_mg_shaft >= 0 else -1),
-                                                 s_soc, dt, True)
+                                                 s_soc, dt, bool(out["engine_on"]))
             out.update(w_mg=w_mg_shaft, t_mg=t_mg, p_mg_el=p_el, i_batt=i,
                        gear_loss=out["gear_loss"] + abs(p_mg_shaft - p_mg_member))
         if out["engine_on"]:
-            w_e, t_e = out["w_e"], out["t_e"]
+            w_e = out["w_e"]
+            out["t_acc"] = p_acc / w_e if w_e > 0 else 0.0
+            t_e = out["t_e"] + out["t_acc"]
             out["fuel_rate"] = float(eng.fuel_rate(float(w_e), float(t_e)))
             if t_e > float(eng.max_torque(float(w_e))) * (1 + 1e-9) + 1e-6 or w_e > eng.speed_max * (1 + 1e-9):
                 feasible = False
         # --- what reaches the wheels, and the friction brake
         if vm > 0:
             t_src = sum(c for key, c in contrib.items() if key != "pump_motor_park")
-            t_wheel_from = t_src * i_fd * eta_fd if t_src >= 0 else t_src * i_fd / eta_fd
+            inertia = j_mode.get(mode, 0.0) * al_d     # what the rotors of this mode take
+            t_net = t_src - inertia
+            t_wheel_from = t_net * i_fd * eta_fd if t_net >= 0 else t_net * i_fd / eta_fd
             out["t_drive_src"] = t_src
-            out["fd_loss"] = t_src * w_d - t_wheel_from * w_w
+            out["inertia_power"] = inertia * w_d
+            out["fd_loss"] = t_net * w_d - t_wheel_from * w_w
             out["t_brake"] = min(0.0, t_w - t_wheel_from)
             if t_w - t_wheel_from > 1e-6:
                 feasible = False
@@ -395,11 +426,12 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
 def _audit(graph, eng, battery, acc, pm, rec, soc, vgas, v, dt) -> EnergyAudit:
     ch = graph.chassis
     fuel_j = float(np.sum(rec["fuel_rate"] * dt)) * eng.model.lhv_j_per_kg
-    engine_work = float(np.sum(rec["w_e"] * rec["t_e"] * dt))
+    engine_work = float(np.sum(rec["w_e"] * (rec["t_e"] + rec["t_acc"]) * dt))
     p_mech_mg = rec["w_mg"] * rec["t_mg"]
     mg_loss = float(np.sum((rec["p_mg_el"] - p_mech_mg) * dt))
     batt_loss = float(np.sum(battery.internal_resistance * rec["i_batt"] ** 2 * dt))
     batt_released = float(np.sum(battery.open_circuit_voltage * rec["i_batt"] * dt))
+    # the battery's terminal power beyond the M/G went to the accessories (engine off)
     q, p, port = rec["q_pm"], rec["p_gas"], rec["p_port"]
     pm_loss = float(np.sum((q * (port - pm.reservoir_pressure) - rec["w_pm"] * rec["t_pm"]) * dt))
     port_loss = float(np.sum(q * (p - port) * dt))
@@ -409,8 +441,10 @@ def _audit(graph, eng, battery, acc, pm, rec, soc, vgas, v, dt) -> EnergyAudit:
     jw = 0.0 if ch.rotating_mass_factor is not None else graph.shaft_inertia.get(graph.wheel_shaft, 0.0)
     m_kin = ch.mass_kg * (ch.rotating_mass_factor or 1.0) + jw / r ** 2
     vm = rec["vm"]
+    accessories = ch.accessory_power_w * float(np.sum(dt))
     terms = {
         "engine_loss": fuel_j - engine_work,
+        "accessories": accessories,
         "motor_generator_loss": mg_loss, "battery_loss": batt_loss,
         "pump_motor_loss": pm_loss, "accumulator_port_loss": port_loss, "reservoir_backflow": backflow,
         "gear_pair_loss": float(np.sum(rec["gear_loss"] * dt)),
@@ -425,7 +459,8 @@ def _audit(graph, eng, battery, acc, pm, rec, soc, vgas, v, dt) -> EnergyAudit:
     jfd = 0.0 if ch.rotating_mass_factor is not None else sum(
         graph.shaft_inertia.get(c.input, 0.0) * c.ratio ** 2 for c in graph.components.values()
         if getattr(c, "output", None) == graph.wheel_shaft)
-    terms["driveline_inertia"] = jfd / r ** 2 * 0.5 * float(v[-1] ** 2 - v[0] ** 2)
+    terms["driveline_inertia"] = (jfd / r ** 2 * 0.5 * float(v[-1] ** 2 - v[0] ** 2)
+                                  + float(np.sum(rec["inertia_power"] * dt)))
     released = batt_released + acc_released
     residual = fuel_j + released - sum(terms.values())
     return EnergyAudit({k: val / J_PER_KWH for k, val in terms.items()}, fuel_j / J_PER_KWH,
