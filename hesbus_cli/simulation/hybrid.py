@@ -25,6 +25,7 @@ from hesbus_cli.errors import SimulationError
 from hesbus_cli.graph.model_graph import ModelGraph, SourcePath
 from hesbus_cli.io.cycle_files import Cycle
 from hesbus_cli.simulation.drives import ElectricDrive, HydraulicDrive
+from hesbus_cli.simulation.forward_check import highest_reachable_speed
 from hesbus_cli.simulation.quasi_static import SimulationResult, evaluate
 
 TOL = 1e-6
@@ -214,18 +215,10 @@ def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_l
 
 
 def _best_end_speed(graph, ep, mp, drive, lumped, strategy, state, v0, v_target, dt, grade, n):
-    lo, hi, best = 0.0, v_target, None
-    for _ in range(3):
-        cand = np.linspace(lo, hi, n)
-        pre = _precompute(graph, ep, mp, drive, lumped, np.full(n, v0), cand, np.full(n, dt), np.full(n, grade))
-        ok = [j for j in range(n) if step_decision(strategy, drive, state, pre["vm"][j], dt, pre["t_wheel"][j],
-                                           pre["w_wheel"][j], pre["cap_e"][j], pre["r_m"][j],
-                                           pre["eta_m"][j], pre["w_m"][j])[4]]
-        if not ok:
-            return best
-        i = ok[-1]
-        best = float(cand[i])
-        if i == n - 1:
-            return best
-        lo, hi = cand[i], cand[i + 1]
-    return best
+    def feasible(cand):
+        m = len(cand)
+        pre = _precompute(graph, ep, mp, drive, lumped, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade))
+        return [step_decision(strategy, drive, state, pre["vm"][j], dt, pre["t_wheel"][j], pre["w_wheel"][j],
+                              pre["cap_e"][j], pre["r_m"][j], pre["eta_m"][j], pre["w_m"][j])[4]
+                for j in range(m)]
+    return highest_reachable_speed(feasible, v_target, n)

@@ -23,6 +23,7 @@ from hesbus_cli.errors import SimulationError
 from hesbus_cli.graph.kinematics import analyse_mode
 from hesbus_cli.io.cycle_files import Cycle
 from hesbus_cli.simulation.drives import ElectricDrive, HydraulicDrive
+from hesbus_cli.simulation.forward_check import highest_reachable_speed
 
 MODE_NONE = "standstill"
 
@@ -394,21 +395,12 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
         out, mode, s1, g1, bs, ok = step(k, v[k], v[k + 1], soc[k], vgas[k], band_state)
         if not ok:
             corrected += 1
-            # highest end speed the powertrain can reach: bisection between a feasible coast and the trace
-            lo_v, hi_v, best = 0.0, v[k + 1], None
-            o_lo = step(k, v[k], lo_v, soc[k], vgas[k], band_state)
-            if not o_lo[5]:
+            # the highest end speed the powertrain can reach (shared forward check)
+            best_v = highest_reachable_speed(
+                lambda cand: [step(k, v[k], x, soc[k], vgas[k], band_state)[5] for x in cand], v[k + 1])
+            if best_v is None:
                 raise SimulationError(f"{graph.name}: at t = {t[k]:g} s no mode can follow the cycle")
-            best = (lo_v, o_lo)
-            for _ in range(30):
-                mid = 0.5 * (lo_v + hi_v)
-                o2 = step(k, v[k], mid, soc[k], vgas[k], band_state)
-                if o2[5]:
-                    lo_v, best = mid, (mid, o2)
-                else:
-                    hi_v = mid
-                if hi_v - lo_v < 1e-4:
-                    break
+            best = (best_v, step(k, v[k], best_v, soc[k], vgas[k], band_state))
             v[k + 1] = best[0]
             out, mode, s1, g1, bs, ok = best[1]
         for key in keys:

@@ -27,6 +27,7 @@ from hesbus_cli.components.driveline import FrictionClutch
 from hesbus_cli.errors import SimulationError
 from hesbus_cli.graph.model_graph import ModelGraph, SourcePath
 from hesbus_cli.io.cycle_files import Cycle
+from hesbus_cli.simulation.forward_check import highest_reachable_speed
 
 CLUTCH_OPEN, CLUTCH_SLIP, CLUTCH_ENGAGED = 0, 1, 2
 TORQUE_TOL = 1e-6
@@ -245,24 +246,13 @@ def simulate(graph: ModelGraph, cycle: Cycle, *, candidates: int = 64) -> Simula
 
 def _best_end_speed(graph, path, v0, v_target, dt, grade, prev_states, gearbox_index, n):
     """Highest end speed ≤ the target that the powertrain can deliver."""
-    lo = 0.0
-    hi = v_target
-    best = None
-    for _ in range(3):
-        cand = np.linspace(lo, hi, n)
+    def feasible(cand):
+        m = len(cand)
         vm = 0.5 * (v0 + cand)
-        states = [np.full(n, s, np.intp) for s in prev_states]
+        states = [np.full(m, s, np.intp) for s in prev_states]
         if gearbox_index is not None:
             gb = path.elements[gearbox_index]
             states[gearbox_index] = np.array([gb.next_gear(int(prev_states[gearbox_index]), x)
                                               for x in vm.tolist()], np.intp)
-        ev = evaluate(graph, path, np.full(n, v0), cand, np.full(n, dt), np.full(n, grade), states)
-        ok = np.flatnonzero(ev.feasible)
-        if len(ok) == 0:
-            return best
-        i = int(ok[-1])
-        best = float(cand[i])
-        if i == n - 1:
-            return best
-        lo, hi = cand[i], cand[i + 1]
-    return best
+        return evaluate(graph, path, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade), states).feasible
+    return highest_reachable_speed(feasible, v_target, n)

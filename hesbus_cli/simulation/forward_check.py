@@ -1,0 +1,24 @@
+"""The forward check shared by every simulation: where the powertrain cannot
+deliver an interval of the trace, the highest end speed it can reach."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def highest_reachable_speed(feasible, v_target: float, candidates: int = 48, passes: int = 3):
+    """Largest end speed in [0, v_target] for which ``feasible(speeds)`` (a
+    boolean array for an array of candidate end speeds) holds, refined over a
+    few passes of evenly spaced candidates; None if even 0 is not feasible."""
+    lo, hi, best = 0.0, float(v_target), None
+    for _ in range(passes):
+        cand = np.linspace(lo, hi, candidates)
+        ok = np.flatnonzero(np.asarray(feasible(cand), dtype=bool))
+        if len(ok) == 0:
+            return best
+        i = int(ok[-1])
+        best = float(cand[i])
+        if i == candidates - 1:
+            return best
+        lo, hi = float(cand[i]), float(cand[i + 1])
+    return best
