@@ -1,6 +1,6 @@
 """Drive-cycle statistics and simplification into straight-line knots.
 
-Statistics follow the definitions of ``shared/data/cycles/INDEX.csv``:
+Statistics follow the definitions of the reference cycles' INDEX.csv (see the tests):
 duration = t_end − t_start; distance = trapezoidal ∫v dt; mean speed =
 distance / duration; a stop = a sample at ≤ 0.01 km/h after one above it;
 idle fraction = share of samples at ≤ 0.01 km/h; accelerations = Δv/Δt.
