@@ -46,28 +46,33 @@ def regen_energy_j(result: HybridResult) -> float:
     return float(np.sum(-q[into] * m["port_pressure"][into] * s.dt[into]))
 
 
+def electric_terms(machine_name, battery, current, electric_power, shaft_power, dt):
+    """(losses in J, energy the battery released in J): the machine's loss
+    (electric minus shaft power) and the battery's R I²."""
+    terms = {f"{machine_name}_loss": float(np.sum((electric_power - shaft_power) * dt)),
+             "battery_loss": float(np.sum(battery.internal_resistance * current * current * dt))}
+    return terms, float(np.sum(battery.open_circuit_voltage * current * dt))
+
+
+def hydraulic_terms(pm, flow, gas_pressure, port_pressure, shaft_power, dt):
+    """Losses in J of a pump/motor and its accumulator's port (flow > 0 out of the accumulator)."""
+    return {f"{pm.name}_loss": float(np.sum((flow * (port_pressure - pm.reservoir_pressure) - shaft_power) * dt)),
+            "accumulator_port_loss": float(np.sum(flow * (gas_pressure - port_pressure) * dt)),
+            "reservoir_backflow": float(np.sum(flow * pm.reservoir_pressure * dt))}
+
+
 def storage_audit_terms(result: HybridResult) -> tuple[dict, float, float]:
     """(loss terms in J, energy the storage released in J, accessory energy the
     battery supplied in J) for the energy audit."""
     m, dt = result.machine, result.steps.dt
-    w_m, t_m = m["speed"], m["torque"]
-    mech = t_m * w_m
-    terms = {}
+    mech = m["torque"] * m["speed"]
     if result.is_electric:
-        b = result.drive.battery
-        i = m["current"]
-        terms[f"{result.machine_path.source.name}_loss"] = float(np.sum((m["electric_power"] - mech) * dt))
-        terms["battery_loss"] = float(np.sum(b.internal_resistance * i * i * dt))
+        terms, released = electric_terms(result.machine_path.source.name, result.drive.battery, m["current"],
+                                         m["electric_power"], mech, dt)
         acc_from_battery = float(np.sum((m["terminal_power"] - m["electric_power"]) * dt))
-        released = float(np.sum(b.open_circuit_voltage * i * dt))
         return terms, released, acc_from_battery
-    pm = result.drive.pm
-    q, p, port = m["flow"], m["gas_pressure"], m["port_pressure"]
-    terms[f"{pm.name}_loss"] = float(np.sum((q * (port - pm.reservoir_pressure) - mech) * dt))
-    terms["accumulator_port_loss"] = float(np.sum(q * (p - port) * dt))
-    terms["reservoir_backflow"] = float(np.sum(q * pm.reservoir_pressure * dt))
-    released = -storage_energy_change_j(result)
-    return terms, released, 0.0
+    terms = hydraulic_terms(result.drive.pm, m["flow"], m["gas_pressure"], m["port_pressure"], mech, dt)
+    return terms, -storage_energy_change_j(result), 0.0
 
 
 def machine_path_losses(result: HybridResult) -> dict:

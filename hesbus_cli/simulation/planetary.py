@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hesbus_cli.analyses.energy_audit import J_PER_KWH, EnergyAudit
+from hesbus_cli.analyses.storage import electric_terms, hydraulic_terms
 from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.components.engine import optimal_operating_line
 from hesbus_cli.components.hydraulic import PumpMotor
@@ -419,15 +420,10 @@ def _audit(graph, eng, battery, acc, pm, rec, soc, vgas, v, dt) -> EnergyAudit:
     ch = graph.chassis
     fuel_j = float(np.sum(rec["fuel_rate"] * dt)) * eng.model.lhv_j_per_kg
     engine_work = float(np.sum(rec["w_e"] * (rec["t_e"] + rec["t_acc"]) * dt))
-    p_mech_mg = rec["w_mg"] * rec["t_mg"]
-    mg_loss = float(np.sum((rec["p_mg_el"] - p_mech_mg) * dt))
-    batt_loss = float(np.sum(battery.internal_resistance * rec["i_batt"] ** 2 * dt))
-    batt_released = float(np.sum(battery.open_circuit_voltage * rec["i_batt"] * dt))
-    # the battery's terminal power beyond the M/G went to the accessories (engine off)
-    q, p, port = rec["q_pm"], rec["p_gas"], rec["p_port"]
-    pm_loss = float(np.sum((q * (port - pm.reservoir_pressure) - rec["w_pm"] * rec["t_pm"]) * dt))
-    port_loss = float(np.sum(q * (p - port) * dt))
-    backflow = float(np.sum(q * pm.reservoir_pressure * dt))
+    mg = next(c for c in graph.components.values() if isinstance(c, ElectricMachine))
+    e_terms, batt_released = electric_terms(mg.name, battery, rec["i_batt"], rec["p_mg_el"],
+                                            rec["w_mg"] * rec["t_mg"], dt)
+    h_terms = hydraulic_terms(pm, rec["q_pm"], rec["p_gas"], rec["p_port"], rec["w_pm"] * rec["t_pm"], dt)
     acc_released = acc.stored_energy(vgas[0]) - acc.stored_energy(vgas[-1])
     r = graph.wheels.radius_m
     jw = 0.0 if ch.rotating_mass_factor is not None else graph.shaft_inertia.get(graph.wheel_shaft, 0.0)
@@ -437,8 +433,7 @@ def _audit(graph, eng, battery, acc, pm, rec, soc, vgas, v, dt) -> EnergyAudit:
     terms = {
         "engine_loss": fuel_j - engine_work,
         "accessories": accessories,
-        "motor_generator_loss": mg_loss, "battery_loss": batt_loss,
-        "pump_motor_loss": pm_loss, "accumulator_port_loss": port_loss, "reservoir_backflow": backflow,
+        **e_terms, **h_terms,
         "gear_pair_loss": float(np.sum(rec["gear_loss"] * dt)),
         "clutch_loss": float(np.sum(rec["clutch_loss"] * dt)),
         "final_drive_loss": float(np.sum(rec["fd_loss"] * dt)),
