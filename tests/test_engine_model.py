@@ -138,3 +138,12 @@ def test_euro6_engine_lands_the_paper_table5(tmp_path):
         s = summary(run(read_vehicle(path), cycle))
         fuel = s.get("equivalent_fuel_l_per_100km", s["fuel_l_per_100km"])
         assert fuel == pytest.approx(value, rel=band), name
+
+
+def test_grid_scalar_and_array_paths_agree():
+    from hesbus_cli.components.maps import Grid2D
+    rng = np.random.default_rng(1)
+    g = Grid2D(np.array([0.0, 1.0, 3.0]), np.array([-2.0, 0.0, 2.0, 5.0]), rng.random((3, 4)))
+    xs, ys = rng.uniform(-1, 4, 50), rng.uniform(-3, 6, 50)
+    np.testing.assert_allclose([g(float(a), float(b)) for a, b in zip(xs, ys)], g(xs, ys), rtol=1e-14)
+    assert g(1.0, 2.0) == g.z[1, 2]

@@ -14,6 +14,7 @@ points, so efficiency is unchanged there).  Electrical power at the DC bus:
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,10 +96,15 @@ class MachineMap:
         w = abs(w) / self.s_n
         if w > self._env_w[-1] * (1 + 1e-9):
             return 0.0
-        return float(np.interp(w, self._env_w, self._env_t)) * self.s_t
+        if not hasattr(self, "_env_l"):
+            self._env_l = (self._env_w.tolist(), self._env_t.tolist())
+        xs, ys = self._env_l
+        k = min(max(bisect_right(xs, w) - 1, 0), len(xs) - 2)
+        f = min(max((w - xs[k]) / (xs[k + 1] - xs[k]), 0.0), 1.0)
+        return (ys[k] + f * (ys[k + 1] - ys[k])) * self.s_t
 
     def efficiency(self, w: float, t: float) -> float:
-        return float(self._grid(abs(w) / self.s_n, t / self.s_t))
+        return float(self._grid(float(abs(w) / self.s_n), float(t / self.s_t)))
 
     def loss(self, w: float, t: float) -> float:
         p = abs(t * w)

@@ -9,6 +9,8 @@ margins at the edges of the envelope.
 
 from __future__ import annotations
 
+from bisect import bisect_right
+
 import numpy as np
 
 
@@ -22,6 +24,8 @@ class Grid2D:
         assert self.z.shape == (len(self.x), len(self.y))
 
     def __call__(self, xq, yq):
+        if isinstance(xq, float) and isinstance(yq, float):
+            return self._scalar(xq, yq)
         x, y, z = self.x, self.y, self.z
         xq = np.clip(np.asarray(xq, dtype=float), x[0], x[-1])
         yq = np.clip(np.asarray(yq, dtype=float), y[0], y[-1])
@@ -32,7 +36,17 @@ class Grid2D:
         return ((1 - tx) * (1 - ty) * z[i, j] + tx * (1 - ty) * z[i + 1, j]
                 + (1 - tx) * ty * z[i, j + 1] + tx * ty * z[i + 1, j + 1])
 
+    def _scalar(self, xq: float, yq: float) -> float:
+        """The same interpolation for one point, in plain floats (per-step loops)."""
+        if not hasattr(self, "_xl"):
+            self._xl, self._yl, self._zl = self.x.tolist(), self.y.tolist(), self.z.tolist()
+        x, y, z = self._xl, self._yl, self._zl
+        xq = min(max(xq, x[0]), x[-1])
+        yq = min(max(yq, y[0]), y[-1])
+        i = min(max(bisect_right(x, xq) - 1, 0), len(x) - 2)
+        j = min(max(bisect_right(y, yq) - 1, 0), len(y) - 2)
+        tx = (xq - x[i]) / (x[i + 1] - x[i])
+        ty = (yq - y[j]) / (y[j + 1] - y[j])
+        return ((1 - tx) * (1 - ty) * z[i][j] + tx * (1 - ty) * z[i + 1][j]
+                + (1 - tx) * ty * z[i][j + 1] + tx * ty * z[i + 1][j + 1])
 
-def interp_clamped(xq, x, y):
-    """1-D linear interpolation, exact at the points, held at the ends."""
-    return np.interp(xq, x, y)
