@@ -181,3 +181,22 @@ def test_bad_synergy_strategy_roles(tmp_path):
         with pytest.raises(InputError, match=expect) as exc:
             read_vehicle(path)
         assert exc.value.where.startswith("strategy") and exc.value.line is not None
+
+
+def test_engine_clutch_slip_torque_eq12(tmp_path):
+    from hesbus_cli import bundled
+    from hesbus_cli.io.vehicle_files import read_vehicle
+    text = (bundled.folder("vehicles") / "hesv.yaml").read_text()
+    text = text.replace("    shafts: [crankshaft, ring1_sun2]\n", "    shafts: [crankshaft, ring1_sun2]\n    slip: {plates: 2, "
+                        "friction_coefficient: 0.3, effective_area_m2: 0.01, engagement_pressure_pa: 1.0e5}\n", 1)
+    path = tmp_path / "hesv_slip.yaml"
+    path.write_text(text)
+    g = read_vehicle(path)
+    assert g.components["clutch_1"].slip_torque == pytest.approx(2 * 0.3 * 0.01 * 1e5)   # z mu A p = 600 N*m
+    # a steep launch with empty storage: the slipping engine clutch limits what the engine adds
+    c = _cycle([(0, 0), (8, 12), (10, 12)])
+    weak = simulate_planetary(g, c, initial_soc=0.3, initial_pressure=130e5)
+    strong = simulate_planetary(read_vehicle(bundled.folder("vehicles") / "hesv.yaml"), c,
+                                initial_soc=0.3, initial_pressure=130e5)
+    assert weak.rec["t_e"].max() <= 600.0 + 1e-6
+    assert weak.achieved_speed[-1] <= strong.achieved_speed[-1] + 1e-9

@@ -402,6 +402,7 @@ class ShaftClutchSpec(Spec):
 
     type: Literal["clutch"]
     shafts: list[str] = Field(min_length=2, max_length=2)
+    slip: Optional["ClutchFriction"] = None
     notes: Notes = None
 
     @field_validator("shafts")

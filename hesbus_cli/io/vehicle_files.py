@@ -247,7 +247,11 @@ def _component(cname: str, raw, doc: YamlDocument):
         return PlanetaryGearSet(cname, spec.sun, spec.carrier, spec.ring, spec.ring_to_sun_teeth_ratio,
                                 spec.sun_inertia_kg_m2, spec.carrier_inertia_kg_m2, spec.ring_inertia_kg_m2)
     if isinstance(spec, specs.ShaftClutchSpec):
-        return ShaftClutch(cname, tuple(spec.shafts))
+        slip = None
+        if spec.slip is not None:
+            c = spec.slip
+            slip = c.plates * c.friction_coefficient * c.effective_area_m2 * c.engagement_pressure_pa
+        return ShaftClutch(cname, tuple(spec.shafts), slip)
     if isinstance(spec, specs.ShaftBrakeSpec):
         return ShaftBrake(cname, spec.shaft)
     if isinstance(spec, specs.AccumulatorSpec):

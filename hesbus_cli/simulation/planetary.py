@@ -101,7 +101,7 @@ def _setup(graph):
 
 
 def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st,
-                       names):
+                       names, engine_clutch_slip=None):
     """Drive-shaft shares in a one-degree-of-freedom mode: P/M, then M/G, then
     engine in parallel mode 1; engine, then M/G in parallel mode 2."""
     order = ["engine", "motor_generator"] if role == "direct" else ["pump_motor", "motor_generator", "engine"]
@@ -122,8 +122,12 @@ def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc
         else:
             if w_s > eng.speed_max:
                 continue
-            # below idle the engine clutch slips with the engine at idle speed
-            cap_d = float(eng.max_torque(float(max(w_s, eng.idle_speed)))) * ratio
+            # below idle the engine clutch slips with the engine at idle speed, carrying at
+            # most its Eq. (12) slip torque
+            t_max = float(eng.max_torque(float(max(w_s, eng.idle_speed))))
+            if w_s < eng.idle_speed and engine_clutch_slip is not None:
+                t_max = min(t_max, engine_clutch_slip)
+            cap_d = t_max * ratio
         c = min(remaining, cap_d)
         if c > 0:
             contrib[src] = c
@@ -195,6 +199,10 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                        sum(graph.shaft_inertia.get(sh, 0.0) * ratio * ratio
                            for sh, ratio in m.shaft_ratios.items() if sh not in skip))
               for m in reports.values()}
+    # the clutch on the engine's shaft, whose Eq. (12) slip torque limits a slipping engine
+    from hesbus_cli.components.planetary import ShaftClutch
+    engine_clutch_slip = next((c.slip_torque for c in graph.components.values()
+                               if isinstance(c, ShaftClutch) and eng.shaft in c.shafts), None)
     # the mode reports name sources by component; the rules below speak of their kinds
     names = {"engine": eng.name, "motor_generator": mg.name, "pump_motor": pm.name}
 
@@ -280,7 +288,8 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                                               s_soc, dt, st)
                     else:
                         res = _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele,
-                                                 eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st, names)
+                                                 eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st, names,
+                                                 engine_clutch_slip)
                     contrib, mode, feasible, split = res
                     if feasible:
                         break
