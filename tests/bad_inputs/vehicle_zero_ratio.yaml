@@ -1,0 +1,66 @@
+# The paper's target vehicle (TV): a conventional 15.5 t city bus, Table 2.
+# Every value is either the paper's (cited) or a stated assumption.
+kind: vehicle
+name: tv
+description: Conventional diesel city bus, 199 kW / 3300 rpm engine, 6-speed AMT (paper Table 2)
+powertrain: conventional
+
+chassis:
+  mass_kg: 15500                 # Table 2 gross weight
+  gravity_m_per_s2: 9.81
+  road_load:
+    model: psi_polynomial        # Eq. (1), read as MODEL.md does (b0 rolling, b2 on u²)
+    b0: 6.6295406e-3
+    b1_per_kmh: 1.96293e-4
+    b2_per_kmh2: 4.80351e-7
+    notes: The paper prints these against b2, b1, b0; read literally the bus would meet
+      sixteen times its weight at 50 km/h, so the order is reversed (MODEL.md).
+  # Rotating masses come from the inertias declared on the components below.
+  driven_axle_load_fraction: 0.63  # assumption: rear drive axle of a two-axle 12 m bus
+  adhesion_coefficient: 0.7        # assumption: dry asphalt
+  accessory_power_kw: 0.0          # the paper models no accessories (MODEL.md); a real bus draws 5-15 kW
+
+components:
+  engine:
+    type: diesel_engine
+    shaft: crankshaft
+    model: diesel_cat3126e_willans   # maps/diesel_cat3126e_willans.yaml, fitted to the Cat 3126E 205 kW map
+    scaling:
+      rated_power_kw: 199
+      max_speed_rpm: 3300
+      reason: Table 2 gives 199 kW / 3300 rpm; the top speed of Table 3 (96.69 km/h) is
+        3300 rpm in sixth gear, so 3300 rpm is the maximum engine speed. The Cat 3126E
+        (205.7 kW, 2400 rpm maximum) is the best-supported public map of this size.
+    # idle_speed_rpm defaults to the model's lowest speed after scaling (700 rpm x 1.375 = 962 rpm)
+    inertia_kg_m2: 1.5               # assumption: crankshaft and flywheel of a 6-8 L bus diesel
+    time_constant_s: 0.3             # Eq. (2) torque lag; assumption for a turbocharged diesel
+  clutch:
+    type: friction_clutch
+    input: crankshaft
+    output: gearbox_input
+  gearbox:
+    type: gearbox
+    input: gearbox_input
+    output: propeller_shaft
+    ratios: [6.765, 3.794, 2.26, 1.424, 1.0, 0.879]          # Table 2
+    efficiencies: [0.95, 0.95, 0.95, 0.95, 0.98, 0.96]       # assumption: indirect gears 95 %, direct 98 %
+    shift_schedule:                                          # Table 4 (engine near 2500 rpm up, 1200 rpm down)
+      upshift_speed_kmh: [9.5, 17.0, 28.5, 45.2, 64.4]
+      downshift_speed_kmh: [8.1, 13.7, 21.7, 30.9, 35.2]
+    shift_time_s: 0.6                # assumption: torque interruption of an AMT shift
+    input_inertia_kg_m2: 0.1         # assumption: clutch disc and input shaft
+  final_drive:
+    type: fixed_gear
+    input: propeller_shaft
+    output: axle
+    ratio: 0                      # Table 2
+    efficiency: 0.96                 # assumption: hypoid rear axle
+    inertia_kg_m2: 0.1               # assumption: propeller shaft and pinion
+  wheels:
+    type: wheels
+    shaft: axle
+    radius_m: 0.51                   # Table 2
+    inertia_kg_m2: 70.0              # assumption: six 22.5-inch wheels with tyres, drums and axle shafts
+  brake:
+    type: friction_brake
+    shaft: axle
