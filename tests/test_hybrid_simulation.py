@@ -12,6 +12,7 @@ from hesbus_cli.analyses.performance import performance
 from hesbus_cli.analyses.storage import battery_life, equivalent_fuel_kg
 from hesbus_cli.errors import InputError, SimulationError
 from hesbus_cli.io.cycle_files import Cycle
+from hesbus_cli.io.vehicle_files import load_vehicle
 from hesbus_cli.simulation import run
 from hesbus_cli.simulation.hybrid import make_drive, simulate_hybrid, step_decision
 from hesbus_cli.simulation.quasi_static import simulate
@@ -225,3 +226,16 @@ def test_accessories_with_a_low_battery_run_the_engine(tmp_path, hev):
     assert r.level.min() >= g.storages["battery"].soc_min - 1e-9
     assert r.machine["engine_on"].all()
     assert abs(energy_audit(r).residual_fraction) < 0.005
+
+
+@pytest.mark.parametrize("vehicle", ["hev", "hhv", "hesv"])
+def test_audit_closes_on_every_bundled_cycle(vehicle):
+    # unbalanced single passes: the forward check, gear hysteresis after a
+    # correction and the storage limits all have to keep the books straight
+    from hesbus_cli import bundled
+    from hesbus_cli.io.cycle_files import load_cycle
+    g = load_vehicle(vehicle)
+    for name in bundled.names("cycles"):
+        r = run(g, load_cycle(name), balance=False)
+        assert abs(energy_audit(r).residual_fraction) < 1e-9, name
+        assert np.all(r.achieved_speed <= r.target_speed + 1e-9), name

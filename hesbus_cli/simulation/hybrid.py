@@ -63,11 +63,13 @@ def _lumped_shafts(graph: ModelGraph, ep: SourcePath, mp: SourcePath):
     return out
 
 
-def _precompute(graph, ep, mp, drive, lumped, v0, v1, dt, grade):
-    """Everything of the intervals that does not depend on the storage level."""
+def _precompute(graph, ep, mp, drive, lumped, v0, v1, dt, grade, states=None):
+    """Everything of the intervals that does not depend on the storage level
+    (the gears by the schedule over these intervals, unless ``states`` gives them)."""
     ch = graph.chassis
     vm = 0.5 * (v0 + v1)
-    states = ep.states(vm)
+    if states is None:
+        states = ep.states(vm)
     base = evaluate(graph, ep, v0, v1, dt, grade, states, inertia_shafts=set(ep.shafts[:1]))
     t_wheel = base.t_wheel.copy()
     w_wheel, al_wheel = base.w_wheel, base.al_wheel
@@ -106,15 +108,29 @@ def step_decision(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, e
         machine_ok = level > strategy.machine_off_below
         cap_m = drive.traction_cap(w_m, state, dt) * r_m * eta_m if machine_ok else 0.0
         t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, cap_m, machine_ok)
-        feasible = t_e <= cap_e * (1 + 1e-9) + TOL and t_e + t_mw >= demand - TOL
         t_m = t_mw / (r_m * eta_m) if t_mw > 0 else 0.0
+        t_m_done = _achievable(drive, w_m, t_m, state, dt)
+        if t_m_done != t_m:      # the accumulator runs empty within the step: the engine makes up the rest
+            t_m = t_m_done
+            t_e += t_mw - t_m * r_m * eta_m
+            t_mw = t_m * r_m * eta_m
+        feasible = t_e <= cap_e * (1 + 1e-9) + TOL and t_e + t_mw >= demand - TOL
         return t_e, t_mw, t_m, 0.0, feasible, t_e > 0
     if demand < 0 and vm > 0 and strategy.regeneration_allowed(vm, level):
         cap = drive.regen_cap(w_m, state, dt)
         t_mw = max(demand, -cap * r_m / eta_m)
-        t_m = t_mw * eta_m / r_m
+        t_m = _achievable(drive, w_m, t_mw * eta_m / r_m, state, dt)   # a full accumulator takes less
+        t_mw = t_m * r_m / eta_m
         return 0.0, t_mw, t_m, demand - t_mw, True, False
     return 0.0, 0.0, 0.0, min(demand, 0.0), True, False
+
+
+def _achievable(drive, w_m, t_m, state, dt):
+    """The machine torque the storage can take or give this step (the accumulator
+    may reach a volume limit within it); a battery's limits are in its caps."""
+    if t_m == 0.0 or not isinstance(drive, HydraulicDrive):
+        return t_m
+    return drive.apply(w_m, t_m, state, dt, True)[5]
 
 
 def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_level: float | None = None,
@@ -156,16 +172,6 @@ def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_l
             on = (on or not strategy.stop_engine_when_not_needed
                   or (acc_power > 0 and (not electric or drive.level_of(st) <= strategy.machine_off_below)))
             st_new, r1, r2, r3, *more = drive.apply(w_m, t_m, st, dt_i, on)
-            if more and len(more) == 2 and more[1] != t_m:
-                # the accumulator ran full or empty within the step: the machine gave less
-                t_m_done = more[1]
-                t_mw_done = t_m_done * r_m * eta_m if t_m_done > 0 else t_m_done * r_m / eta_m
-                if t_mw < 0:
-                    t_b += t_mw - t_mw_done          # the friction brake takes what it could not
-                else:
-                    t_e += t_mw - t_mw_done          # the engine makes up the shortfall
-                    on = True
-                t_m, t_mw = t_m_done, t_mw_done
             rec["t_engine_wheel"][i] = t_e
             rec["t_machine_wheel"][i] = t_mw
             rec["t_machine"][i] = t_m
@@ -179,19 +185,15 @@ def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_l
             break
         i = restart
         corrected += 1
+        gear_before = _gear_before(ep, pre["states"], i)
         best = _best_end_speed(graph, ep, mp, drive, lumped, strategy, state[i], v[i], v[i + 1],
-                               dt_all[i], grade[i], candidates)
+                               dt_all[i], grade[i], candidates, gear_before)
         if best is None:
             raise SimulationError(f"{graph.name}: at t = {t[i]:g} s the powertrain cannot hold even a "
                                   f"coast-down from {v[i] * 3.6:.1f} km/h")
         v[i + 1] = best
-        tail = _precompute(graph, ep, mp, drive, lumped, v[i:-1], v[i + 1:], dt_all[i:], grade[i:])
-        for key, arr in tail.items():
-            if isinstance(arr, list):
-                for full, part in zip(pre[key], arr):
-                    full[i:] = part
-            else:
-                pre[key][i:] = arr
+        # the gears after i follow from the new speed (hysteresis): evaluate them all again
+        pre = _precompute(graph, ep, mp, drive, lumped, v[:-1], v[1:], dt_all, grade)
         k = i
     # The engine path with its share, on whole arrays.
     states = ep.states(pre["vm"])
@@ -214,10 +216,25 @@ def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_l
                         lumped_shafts=tuple(lumped))
 
 
-def _best_end_speed(graph, ep, mp, drive, lumped, strategy, state, v0, v_target, dt, grade, n):
+def _gear_before(ep, states, i):
+    """The gear of interval i − 1 (first gear at the start)."""
+    gb = next((k for k, e in enumerate(ep.elements) if hasattr(e, "next_gear")), None)
+    return int(states[gb][i - 1]) if gb is not None and i > 0 else 0
+
+
+def _best_end_speed(graph, ep, mp, drive, lumped, strategy, state, v0, v_target, dt, grade, n, gear_before=0):
+    gb = next((k for k, e in enumerate(ep.elements) if hasattr(e, "next_gear")), None)
+
     def feasible(cand):
         m = len(cand)
-        pre = _precompute(graph, ep, mp, drive, lumped, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade))
+        states = ep.constant_states(m, 0)
+        if gb is not None:
+            # each candidate's gear follows from the gear before it (hysteresis), not from first gear
+            gearbox = ep.elements[gb]
+            states[gb] = np.array([gearbox.next_gear(gear_before, x) for x in (0.5 * (v0 + cand)).tolist()],
+                                  np.intp)
+        pre = _precompute(graph, ep, mp, drive, lumped, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade),
+                          states)
         return [step_decision(strategy, drive, state, pre["vm"][j], dt, pre["t_wheel"][j], pre["w_wheel"][j],
                               pre["cap_e"][j], pre["r_m"][j], pre["eta_m"][j], pre["w_m"][j])[4]
                 for j in range(m)]
