@@ -101,10 +101,17 @@ def _setup(graph):
 
 
 def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st,
-                       names, engine_clutch_slip=None):
+                       names, engine_clutch_slip=None, fallback=False):
     """Drive-shaft shares in a one-degree-of-freedom mode: P/M, then M/G, then
     engine in parallel mode 1; engine, then M/G in parallel mode 2."""
-    order = ["engine", "motor_generator"] if role == "direct" else ["pump_motor", "motor_generator", "engine"]
+    if role == "direct":
+        order = ["engine", "motor_generator"]
+    elif fallback:
+        # parallel mode 1 standing in for a mode that cannot deliver: the engine first,
+        # the accumulator's P/M, then the M/G, so the battery is not drained by hard accelerations
+        order = ["engine", "pump_motor", "motor_generator"]
+    else:
+        order = ["pump_motor", "motor_generator", "engine"]
     remaining, contrib = t_d, {}
     for src in order:
         if remaining <= 1e-9:
@@ -147,7 +154,9 @@ def _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc
     t_sun = tb[mg.name] * t_e
     lo, hi = eng.idle_speed, eng.speed_max
     w_zero = min(hi, max(lo, -a_mg * w_d / b_mg))
-    w_e = min(hi, max(lo, float(np.interp(t_e, ool_t, ool_w))))
+    # near the minimum-BSFC line, but never below the speed at which the M/G stops
+    # generating: in the split "the remainder is converted into electric energy" (Section 2.2)
+    w_e = min(hi, max(lo, float(np.interp(t_e, ool_t, ool_w)), w_zero))
 
     def mg_power(w_e):
         w_sun = a_mg * w_d + b_mg * w_e
@@ -289,7 +298,7 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                     else:
                         res = _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele,
                                                  eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st, names,
-                                                 engine_clutch_slip)
+                                                 engine_clutch_slip, fallback=role != tried[0])
                     contrib, mode, feasible, split = res
                     if feasible:
                         break
