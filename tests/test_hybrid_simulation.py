@@ -239,3 +239,13 @@ def test_audit_closes_on_every_bundled_cycle(vehicle):
         r = run(g, load_cycle(name), balance=False)
         assert abs(energy_audit(r).residual_fraction) < 1e-9, name
         assert np.all(r.achieved_speed <= r.target_speed + 1e-9), name
+
+
+def test_balance_falls_back_to_the_second_threshold(hev):
+    # on the SAE arterial phase v0 alone cannot balance (the battery drains even at v0 = 0):
+    # the search then fixes v0 at 0 and balances on P0
+    from hesbus_cli.io.cycle_files import load_cycle
+    r = run(hev, load_cycle("arterial_sae_j1376"))
+    assert r.balance["threshold"] == "machine_alone_below_kw"
+    assert r.balance["also"] == {"machine_first_below_kmh": 0.0}
+    assert abs(r.level[-1] - r.level[0]) <= 0.005

@@ -161,3 +161,5 @@ strategy:
     threshold: electric_below_kmh
     range: [0, 44]
     soc_tolerance: 0.005
+    fallback_threshold: parallel_2_above_kmh     # a later parallel mode 2 charges more in the split
+    fallback_range: [45, 80]

@@ -107,3 +107,5 @@ strategy:
     threshold: machine_first_below_kmh
     range: [0, 60]
     soc_tolerance: 0.005
+    fallback_threshold: machine_alone_below_kw   # where v0 alone cannot balance (fast cycles)
+    fallback_range: [0, 15]

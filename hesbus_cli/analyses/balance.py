@@ -16,37 +16,64 @@ def _imbalance(result):
 
 
 def balanced_run(graph, cycle, *, initial_level=None):
+    """The run whose storage ends where it began: search the strategy's balance
+    threshold; where no value of it in its range balances and the file names a
+    fallback threshold, fix the first at the end of its range that comes closest
+    and search the fallback."""
+    from hesbus_cli.simulation import single_pass
+
     strategy = graph.strategy
     spec = strategy.balance
     if spec is None:
         raise InputError(f"{graph.name}: the strategy has no balance section (threshold, range) "
                          "to search; add strategy.balance to the vehicle file or run with --no-balance")
-    name = spec.threshold
+    runs = []
+
+    def make_f(base, name):
+        def f(x):
+            r = single_pass(graph, cycle, base.with_threshold(name, x), initial_level)
+            runs.append(r)
+            return _imbalance(r), r
+        return f
+
+    found, ends = _search(make_f(strategy, spec.threshold), spec.threshold, spec.range,
+                          strategy.threshold_value(spec.threshold), spec)
+    if found is not None:
+        return _tag(found[1], spec.threshold, found[0], len(runs))
+    tried = f"{spec.threshold} in [{spec.range[0]:g}, {spec.range[1]:g}] " \
+            f"(final minus initial level {ends[0]:+.4f} and {ends[1]:+.4f} at its ends)"
+    if spec.fallback_threshold is not None:
+        x_best = spec.range[0] if abs(ends[0]) <= abs(ends[1]) else spec.range[1]
+        base = strategy.with_threshold(spec.threshold, x_best)
+        name2 = spec.fallback_threshold
+        found, ends2 = _search(make_f(base, name2), name2, spec.fallback_range, base.threshold_value(name2), spec)
+        if found is not None:
+            r = _tag(found[1], name2, found[0], len(runs))
+            r.balance["also"] = {spec.threshold: x_best}
+            return r
+        tried += f", then {name2} in [{spec.fallback_range[0]:g}, {spec.fallback_range[1]:g}] with " \
+                 f"{spec.threshold} = {x_best:g} ({ends2[0]:+.4f} and {ends2[1]:+.4f})"
+    raise SimulationError(f"{graph.name}: the storage could not be balanced within {spec.soc_tolerance:g} "
+                          f"on {cycle.name}: tried {tried}; widen the ranges or change the other thresholds")
+
+
+def _search(f, name, rng, current, spec):
+    """Illinois regula falsi on f in rng; ((x, run) or None, (f(lo), f(hi)))."""
     tol = spec.soc_tolerance
-    lo, hi = spec.range
-    runs = {}
-
-    from hesbus_cli.simulation import single_pass
-
-    def f(x):
-        r = single_pass(graph, cycle, strategy.with_threshold(name, x), initial_level)
-        runs[x] = r
-        return _imbalance(r)
-
-    current = strategy.threshold_value(name)
-    fc = f(current) if lo <= current <= hi else None
-    if fc is not None and abs(fc) <= tol:
-        return _tag(runs[current], name, current, 1)
-    flo, fhi = f(lo), f(hi)
+    lo, hi = rng
+    if lo <= current <= hi:
+        fc, rc = f(current)
+        if abs(fc) <= tol:
+            return (current, rc), (fc, fc)
+    else:
+        fc = None
+    (flo, rlo), (fhi, rhi) = f(lo), f(hi)
     if abs(flo) <= tol:
-        return _tag(runs[lo], name, lo, len(runs))
+        return (lo, rlo), (flo, fhi)
     if abs(fhi) <= tol:
-        return _tag(runs[hi], name, hi, len(runs))
+        return (hi, rhi), (flo, fhi)
     if flo * fhi > 0:
-        raise SimulationError(
-            f"{graph.name}: no value of {name} in [{lo:g}, {hi:g}] balances the storage on {cycle.name}: "
-            f"the final minus initial level is {flo:+.4f} at {lo:g} and {fhi:+.4f} at {hi:g}; "
-            "widen strategy.balance.range or change the other thresholds")
+        return None, (flo, fhi)
     a, fa, b, fb = lo, flo, hi, fhi
     if fc is not None:
         if fa * fc < 0:
@@ -58,9 +85,9 @@ def balanced_run(graph, cycle, *, initial_level=None):
         x = (a * fb - b * fa) / (fb - fa)
         if not (min(a, b) < x < max(a, b)) or abs(b - a) < 1e-6:
             x = 0.5 * (a + b)
-        fx = f(x)
+        fx, rx = f(x)
         if abs(fx) <= tol:
-            return _tag(runs[x], name, x, len(runs))
+            return (x, rx), (flo, fhi)
         if fx * fb < 0:
             a, fa = b, fb
             side = 0
@@ -70,11 +97,7 @@ def balanced_run(graph, cycle, *, initial_level=None):
         b, fb = x, fx
         if abs(b - a) < 1e-4:
             break
-    best = min(runs, key=lambda x: abs(_imbalance(runs[x])))
-    raise SimulationError(
-        f"{graph.name}: {name} could not balance the storage within {tol:g} on {cycle.name}: "
-        f"the closest, {best:.3f}, leaves {_imbalance(runs[best]):+.4f} "
-        "(the final level jumps across the tolerance there); change the tolerance or another threshold")
+    return None, (flo, fhi)
 
 
 def _tag(result, name, value, evaluations):

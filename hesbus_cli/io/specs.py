@@ -470,13 +470,24 @@ class BalanceSpec(Spec):
     range: list[float] = Field(min_length=2, max_length=2)
     soc_tolerance: Annotated[float, Field(gt=0, le=0.1)] = 0.005
     max_iterations: Annotated[int, Field(ge=1, le=100)] = 40
+    fallback_threshold: Optional[Literal["machine_first_below_kmh", "machine_alone_below_kw",
+                                         "electric_below_kmh", "parallel_2_above_kmh"]] = None
+    fallback_range: Optional[list[float]] = Field(default=None, min_length=2, max_length=2)
 
-    @field_validator("range")
+    @field_validator("range", "fallback_range")
     @classmethod
     def _rng(cls, r):
-        if not (0 <= r[0] < r[1]):
-            raise ValueError("range must be [low, high] with 0 <= low < high")
+        if r is not None and not (0 <= r[0] < r[1]):
+            raise ValueError("a range must be [low, high] with 0 <= low < high")
         return r
+
+    @model_validator(mode="after")
+    def _fallback(self):
+        if (self.fallback_threshold is None) != (self.fallback_range is None):
+            raise ValueError("give fallback_threshold and fallback_range together")
+        if self.fallback_threshold == self.threshold:
+            raise ValueError("the fallback threshold must differ from the threshold")
+        return self
 
 
 class SynergyModes(Spec):
