@@ -20,6 +20,7 @@ from hesbus_cli.analyses.storage import electric_terms, hydraulic_terms
 from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.components.engine import optimal_operating_line
 from hesbus_cli.components.hydraulic import PumpMotor
+from hesbus_cli.components.planetary import ShaftClutch
 from hesbus_cli.errors import SimulationError
 from hesbus_cli.graph.kinematics import analyse_mode
 from hesbus_cli.io.cycle_files import Cycle
@@ -209,7 +210,6 @@ def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, 
                            for sh, ratio in m.shaft_ratios.items() if sh not in skip))
               for m in reports.values()}
     # the clutch on the engine's shaft, whose Eq. (12) slip torque limits a slipping engine
-    from hesbus_cli.components.planetary import ShaftClutch
     engine_clutch_slip = next((c.slip_torque for c in graph.components.values()
                                if isinstance(c, ShaftClutch) and eng.shaft in c.shafts), None)
     # the mode reports name sources by component; the rules below speak of their kinds
