@@ -21,7 +21,7 @@ cycles_app = typer.Typer(help="Bundled drive cycles: statistics, and making new 
                          invoke_without_command=True)
 app.add_typer(cycles_app, name="cycles")
 
-VEHICLE_HELP = "bundled vehicle name (tv, hev, hhv) or path to a vehicle YAML file"
+VEHICLE_HELP = "bundled vehicle name (tv, hhv, hev, hesv) or path to a vehicle YAML file"
 CYCLE_HELP = "bundled cycle name (ccbc, manhattan_bus, ...) or path to a cycle CSV/YAML"
 
 
@@ -120,8 +120,7 @@ def performance(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
 def check_vehicle(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
                   json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
                   strict: bool = typer.Option(False, "--strict", help="exit 1 if any mode is infeasible")):
-    """Validate a vehicle file and derive, for each mode, its degrees of freedom,
-    the ratio of each source to the output, and whether each running source has a torque path."""
+    """Validate a vehicle file and solve each mode: degrees of freedom, source ratios, torque paths."""
     from hesbus_cli.cli.output import json_text
     from hesbus_cli.graph.kinematics import check
     from hesbus_cli.io.vehicle_files import load_vehicle
