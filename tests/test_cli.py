@@ -144,3 +144,14 @@ def test_balance_flags_and_initial_soc(cli):
         assert r.returncode == 2 and expect in r.stderr and "Traceback" not in r.stderr
     r = cli("simulate", "tv", "--cycle", "ccbc", "--balance")
     assert r.returncode == 2 and "no storage" in r.stderr
+
+
+@pytest.mark.parametrize("vehicle", ["tv", "hev", "hesv"])
+def test_same_inputs_give_byte_identical_outputs(cli, tmp_path, vehicle):
+    outs = []
+    for k in range(2):
+        csv_path = tmp_path / f"run{k}.csv"
+        r = cli("simulate", vehicle, "--cycle", "ccbc", "--json", "--out", csv_path)
+        assert r.returncode == 0, r.stderr
+        outs.append((r.stdout, csv_path.read_bytes()))
+    assert outs[0] == outs[1]
