@@ -57,6 +57,11 @@ class SourcePath:
         return next((e for e in self.elements if isinstance(e, Gearbox)), None)
 
     @property
+    def gearbox_index(self) -> int | None:
+        """Position of the gearbox among the path's elements (None without one)."""
+        return next((k for k, e in enumerate(self.elements) if isinstance(e, Gearbox)), None)
+
+    @property
     def clutch(self) -> FrictionClutch | None:
         return next((e for e in self.elements if isinstance(e, FrictionClutch)), None)
 

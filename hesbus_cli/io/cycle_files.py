@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from hesbus_cli.errors import InputError
-from hesbus_cli.io.yaml_source import load_yaml, read_text
+from hesbus_cli.io.yaml_source import read_text
 
 CSV_COLUMNS = ("time_s", "speed_kmh", "grade_pct")
 REQUIRED_COLUMNS = ("time_s", "speed_kmh")
@@ -131,13 +131,10 @@ def _is_float(text: str) -> bool:
 
 
 def read_cycle_yaml(path: str | Path, name: str | None = None) -> Cycle:
-    from hesbus_cli.io.schema import validate
+    from hesbus_cli.io.schema import read_spec
     from hesbus_cli.io.specs import CycleSpec
 
-    doc = load_yaml(path, "cycle description")
-    if not isinstance(doc.data, dict):
-        raise doc.error([], "expected a mapping with kind: drive_cycle and knots")
-    spec = validate(CycleSpec, doc.data, doc)
+    doc, spec = read_spec(path, "cycle description", CycleSpec, "kind: drive_cycle and knots")
     knots = spec.knots_time_s_speed_kmh
     t = [k[0] for k in knots]
     v = [k[1] for k in knots]

@@ -9,23 +9,20 @@ import numpy as np
 
 from hesbus_cli.components.engine import EngineModel, MapEngineModel, WillansEngineModel
 from hesbus_cli.errors import InputError
-from hesbus_cli.io.yaml_source import load_yaml, read_text
+from hesbus_cli.io.yaml_source import read_text
 
 _CACHE: dict = {}
 
 
 def read_engine_model(path: str | Path) -> WillansEngineModel:
-    from hesbus_cli.io.schema import validate
+    from hesbus_cli.io.schema import read_spec
     from hesbus_cli.io.specs import EngineModelFile
 
     path = Path(path)
     key = ("willans", str(path.resolve()), path.stat().st_mtime_ns)
     if key in _CACHE:
         return _CACHE[key]
-    doc = load_yaml(path, "engine model")
-    if not isinstance(doc.data, dict):
-        raise doc.error([], "expected a mapping with kind: engine_model")
-    spec = validate(EngineModelFile, doc.data, doc)
+    doc, spec = read_spec(path, "engine model", EngineModelFile, "kind: engine_model")
     fm = spec.fuel_model
     model = WillansEngineModel(
         name=spec.name,

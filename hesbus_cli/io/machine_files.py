@@ -13,27 +13,20 @@ from hesbus_cli.components.hydraulic import PumpMotorLosses
 from hesbus_cli.errors import InputError
 from hesbus_cli.io import specs
 from hesbus_cli.io.engine_files import _read_csv_table, long_form_grid
-from hesbus_cli.io.schema import validate
-from hesbus_cli.io.yaml_source import load_yaml
+from hesbus_cli.io.schema import read_spec
 
 RPM = math.pi / 30.0
 
 
 def read_machine_model(path: Path) -> MachineLossModel:
-    doc = load_yaml(path, "machine model")
-    if not isinstance(doc.data, dict):
-        raise doc.error([], "expected a mapping with kind: machine_model")
-    spec = validate(specs.MachineModelFile, doc.data, doc)
+    _, spec = read_spec(path, "machine model", specs.MachineModelFile, "kind: machine_model")
     env, lm = spec.envelope, spec.loss_model
     return MachineLossModel(spec.name, env.max_torque_nm, env.max_power_kw * 1000.0, env.max_speed_rpm * RPM,
                             lm.constant_w, lm.per_rad_s_w, lm.per_rad_s_squared_w, lm.per_nm_squared_w)
 
 
 def read_pump_motor_model(path: Path) -> PumpMotorLosses:
-    doc = load_yaml(path, "pump/motor model")
-    if not isinstance(doc.data, dict):
-        raise doc.error([], "expected a mapping with kind: pump_motor_model")
-    spec = validate(specs.PumpMotorModelFile, doc.data, doc)
+    _, spec = read_spec(path, "pump/motor model", specs.PumpMotorModelFile, "kind: pump_motor_model")
     c, f = spec.coefficients, spec.fluid
     return PumpMotorLosses(spec.name, c.coulomb_friction, c.hydrodynamic, c.viscous, c.laminar_slip,
                            c.turbulent_slip, f.dynamic_viscosity_pa_s, f.bulk_modulus_pa, f.density_kg_per_m3)

@@ -106,6 +106,15 @@ def _strip_tags(data, loc):
     return out
 
 
+def read_spec(path, what: str, cls: type[BaseModel], expected: str):
+    """Load a YAML file that is one mapping of schema ``cls``: (document, spec)."""
+    from hesbus_cli.io.yaml_source import load_yaml
+    doc = load_yaml(path, what)
+    if not isinstance(doc.data, dict):
+        raise doc.error([], f"expected a mapping with {expected}")
+    return doc, validate(cls, doc.data, doc)
+
+
 def validate(cls: type[BaseModel], data: Any, doc: YamlDocument, prefix=()) -> Any:
     """Validate ``data`` (found at ``prefix`` in ``doc``) against ``cls``."""
     try:

@@ -63,7 +63,7 @@ def _lumped_shafts(graph: ModelGraph, ep: SourcePath, mp: SourcePath):
     return out
 
 
-def _precompute(graph, ep, mp, drive, lumped, v0, v1, dt, grade, states=None):
+def _precompute(graph, ep, mp, lumped, v0, v1, dt, grade, states=None):
     """Everything of the intervals that does not depend on the storage level
     (the gears by the schedule over these intervals, unless ``states`` gives them)."""
     ch = graph.chassis
@@ -147,7 +147,7 @@ def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_l
     grade = 0.5 * (cycle.grade[1:] + cycle.grade[:-1])
     v = cycle.speed_mps.astype(float).copy()
     n = len(dt_all)
-    pre = _precompute(graph, ep, mp, drive, lumped, v[:-1], v[1:], dt_all, grade)
+    pre = _precompute(graph, ep, mp, lumped, v[:-1], v[1:], dt_all, grade)
     state = np.empty(n + 1)
     state[0] = drive.state_of(level0)
     rec = {k: np.zeros(n) for k in ("t_engine_wheel", "t_machine_wheel", "t_machine", "t_brake",
@@ -193,7 +193,7 @@ def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_l
                                   f"coast-down from {v[i] * 3.6:.1f} km/h")
         v[i + 1] = best
         # the gears after i follow from the new speed (hysteresis): evaluate them all again
-        pre = _precompute(graph, ep, mp, drive, lumped, v[:-1], v[1:], dt_all, grade)
+        pre = _precompute(graph, ep, mp, lumped, v[:-1], v[1:], dt_all, grade)
         k = i
     # The engine path with its share, on whole arrays.
     states = ep.states(pre["vm"])
@@ -218,12 +218,12 @@ def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_l
 
 def _gear_before(ep, states, i):
     """The gear of interval i − 1 (first gear at the start)."""
-    gb = next((k for k, e in enumerate(ep.elements) if hasattr(e, "next_gear")), None)
+    gb = ep.gearbox_index
     return int(states[gb][i - 1]) if gb is not None and i > 0 else 0
 
 
 def _best_end_speed(graph, ep, mp, drive, lumped, strategy, state, v0, v_target, dt, grade, n, gear_before=0):
-    gb = next((k for k, e in enumerate(ep.elements) if hasattr(e, "next_gear")), None)
+    gb = ep.gearbox_index
 
     def feasible(cand):
         m = len(cand)
@@ -233,7 +233,7 @@ def _best_end_speed(graph, ep, mp, drive, lumped, strategy, state, v0, v_target,
             gearbox = ep.elements[gb]
             states[gb] = np.array([gearbox.next_gear(gear_before, x) for x in (0.5 * (v0 + cand)).tolist()],
                                   np.intp)
-        pre = _precompute(graph, ep, mp, drive, lumped, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade),
+        pre = _precompute(graph, ep, mp, lumped, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade),
                           states)
         return [step_decision(strategy, drive, state, pre["vm"][j], dt, pre["t_wheel"][j], pre["w_wheel"][j],
                               pre["cap_e"][j], pre["r_m"][j], pre["eta_m"][j], pre["w_m"][j])[4]

@@ -222,7 +222,7 @@ def simulate(graph: ModelGraph, cycle: Cycle, *, candidates: int = 64) -> Simula
     steps = evaluate(graph, path, v[:-1], v[1:], dt, grade, states)
     corrected = 0
     k0 = 0
-    gearbox_index = next((i for i, e in enumerate(path.elements) if hasattr(e, "next_gear")), None)
+    gearbox_index = path.gearbox_index
     while True:
         bad = np.flatnonzero(~steps.feasible[k0:])
         if len(bad) == 0:
