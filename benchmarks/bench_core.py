@@ -6,12 +6,14 @@
   pass, and for hybrids whose file asks for it, the charge-balanced run;
 - whole-process time of `hesbus simulate tv --cycle ccbc --json`
   (median of several runs, interpreter start included);
-- peak resident memory of that process.
+- whole-process time of `hesbus compare` (the four buses, balancing on);
+- peak resident memory of those processes.
 
 Usage: python benchmarks/bench_core.py [--repeats N]
 Targets (issues 2, 3 and 6): TV on the CCBC <= 18 ms in-process (<= 14 us
 per step); HEV/HHV single pass <= 46 ms, balanced HEV <= 110 ms; whole
-process <= 0.5 s; peak memory <= 150 MB.
+process <= 0.5 s; `hesbus compare` of the four buses <= 1.5 s (issue 5); peak
+memory <= 150 MB.
 """
 
 from __future__ import annotations
@@ -83,6 +85,7 @@ def main():
         "in_process_ccbc": in_process(a.repeats),
         "simulate_process": whole_process(["simulate", "tv", "--cycle", "ccbc", "--json"], 7),
         "simulate_hev_process": whole_process(["simulate", "hev", "--cycle", "ccbc", "--json"], 5),
+        "compare_process": whole_process(["compare", "--cycle", "ccbc", "--json"], 5),
     }
     print(json.dumps(result, indent=2))
 

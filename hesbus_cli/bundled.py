@@ -1,7 +1,7 @@
 """Where the bundled vehicles, cycles and maps live, and short-name lookup.
 
-After ``pip install .`` the top-level ``vehicles/``, ``cycles/`` and ``maps/``
-folders are inside the package as ``hesbus_cli/_bundled/...``; in a source
+After ``pip install .`` the top-level ``vehicles/``, ``cycles/``, ``maps/``,
+``costs/`` and ``results/`` folders are inside the package as ``hesbus_cli/_bundled/...``; in a source
 checkout they are beside the package.  Both are searched, installed first.
 """
 
@@ -13,7 +13,7 @@ from pathlib import Path
 from hesbus_cli.errors import InputError
 
 _PACKAGE = Path(__file__).resolve().parent
-KINDS = ("vehicles", "cycles", "maps")
+KINDS = ("vehicles", "cycles", "maps", "costs", "results")
 
 # Short names that differ from the file stem.
 ALIASES = {"cycles": {"ccbc": "china_city_bus_ccbc"}}
@@ -34,7 +34,7 @@ def names(kind: str) -> list[str]:
 
 
 def looks_like_path(text: str) -> bool:
-    return any(sep in text for sep in ("/", "\\")) or text.endswith((".yaml", ".yml", ".csv"))
+    return any(sep in text for sep in ("/", "\\")) or text.endswith((".yaml", ".yml", ".csv", ".json"))
 
 
 def resolve(kind: str, name_or_path: str, *, what: str) -> Path:

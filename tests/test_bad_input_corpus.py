@@ -1,4 +1,5 @@
-"""Every file of the malformed-input corpus under tests/bad_inputs, through the
+"""Every file of the malformed-input corpus under tests/bad_inputs (vehicles and
+cycles through ``hesbus simulate``, cost and results files through ``hesbus cost``), through the
 command line: exit code 2, one message naming the file and what is wrong, no
 traceback, and no output file left behind."""
 
@@ -15,7 +16,13 @@ EXPECTED = json.loads((CORPUS / "EXPECTED.json").read_text())
 def test_bad_input_is_refused_cleanly(cli, tmp_path, name):
     path = CORPUS / name
     out = tmp_path / "run.csv"
-    if name.endswith(".csv"):
+    if name.startswith("costs_"):
+        out = tmp_path / "cost"
+        args = ("cost", "--costs", path, "--results", "paper_table5", "--out", out)
+    elif name.startswith("results_"):
+        out = tmp_path / "cost"
+        args = ("cost", "--results", path, "--out", out)
+    elif name.endswith(".csv"):
         args = ("simulate", "tv", "--cycle", path, "--out", out)
     else:
         args = ("simulate", path, "--cycle", "ccbc", "--out", out)
@@ -28,6 +35,7 @@ def test_bad_input_is_refused_cleanly(cli, tmp_path, name):
 
 
 def test_a_directory_instead_of_a_file(cli, tmp_path):
-    for args in (("simulate", tmp_path, "--cycle", "ccbc"), ("simulate", "tv", "--cycle", tmp_path)):
+    for args in (("simulate", tmp_path, "--cycle", "ccbc"), ("simulate", "tv", "--cycle", tmp_path),
+                 ("cost", "--costs", tmp_path), ("cost", "--results", tmp_path)):
         r = cli(*args)
         assert r.returncode == 2 and "directory" in r.stderr and "Traceback" not in r.stderr

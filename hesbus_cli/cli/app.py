@@ -23,6 +23,7 @@ app.add_typer(cycles_app, name="cycles")
 
 VEHICLE_HELP = "bundled vehicle name (tv, hhv, hev, hesv) or path to a vehicle YAML file"
 CYCLE_HELP = "bundled cycle name (ccbc, manhattan_bus, ...) or path to a cycle CSV/YAML"
+PAPER_BUSES = ("tv", "hhv", "hev", "hesv")
 
 
 def _print(text: str) -> None:
@@ -41,7 +42,8 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
                       "started (default: as the vehicle file's strategy.balance says)"),
              initial_soc: Optional[float] = typer.Option(None, help="hybrids: initial state of charge [0-1]"),
              initial_pressure_bar: Optional[float] = typer.Option(
-                 None, help="hydraulic hybrids: initial accumulator pressure [bar]")):
+                 None, help="hydraulic hybrids: initial accumulator pressure [bar]"),
+             plot: Optional[Path] = typer.Option(None, "--plot", help="write a figure of the run as PNG")):
     """Fuel consumption of a vehicle over a drive cycle, with energy audit."""
     from hesbus_cli.analyses.fuel import summary, time_series
     from hesbus_cli.cli.output import check_writable, csv_text, json_text, write_atomic
@@ -50,6 +52,9 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
     from hesbus_cli.simulation import run
 
     check_writable(out, "--out file")
+    check_writable(plot, "--plot file")
+    if plot is not None and plot.suffix.lower() != ".png":
+        raise InputError(f"--plot {str(plot)!r}: the figure is written as PNG; give a .png file name")
     graph = load_vehicle(vehicle)
     cyc = load_cycle(cycle)
     level = _initial_level(graph, vehicle, initial_soc, initial_pressure_bar)
@@ -57,8 +62,13 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
         raise InputError(f"--balance: {vehicle!r} is a conventional bus with no storage to balance")
     result = run(graph, cyc, balance=balance, initial_level=level)
     summ = summary(result)
+    if out is not None or plot is not None:
+        series = time_series(result)
     if out is not None:
-        write_atomic(out, csv_text(time_series(result)))
+        write_atomic(out, csv_text(series))
+    if plot is not None:
+        from hesbus_cli.figures.plots import single_run
+        single_run(plot, series, f"{graph.name} on {cyc.name}: {summ['fuel_l_per_100km']:.2f} L/100 km")
     if json_out:
         _print(json_text(summ))
     else:
@@ -101,19 +111,163 @@ def _initial_level(graph, vehicle, soc, pressure_bar):
 
 
 @app.command()
-def performance(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
-                json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+def performance(vehicles: list[str] = typer.Argument(..., help=VEHICLE_HELP + "; several for a Table 3"),
+                json_out: bool = typer.Option(False, "--json", help="print JSON: one object for one "
+                                              "vehicle, {\"vehicles\": [...]} for several"),
+                out: Optional[Path] = typer.Option(None, "--out", help="write the table as CSV")):
     """Table 3 checks: 0-40 km/h time, maximum grade at 15 km/h, top speed."""
     from hesbus_cli.analyses.performance import performance as perf
-    from hesbus_cli.cli.output import json_text
+    from hesbus_cli.cli.output import check_writable, csv_text, json_text, rows_to_columns, write_atomic
     from hesbus_cli.io.vehicle_files import load_vehicle
 
-    result = perf(load_vehicle(vehicle))
+    check_writable(out, "--out file")
+    graphs = _load_vehicles(vehicles, load_vehicle)
+    rows = [perf(g).as_dict() for _, g in graphs]
+    if out is not None:
+        write_atomic(out, csv_text(rows_to_columns(rows)))
     if json_out:
-        _print(json_text(result.as_dict()))
+        _print(json_text(rows[0] if len(rows) == 1 else {"vehicles": rows}))
     else:
-        from hesbus_cli.cli.render import performance_table
-        performance_table(result.as_dict())
+        from hesbus_cli.cli.render import performance_table, performance_tables
+        if len(rows) == 1:
+            performance_table(rows[0])
+        else:
+            performance_tables(rows)
+
+
+def _load_vehicles(names, load_vehicle):
+    """Every vehicle loaded (so a bad one is refused before any simulation), no repeats."""
+    graphs = [(n, load_vehicle(n)) for n in names]
+    seen = [g.name for _, g in graphs]
+    dup = sorted({n for n in seen if seen.count(n) > 1})
+    if dup:
+        raise InputError(f"vehicle {dup[0]!r} is given more than once")
+    return graphs
+
+
+@app.command()
+def compare(vehicles: Optional[list[str]] = typer.Argument(
+                None, help=VEHICLE_HELP + " (default: tv hhv hev hesv)"),
+            cycle: str = typer.Option("ccbc", "--cycle", "-c", help=CYCLE_HELP),
+            reference: Optional[str] = typer.Option(
+                None, help="bus the fuel economy improvement is measured from (default: the first)"),
+            balance: Optional[bool] = typer.Option(
+                None, "--balance/--no-balance", help="hybrids: charge balancing (default: as each file says)"),
+            json_out: bool = typer.Option(False, "--json", help="print a results document as JSON "
+                                          "(hesbus cost --results reads it)"),
+            out: Optional[Path] = typer.Option(None, "--out", help="write the table as CSV")):
+    """The paper's Table 5 for any buses on any cycle: engine and equivalent fuel, battery life, improvement."""
+    from hesbus_cli.analyses.compare import compare as run_compare
+    from hesbus_cli.cli.output import check_writable, csv_text, json_text, rows_to_columns, write_atomic
+    from hesbus_cli.io.cycle_files import load_cycle
+    from hesbus_cli.io.vehicle_files import load_vehicle
+
+    check_writable(out, "--out file")
+    graphs = _load_vehicles(vehicles or list(PAPER_BUSES), load_vehicle)
+    cyc = load_cycle(cycle)
+    doc, _ = run_compare(graphs, cyc, reference=reference, balance=balance)
+    if out is not None:
+        write_atomic(out, csv_text(rows_to_columns(doc["vehicles"])))
+    if json_out:
+        _print(json_text(doc))
+    else:
+        from hesbus_cli.cli.render import compare_table
+        compare_table(doc)
+
+
+@app.command()
+def cost(vehicles: Optional[list[str]] = typer.Argument(
+             None, help=VEHICLE_HELP + " (default: tv hhv hev hesv, or every bus of --results)"),
+         costs: str = typer.Option("paper_2019", "--costs", help="cost file: bundled name or path"),
+         results: Optional[str] = typer.Option(
+             None, "--results", help="results file (bundled name such as paper_table5, or a path, e.g. "
+                                     "what hesbus compare --json wrote) instead of a fresh simulation"),
+         cycle: str = typer.Option("ccbc", "--cycle", "-c", help=CYCLE_HELP + " (for a fresh simulation)"),
+         x: Optional[float] = typer.Option(None, "--x", help="hydraulic system cost [thousand USD per 100 kW]"),
+         y: Optional[float] = typer.Option(None, "--y", help="motor system cost [thousand USD per 100 kW]"),
+         json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
+         out: Optional[Path] = typer.Option(
+             None, "--out", help="folder to write cost_lines.csv, cost_boundaries.csv, cost_map.csv "
+                                 "and cost_map.png (Fig. 15)")):
+    """Five-year ownership cost, z = a x + b y + c per bus (Eq. 15), and the map of the cheapest."""
+    from hesbus_cli.analyses import cost as cost_model
+    from hesbus_cli import bundled
+    from hesbus_cli.cli.output import (check_out_folder, csv_text, json_text, make_folder, rows_to_columns,
+                                       write_atomic)
+    from hesbus_cli.io.cost_files import load_costs
+    from hesbus_cli.io.vehicle_files import load_vehicle
+
+    if (x is None) != (y is None):
+        raise InputError("--x and --y go together: give both or neither")
+    for name, val in (("--x", x), ("--y", y)):
+        if val is not None and not (0 <= val < 1e6):
+            raise InputError(f"{name} must be a cost of at least 0 thousand USD per 100 kW, got {val:g}")
+    out_dir = check_out_folder(out, "--out folder")
+    spec = load_costs(costs)
+    if results is not None:
+        from hesbus_cli.io.result_files import load_results
+        res = load_results(results)
+        results_file = bundled.resolve("results", results, what="results file")
+        if vehicles:
+            graphs = _load_vehicles(vehicles, load_vehicle)
+        else:
+            try:
+                graphs = _load_vehicles([r.vehicle_file or r.vehicle for r in res.vehicles], load_vehicle)
+            except InputError as exc:
+                raise InputError(f"a bus of the results: {exc}", file=results_file, where="vehicles") from None
+    else:
+        from hesbus_cli.analyses.compare import compare as run_compare
+        from hesbus_cli.io.cycle_files import load_cycle
+        from hesbus_cli.io.result_files import ResultsSpec
+        graphs = _load_vehicles(vehicles or list(PAPER_BUSES), load_vehicle)
+        doc, _ = run_compare(graphs, load_cycle(cycle))
+        res = ResultsSpec.model_validate(doc, strict=False)
+        results_file = None
+    lines = cost_model.cost_lines([cost_model.bus_parts(g) for _, g in graphs], res, spec,
+                                  costs_file=bundled.resolve("costs", costs, what="cost file"),
+                                  results_file=results_file)
+    report = cost_model.cost_report(lines, spec, x, y)
+    report["cycle"] = res.cycle
+    report["results"] = results or "fresh simulation"
+    if out_dir is not None:
+        from hesbus_cli.figures.plots import cost_regions
+        make_folder(out_dir)
+        write_atomic(out_dir / "cost_lines.csv", csv_text(rows_to_columns(report["vehicles"])))
+        write_atomic(out_dir / "cost_boundaries.csv", csv_text(rows_to_columns(report["boundaries"])))
+        write_atomic(out_dir / "cost_map.csv", csv_text(cost_model.grid_columns(lines, spec)))
+        xs, ys = cost_model.map_axes(spec)
+        cost_regions(out_dir / "cost_map.png", xs, ys, cost_model.cheapest_grid(lines, xs, ys),
+                     [ln.vehicle for ln in lines],
+                     [(b.bus_1, b.bus_2, b.a, b.b, b.c) for b in cost_model.active_boundaries(lines, xs, ys)])
+    if json_out:
+        _print(json_text(report))
+    else:
+        from hesbus_cli.cli.render import cost_table
+        cost_table(report)
+
+
+@app.command()
+def reproduce(out: Path = typer.Option(Path("hesbus_reproduction"), "--out",
+                                       help="folder for the tables (CSV), figures (PNG) and report.md"),
+              cycle: str = typer.Option("ccbc", "--cycle", "-c", help=CYCLE_HELP),
+              costs: str = typer.Option("paper_2019", "--costs", help="cost file: bundled name or path"),
+              json_out: bool = typer.Option(False, "--json", help="print the tables as JSON")):
+    """The paper's Table 3, Table 5, Eq. (15) and Figs. 12-15 with hesbus's models, beside the paper's values."""
+    from hesbus_cli.analyses.reproduce import reproduce as run_reproduce
+    from hesbus_cli.analyses.reproduce import write_reproduction
+    from hesbus_cli.cli.output import check_out_folder, json_text, make_folder
+
+    folder = check_out_folder(out, "--out folder")
+    rep = run_reproduce(cycle, costs)
+    written = write_reproduction(rep, make_folder(folder))
+    if json_out:
+        _print(json_text({"cycle": rep.cycle, "folder": str(folder), "files": [p.name for p in written],
+                          "table3": rep.table3, "table5": rep.table5, "eq15": rep.eq15,
+                          "map_share_cheapest": rep.cost_hesbus["map_share_cheapest"],
+                          "map_share_cheapest_paper_table5": rep.cost_paper_inputs["map_share_cheapest"]}))
+    else:
+        from hesbus_cli.cli.render import reproduction_tables
+        reproduction_tables(rep, [str(p) for p in written])
 
 
 @app.command("check")

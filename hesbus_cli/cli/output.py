@@ -28,11 +28,44 @@ def check_writable(path: str | Path | None, what: str = "output file") -> Path |
     return path
 
 
+def check_out_folder(path: str | Path | None, what: str = "output folder") -> Path | None:
+    """An output folder that exists, or can be made (its parent exists), and can be
+    written; nothing is made here (``make_folder`` does it when there is something to write)."""
+    if path is None:
+        return None
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{what} {str(path)!r} is a file; give a folder")
+    target = path if path.exists() else (path.parent if str(path.parent) else Path("."))
+    if not target.is_dir():
+        raise InputError(f"cannot make {what} {str(path)!r}: folder {str(target)!r} does not exist")
+    if not os.access(target, os.W_OK):
+        raise InputError(f"cannot write {what} {str(path)!r}: permission denied")
+    return path
+
+
+def make_folder(path: Path) -> Path:
+    path.mkdir(exist_ok=True)
+    return path
+
+
+def rows_to_columns(rows: list[dict]) -> dict:
+    """Columns (for ``csv_text``) from a list of flat mappings, keys in first-seen order;
+    nested values are left out."""
+    keys: list = []
+    for r in rows:
+        for k, v in r.items():
+            if k not in keys and not isinstance(v, (dict, list, tuple)):
+                keys.append(k)
+    return {k: [r.get(k) for r in rows] for k in keys}
+
+
 def write_atomic(path: Path, text: str) -> None:
     """Write to a temporary file beside the target, then rename over it."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
     try:
+        os.chmod(tmp, 0o666 & ~_umask())     # as an ordinary new file, not mkstemp's 0600
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             fh.write(text)
         os.replace(tmp, path)
@@ -42,6 +75,12 @@ def write_atomic(path: Path, text: str) -> None:
         except OSError:
             pass
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def csv_text(columns: dict) -> str:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 console = Console()
@@ -98,3 +99,74 @@ def check_table(d: dict) -> None:
         t.add_row(m["name"], str(m["dof"]), speeds, "yes" if m["feasible"] else "NO",
                   "; ".join(m["problems"]) or "")
     console.print(t)
+
+
+def _num(v, fmt: str) -> str:
+    return "-" if v is None else format(v, fmt)
+
+
+def performance_tables(rows: list[dict]) -> None:
+    t = Table(title="dynamic performance (paper Table 3)", header_style="bold")
+    for col in ("vehicle", "0-40 km/h s", "max grade at 15 km/h %", "top speed km/h", "top speed limited by"):
+        t.add_column(col, justify="left" if col in ("vehicle", "top speed limited by") else "right")
+    for p in rows:
+        t.add_row(p["vehicle"], f"{p['accel_0_40_s']:.2f}", f"{p['max_grade_15kmh_pct']:.2f}",
+                  f"{p['top_speed_kmh']:.2f}", p["top_speed_limited_by"])
+    console.print(t)
+
+
+def compare_table(doc: dict) -> None:
+    t = Table(title=f"buses on {doc['cycle']} ({doc['cycle_distance_km']:.3f} km), paper Table 5",
+              header_style="bold")
+    for col in ("vehicle", "engine fuel L/100 km", "equivalent fuel L/100 km", "battery life cycles",
+                f"improvement over {doc['reference']} %", "charge balance"):
+        t.add_column(col, justify="left" if col in ("vehicle", "charge balance") else "right")
+    for r in doc["vehicles"]:
+        bal = (f"{r['balance_threshold']} = {r['balance_value']:.2f}" if r.get("balance_threshold") else "-")
+        t.add_row(r["vehicle"], f"{r['engine_fuel_l_per_100km']:.2f}",
+                  _num(r["equivalent_fuel_l_per_100km"], ".2f"), _num(r["battery_life_cycles"], ",.0f"),
+                  _num(r["fuel_economy_improvement_pct"], ".1f"), bal)
+    console.print(t)
+
+
+def cost_table(rep: dict) -> None:
+    t = Table(title=f"{rep['period_years']:g}-year cost ({rep['costs']}; {rep['unit']}; "
+                    f"fuel relative to {rep['fuel_reference']})", header_style="bold")
+    for col in ("vehicle", "cost line", "engine", "battery packs", "battery", "fuel", "share of map cheapest"):
+        t.add_column(col, justify="left" if col in ("vehicle", "cost line") else "right")
+    for v in rep["vehicles"]:
+        t.add_row(v["vehicle"], v["equation"], f"{v['engine_kusd']:.2f}", f"{v['battery_packs']:.2f}",
+                  f"{v['battery_kusd']:.2f}", f"{v['fuel_kusd']:.2f}",
+                  f"{100 * rep['map_share_cheapest'][v['vehicle']]:.0f} %")
+    console.print(t)
+    b = Table(title="equal-cost lines (Fig. 15 boundaries)", header_style="bold")
+    for col in ("buses", "line", "bounds a cheapest region on the map"):
+        b.add_column(col)
+    for x in rep["boundaries"]:
+        b.add_row(f"{x['bus_1']} = {x['bus_2']}", x["line"], "yes" if x["on_map"] else "no")
+    console.print(b)
+    if "at" in rep:
+        at = rep["at"]
+        _kv_table(f"totals at x = {at['x']:g}, y = {at['y']:g}",
+                  [(k, f"{v:.2f}") for k, v in at["totals_kusd"].items()] + [("cheapest", at["cheapest"])])
+
+
+def reproduction_tables(rep, files: list[str]) -> None:
+    for title, rows in (("Table 3: paper beside hesbus", rep.table3), ("Table 5: paper beside hesbus", rep.table5)):
+        t = Table(title=title, header_style="bold")
+        for col in ("bus", "quantity", "paper", "hesbus", "difference"):
+            t.add_column(col, justify="left" if col in ("bus", "quantity") else "right")
+        for r in rows:
+            fmt = ",.0f" if "cycles" in r["quantity"] else ".2f"
+            t.add_row(r["vehicle"], escape(r["quantity"]), _num(r["paper"], fmt), _num(r["hesbus"], fmt),
+                      _num(r["difference_pct"], "+.1f") + (" %" if r["difference_pct"] is not None else ""))
+        console.print(t)
+    t = Table(title="Eq. (15): z = a x + b y + c, thousand USD", header_style="bold")
+    for col in ("bus", "paper", "fed the paper's Table 5", "hesbus's results"):
+        t.add_column(col)
+    for r in rep.eq15:
+        t.add_row(r["vehicle"], f"{r['paper_a_x']:g} {r['paper_b_y']:g} {r['paper_c']:g}",
+                  f"{r['from_paper_table5_a_x']:.3g} {r['from_paper_table5_b_y']:.3g} {r['from_paper_table5_c']:.2f}",
+                  f"{r['hesbus_a_x']:.3g} {r['hesbus_b_y']:.3g} {r['hesbus_c']:.2f}")
+    console.print(t)
+    console.print("written: " + ", ".join(files))

@@ -1,0 +1,82 @@
+"""Several buses on one cycle, side by side: the paper's Table 5 for any set.
+
+The comparison is a results document (``kind: results``, see
+``hesbus_cli.io.cost_files``): what ``hesbus compare --json`` prints can be
+read back by ``hesbus cost --results``.
+"""
+
+from __future__ import annotations
+
+from hesbus_cli.errors import InputError
+
+
+def _fuel_for_improvement(row: dict) -> float:
+    eq = row.get("equivalent_fuel_l_per_100km")
+    return eq if eq is not None else row["engine_fuel_l_per_100km"]
+
+
+def result_row(label: str, graph, result) -> dict:
+    """One bus's line of Table 5 from a simulation result."""
+    from hesbus_cli.analyses.fuel import summary
+
+    s = summary(result)
+    bal = s.get("balance") or {}
+    return {
+        "vehicle": graph.name,
+        "vehicle_file": label,
+        "powertrain": graph.powertrain,
+        "engine_fuel_l_per_100km": s["fuel_l_per_100km"],
+        "equivalent_fuel_l_per_100km": s.get("equivalent_fuel_l_per_100km"),
+        "battery_life_cycles": s.get("battery_life_cycles"),
+        "fuel_economy_improvement_pct": None,
+        "distance_km": s["distance_km"],
+        "max_speed_error_kmh": s["max_speed_error_kmh"],
+        "balance_threshold": bal.get("threshold"),
+        "balance_value": bal.get("value"),
+    }
+
+
+def improvements(rows: list[dict], reference: str | None) -> str:
+    """Fill in each row's fuel economy improvement over the reference bus [%]
+    (equivalent fuel where a bus has one, as Table 5); returns the reference's name."""
+    names = [r["vehicle"] for r in rows]
+    ref = reference if reference is not None else names[0]
+    if ref not in names:
+        raise InputError(f"--reference {ref!r} is not among the buses compared ({', '.join(names)})")
+    base = _fuel_for_improvement(rows[names.index(ref)])
+    for r in rows:
+        r["fuel_economy_improvement_pct"] = (None if r["vehicle"] == ref else
+                                             100.0 * (base - _fuel_for_improvement(r)) / base)
+    return ref
+
+
+def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None = None,
+            balance: bool | None = None) -> dict:
+    """Run every (label, graph) on ``cycle`` and tabulate (balanced as each file asks,
+    or as ``balance`` says for all hybrids)."""
+    from hesbus_cli.analyses.cycles import cycle_stats
+    from hesbus_cli.simulation import run
+
+    names = [g.name for _, g in vehicles]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"vehicle {dup[0]!r} is given more than once")
+    if reference is not None and reference not in names:
+        raise InputError(f"--reference {reference!r} is not among the buses compared ({', '.join(names)})")
+    rows = []
+    results = {}
+    for label, g in vehicles:
+        res = run(g, cycle, balance=None if g.powertrain == "conventional" else balance)
+        results[g.name] = res
+        rows.append(result_row(label, g, res))
+    ref = improvements(rows, reference)
+    doc = {
+        "kind": "results",
+        "name": f"hesbus compare on {cycle.name}",
+        "source": "hesbus simulate (charge balanced as each vehicle file asks)",
+        "cycle": cycle.name,
+        "cycle_distance_km": cycle_stats(cycle)["distance_km"],
+        "reference": ref,
+        "vehicles": rows,
+    }
+    return doc, results

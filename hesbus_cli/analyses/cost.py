@@ -1,0 +1,256 @@
+"""Five-year ownership cost of a bus, in the paper's form z = a·x + b·y + c (Eq. 15).
+
+The cost is built from the bus's parts and its simulated (or published)
+results, never typed in:
+
+- a·x: the hydraulic system (pump/motors and accumulators) at x thousand USD
+  per 100 kW of the pump/motors' rated power, so a = P_pm / 100 kW;
+- b·y: the motor system (electric machines, without battery) at y thousand
+  USD per 100 kW, so b = P_mg / 100 kW;
+- c: the engine at its price for its rated power, the battery packs worn out
+  over the period (cycles driven / battery life in cycles, each pack its
+  energy times the cell price), and the fuel over the period.  The fuel is
+  costed relative to a reference bus (the one that burns least, by default),
+  as the paper does: a cost common to every bus cannot change which is
+  cheapest.  With ``fuel_reference: none`` the whole fuel bill is in c.
+
+All amounts are in thousand USD, as Eq. (15).
+
+The map of Fig. 15 follows in closed form: buses i and j cost the same on the
+line (a_i − a_j)·x + (b_i − b_j)·y + (c_i − c_j) = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from hesbus_cli.errors import InputError
+
+KUSD = 1000.0
+
+
+@dataclass(frozen=True)
+class BusParts:
+    """What a bus is made of, as far as its price goes."""
+
+    vehicle: str
+    engine_rated_power_kw: float
+    hydraulic_power_kw: float      # sum of the pump/motors' rated power
+    motor_power_kw: float          # sum of the electric machines' rated power
+    battery_energy_kwh: float      # 0 without a battery
+
+
+@dataclass(frozen=True)
+class CostLine:
+    vehicle: str
+    a_x: float                     # thousand USD per (thousand USD per 100 kW) of x
+    b_y: float
+    c: float                       # thousand USD
+    engine_kusd: float
+    battery_kusd: float
+    battery_packs: float
+    fuel_kusd: float
+    fuel_l_per_100km: float
+    fuel_reference_l_per_100km: float
+    cycles_driven: float
+    parts: BusParts
+
+    def total(self, x: float, y: float) -> float:
+        return self.a_x * x + self.b_y * y + self.c
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d.pop("parts")
+        d.update({f"{k}": v for k, v in asdict(self.parts).items() if k != "vehicle"})
+        d["equation"] = self.equation()
+        return d
+
+    def equation(self) -> str:
+        terms = []
+        if self.a_x:
+            terms.append(f"{self.a_x:.3g}x")
+        if self.b_y:
+            terms.append(f"{self.b_y:.3g}y")
+        terms.append(f"{self.c:.2f}")
+        return "z = " + " + ".join(terms).replace("+ -", "- ")
+
+
+def bus_parts(graph) -> BusParts:
+    """Rated powers and battery energy of a vehicle's components."""
+    from hesbus_cli.components.electric import Battery, ElectricMachine
+    from hesbus_cli.components.engine import Engine
+    from hesbus_cli.components.hydraulic import PumpMotor
+
+    comps = list(graph.components.values())
+    engines = [c for c in comps if isinstance(c, Engine)]
+    engine_kw = sum(e.model.rated_power()[0] for e in engines) / 1000.0
+    hyd = sum(c.max_power for c in comps if isinstance(c, PumpMotor)) / 1000.0
+    mot = sum(c.model.max_power for c in comps if isinstance(c, ElectricMachine)) / 1000.0
+    batt = sum(s.energy_j for s in graph.storages.values() if isinstance(s, Battery)) / 3.6e6
+    return BusParts(graph.name, engine_kw, hyd, mot, batt)
+
+
+def engine_price_usd(costs, rated_power_kw: float, file=None) -> float:
+    """Linear between the cost file's ratings (1 % beyond the ends is the same rating)."""
+    pts = costs.engine_prices
+    kws = [p.rated_power_kw for p in pts]
+    usd = [p.price_usd for p in pts]
+    lo, hi = kws[0] * 0.99, kws[-1] * 1.01
+    if not (lo <= rated_power_kw <= hi):
+        raise InputError(f"no price for a {rated_power_kw:.1f} kW engine: the ratings cover "
+                         f"{kws[0]:g}-{kws[-1]:g} kW; add a rating", file=file, where="engine_prices")
+    return float(np.interp(rated_power_kw, kws, usd))
+
+
+def fuel_of(result, basis: str) -> float:
+    """The fuel a bus is costed by [L/100 km]: its equivalent fuel where it has one."""
+    if basis == "equivalent" and result.equivalent_fuel_l_per_100km is not None:
+        return result.equivalent_fuel_l_per_100km
+    return result.engine_fuel_l_per_100km
+
+
+def cost_lines(parts: list[BusParts], results, costs, *, costs_file=None, results_file=None) -> list[CostLine]:
+    """One cost line per bus.  ``results`` is a ``ResultsSpec`` (or the same shape)
+    with a row for every bus in ``parts``; the file names are for messages."""
+    rows = {r.vehicle: r for r in results.vehicles}
+    missing = [p.vehicle for p in parts if p.vehicle not in rows]
+    if missing:
+        raise InputError(f"no row for {', '.join(missing)}; the results have {', '.join(rows)}",
+                         file=results_file, where="vehicles")
+    period_km = costs.period_years * costs.distance_km_per_year
+    cycles = period_km / results.cycle_distance_km
+    fuels = {p.vehicle: fuel_of(rows[p.vehicle], costs.fuel_basis) for p in parts}
+    ref = costs.fuel_reference
+    if ref == "lowest":
+        ref_fuel = min(fuels.values())
+    elif ref == "none":
+        ref_fuel = 0.0
+    elif ref in fuels:
+        ref_fuel = fuels[ref]
+    else:
+        raise InputError(f"{ref!r} is none of the buses costed ({', '.join(fuels)}); "
+                         "give one of them, 'lowest' or 'none'", file=costs_file, where="fuel_reference")
+    unit = costs.system_power_unit_kw
+    out = []
+    for p in parts:
+        row = rows[p.vehicle]
+        engine = engine_price_usd(costs, p.engine_rated_power_kw, costs_file) / KUSD
+        packs = 0.0
+        if p.battery_energy_kwh > 0:
+            if row.battery_life_cycles is None:
+                raise InputError(f"{p.vehicle} has a battery, so its row needs battery_life_cycles",
+                                 file=results_file, where=f"vehicles.{p.vehicle}")
+            packs = cycles / row.battery_life_cycles
+            if costs.battery_packs == "whole":
+                packs = float(math.ceil(packs - 1e-9))
+        battery = packs * p.battery_energy_kwh * costs.battery_cell_price_usd_per_kwh / KUSD
+        fuel = (fuels[p.vehicle] - ref_fuel) * period_km / 100.0 * costs.fuel_price_usd_per_l / KUSD
+        out.append(CostLine(p.vehicle, p.hydraulic_power_kw / unit, p.motor_power_kw / unit,
+                            engine + battery + fuel, engine, battery, packs, fuel, fuels[p.vehicle],
+                            ref_fuel, cycles, p))
+    return out
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """Where two buses cost the same: a·x + b·y + c = 0 (bus_1 cheaper where < 0)."""
+
+    bus_1: str
+    bus_2: str
+    a: float
+    b: float
+    c: float
+
+    def y_at(self, x):
+        """The line as y(x); None where it is parallel to the y axis."""
+        return None if self.b == 0 else (-self.c - self.a * np.asarray(x)) / self.b
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["line"] = self.text()
+        return d
+
+    def text(self) -> str:
+        if self.b == 0 and self.a == 0:
+            return "never equal" if self.c else "always equal"
+        if self.b == 0:
+            return f"x = {-self.c / self.a:.4g}"
+        if self.a == 0:
+            return f"y = {-self.c / self.b:.4g}"
+        return f"y = {-self.a / self.b:.4g} x + {-self.c / self.b:.4g}".replace("+ -", "- ")
+
+
+def boundaries(lines: list[CostLine]) -> list[Boundary]:
+    """Every pair's line of equal cost, in closed form."""
+    out = []
+    for i, p in enumerate(lines):
+        for q in lines[i + 1:]:
+            out.append(Boundary(p.vehicle, q.vehicle, p.a_x - q.a_x, p.b_y - q.b_y, p.c - q.c))
+    return out
+
+
+def cheapest_grid(lines: list[CostLine], xs, ys) -> np.ndarray:
+    """Index of the cheapest bus at each (y, x) of the grid (shape len(ys) × len(xs));
+    on a tie the first listed wins."""
+    x, y = np.meshgrid(np.asarray(xs, float), np.asarray(ys, float))
+    z = np.stack([ln.a_x * x + ln.b_y * y + ln.c for ln in lines])
+    return np.argmin(z, axis=0)
+
+
+def active_boundaries(lines: list[CostLine], xs, ys) -> list[Boundary]:
+    """The boundaries that separate two cheapest regions somewhere on the map
+    (neighbouring grid cells with those two buses cheapest)."""
+    grid = cheapest_grid(lines, xs, ys)
+    pairs = set()
+    for a, b in ((grid[:, :-1], grid[:, 1:]), (grid[:-1, :], grid[1:, :])):
+        diff = a != b
+        pairs |= {tuple(sorted(p)) for p in zip(a[diff].tolist(), b[diff].tolist())}
+    names = [ln.vehicle for ln in lines]
+    return [bd for bd in boundaries(lines)
+            if tuple(sorted((names.index(bd.bus_1), names.index(bd.bus_2)))) in pairs]
+
+
+def map_axes(costs):
+    m = costs.map
+    return (np.linspace(0.0, m.x_max_thousand_usd_per_100kw, m.points),
+            np.linspace(0.0, m.y_max_thousand_usd_per_100kw, m.points))
+
+
+def cost_report(lines: list[CostLine], costs, x: float | None = None, y: float | None = None) -> dict:
+    """Everything ``hesbus cost`` prints: the lines, the boundaries, the share of the
+    map each bus wins, and the totals at (x, y) when given."""
+    xs, ys = map_axes(costs)
+    grid = cheapest_grid(lines, xs, ys)
+    share = {ln.vehicle: float(np.mean(grid == i)) for i, ln in enumerate(lines)}
+    active = {(b.bus_1, b.bus_2) for b in active_boundaries(lines, xs, ys)}
+    rep = {
+        "costs": costs.name,
+        "period_years": costs.period_years,
+        "distance_km": costs.period_years * costs.distance_km_per_year,
+        "fuel_reference": costs.fuel_reference,
+        "fuel_basis": costs.fuel_basis,
+        "unit": "thousand USD; x, y in thousand USD per "
+                f"{costs.system_power_unit_kw:g} kW",
+        "vehicles": [ln.as_dict() for ln in lines],
+        "boundaries": [{**b.as_dict(), "on_map": (b.bus_1, b.bus_2) in active} for b in boundaries(lines)],
+        "map_share_cheapest": share,
+    }
+    if x is not None and y is not None:
+        totals = {ln.vehicle: ln.total(x, y) for ln in lines}
+        rep["at"] = {"x": x, "y": y, "totals_kusd": totals, "cheapest": min(totals, key=totals.get)}
+    return rep
+
+
+def grid_columns(lines: list[CostLine], costs) -> dict:
+    """The Fig. 15 map as long-form CSV columns: x, y, each bus's total, the cheapest."""
+    xs, ys = map_axes(costs)
+    x, y = np.meshgrid(xs, ys)
+    grid = cheapest_grid(lines, xs, ys)
+    cols = {"x_thousand_usd_per_100kw": x.ravel(), "y_thousand_usd_per_100kw": y.ravel()}
+    for ln in lines:
+        cols[f"{ln.vehicle}_cost_thousand_usd"] = (ln.a_x * x + ln.b_y * y + ln.c).ravel()
+    cols["cheapest"] = [lines[i].vehicle for i in grid.ravel()]
+    return cols

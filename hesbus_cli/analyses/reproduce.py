@@ -1,0 +1,224 @@
+"""The paper reproduced with hesbus's models: Table 3, Table 5, Eq. (15) and Figs. 12-15.
+
+``reproduce()`` runs the four bundled buses and returns every table (each of
+the paper's values beside hesbus's and the difference) and the data of every
+figure; ``write_reproduction()`` writes them as CSV, PNG and a Markdown
+report.  The paper's own values come from the bundled results files
+``paper_table3`` and ``paper_table5``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+BUSES = ("tv", "hhv", "hev", "hesv")
+PAPER_EQ15 = {"hhv": (2.22, 0.0, 9.0), "hev": (0.0, 1.11, 8.7), "hesv": (1.11, 0.55, 7.79)}
+
+
+def _diff_pct(hesbus, paper):
+    if hesbus is None or paper is None or paper == 0:
+        return None
+    return 100.0 * (hesbus - paper) / paper
+
+
+@dataclass
+class Reproduction:
+    cycle: str
+    table3: list = field(default_factory=list)      # rows: vehicle, quantity, paper, hesbus, difference_pct
+    table5: list = field(default_factory=list)
+    eq15: list = field(default_factory=list)
+    cost_paper_inputs: dict = field(default_factory=dict)
+    cost_hesbus: dict = field(default_factory=dict)
+    series: dict = field(default_factory=dict)      # vehicle -> time series columns
+    engines: dict = field(default_factory=dict)     # vehicle -> Engine
+    bsfc_shares: dict = field(default_factory=dict)
+    cost_lines_paper: list = field(default_factory=list)
+    cost_lines_hesbus: list = field(default_factory=list)
+    costs: object = None
+
+
+def reproduce(cycle_name: str = "ccbc", costs_name: str = "paper_2019") -> Reproduction:
+    import numpy as np
+
+    from hesbus_cli.analyses import cost as cost_model
+    from hesbus_cli.analyses.compare import compare
+    from hesbus_cli.analyses.engine_operation import bsfc_band_shares
+    from hesbus_cli.analyses.fuel import time_series
+    from hesbus_cli.analyses.performance import performance
+    from hesbus_cli.components.engine import Engine
+    from hesbus_cli.io.cost_files import load_costs
+    from hesbus_cli.io.cycle_files import load_cycle
+    from hesbus_cli.io.result_files import ResultsSpec, load_performance_results, load_results
+    from hesbus_cli.io.vehicle_files import load_vehicle
+
+    graphs = [(b, load_vehicle(b)) for b in BUSES]
+    cyc = load_cycle(cycle_name)
+    costs = load_costs(costs_name)
+    paper3 = {v.vehicle: v for v in load_performance_results("paper_table3").vehicles}
+    paper5_spec = load_results("paper_table5")
+    paper5 = {v.vehicle: v for v in paper5_spec.vehicles}
+    rep = Reproduction(cycle=cyc.name, costs=costs)
+
+    for name, g in graphs:
+        p = performance(g)
+        ref = paper3.get(name)
+        for key, label in (("accel_0_40_s", "0-40 km/h [s]"), ("max_grade_15kmh_pct", "max grade at 15 km/h [%]"),
+                           ("top_speed_kmh", "top speed [km/h]")):
+            paper = getattr(ref, key) if ref else None
+            val = getattr(p, key)
+            rep.table3.append({"vehicle": name, "quantity": label, "paper": paper, "hesbus": val,
+                               "difference_pct": _diff_pct(val, paper)})
+
+    doc, results = compare(graphs, cyc, reference="tv")
+    for row in doc["vehicles"]:
+        ref = paper5.get(row["vehicle"])
+        for key, label in (("engine_fuel_l_per_100km", "engine fuel [L/100 km]"),
+                           ("equivalent_fuel_l_per_100km", "equivalent fuel [L/100 km]"),
+                           ("battery_life_cycles", "battery life [cycles]"),
+                           ("fuel_economy_improvement_pct", "fuel economy improvement [%]")):
+            paper = getattr(ref, key) if ref else None
+            if paper is None and row[key] is None:
+                continue
+            rep.table5.append({"vehicle": row["vehicle"], "quantity": label, "paper": paper,
+                               "hesbus": row[key], "difference_pct": _diff_pct(row[key], paper)})
+
+    parts = [cost_model.bus_parts(g) for _, g in graphs]
+    # the paper's Eq. (15) is for the three hybrids
+    hybrid_parts = [p for p in parts if p.vehicle != "tv"]
+    lines_paper = cost_model.cost_lines(hybrid_parts, paper5_spec, costs)
+    lines_hesbus = cost_model.cost_lines(hybrid_parts, ResultsSpec.model_validate(doc, strict=False), costs)
+    rep.cost_lines_paper, rep.cost_lines_hesbus = lines_paper, lines_hesbus
+    for lp, lh in zip(lines_paper, lines_hesbus):
+        a, b, c = PAPER_EQ15[lp.vehicle]
+        rep.eq15.append({"vehicle": lp.vehicle, "paper_a_x": a, "paper_b_y": b, "paper_c": c,
+                         "from_paper_table5_a_x": lp.a_x, "from_paper_table5_b_y": lp.b_y,
+                         "from_paper_table5_c": lp.c,
+                         "hesbus_a_x": lh.a_x, "hesbus_b_y": lh.b_y, "hesbus_c": lh.c,
+                         "hesbus_engine_kusd": lh.engine_kusd, "hesbus_battery_kusd": lh.battery_kusd,
+                         "hesbus_fuel_kusd": lh.fuel_kusd})
+    rep.cost_paper_inputs = cost_model.cost_report(lines_paper, costs)
+    rep.cost_hesbus = cost_model.cost_report(lines_hesbus, costs)
+
+    for name, g in graphs:
+        ts = time_series(results[g.name])
+        rep.series[name] = ts
+        eng = next(c for c in g.components.values() if isinstance(c, Engine))
+        rep.engines[name] = eng
+        dt = np.asarray(ts["time_end_s"]) - np.asarray(ts["time_start_s"])
+        rep.bsfc_shares[name] = bsfc_band_shares(eng, np.asarray(ts["engine_speed_rpm"]),
+                                                 np.asarray(ts["engine_torque_nm"]),
+                                                 np.asarray(ts["fuel_rate_g_per_s"]), dt)
+    return rep
+
+
+FIGURES = {
+    "fig12_soc.png": "Fig. 12: battery SOC over the cycle (HEV, HESV)",
+    "fig13_engine_points.png": "Fig. 13: engine operating points on the BSFC map",
+    "fig14_bsfc_distribution.png": "Fig. 14: share of cycle time by BSFC band",
+    "fig15_cost_regions.png": "Fig. 15: cheapest bus over x and y, from hesbus's results",
+    "fig15_cost_regions_paper_table5.png": "Fig. 15 from the paper's own Table 5",
+    "speed_trace.png": "speed trace followed by each bus",
+}
+
+
+def write_reproduction(rep: Reproduction, out: Path) -> list[Path]:
+    """Every table as CSV, every figure as PNG and report.md, in folder ``out``."""
+    from hesbus_cli.analyses import cost as cost_model
+    from hesbus_cli.cli.output import csv_text, rows_to_columns, write_atomic
+    from hesbus_cli.figures import plots
+
+    out = Path(out)
+    written = []
+
+    def put(name, text):
+        write_atomic(out / name, text)
+        written.append(out / name)
+
+    put("table3.csv", csv_text(rows_to_columns(rep.table3)))
+    put("table5.csv", csv_text(rows_to_columns(rep.table5)))
+    put("eq15.csv", csv_text(rows_to_columns(rep.eq15)))
+    put("cost_map.csv", csv_text(cost_model.grid_columns(rep.cost_lines_hesbus, rep.costs)))
+    plots.soc_history(out / "fig12_soc.png", {k: v for k, v in rep.series.items() if "soc_end" in v})
+    plots.engine_operating_points(out / "fig13_engine_points.png", rep.engines, rep.series)
+    plots.bsfc_distribution(out / "fig14_bsfc_distribution.png", rep.bsfc_shares)
+    xs, ys = cost_model.map_axes(rep.costs)
+    for name, lines in (("fig15_cost_regions.png", rep.cost_lines_hesbus),
+                        ("fig15_cost_regions_paper_table5.png", rep.cost_lines_paper)):
+        plots.cost_regions(out / name, xs, ys, cost_model.cheapest_grid(lines, xs, ys),
+                           [ln.vehicle for ln in lines],
+                           [(b.bus_1, b.bus_2, b.a, b.b, b.c) for b in cost_model.active_boundaries(lines, xs, ys)])
+    plots.speed_trace(out / "speed_trace.png", rep.series, rep.cycle)
+    written += [out / f for f in FIGURES]
+    put("report.md", report_markdown(rep))
+    return written
+
+
+def _cell(v, fmt=".2f"):
+    return "–" if v is None else format(v, fmt)
+
+
+def report_markdown(rep: Reproduction) -> str:
+    lines = [f"# The paper reproduced by hesbus ({rep.cycle})", "",
+             "Every value of the paper beside hesbus's, from the bundled vehicle, map and cycle files.",
+             "Differences are (hesbus − paper) / paper.", "",
+             "## Table 3: dynamic performance", "",
+             "| bus | quantity | paper | hesbus | difference |", "|---|---|---:|---:|---:|"]
+    for r in rep.table3:
+        lines.append(f"| {r['vehicle']} | {r['quantity']} | {_cell(r['paper'])} | {_cell(r['hesbus'])} | "
+                     f"{_cell(r['difference_pct'], '+.1f')} % |")
+    lines += ["", "## Table 5: fuel and battery life", "",
+              "| bus | quantity | paper | hesbus | difference |", "|---|---|---:|---:|---:|"]
+    for r in rep.table5:
+        fmt = ",.0f" if "cycles" in r["quantity"] else ".2f"
+        lines.append(f"| {r['vehicle']} | {r['quantity']} | {_cell(r['paper'], fmt)} | "
+                     f"{_cell(r['hesbus'], fmt)} | {_cell(r['difference_pct'], '+.1f')} % |")
+    lines += ["", "## Eq. (15): five-year cost z = a·x + b·y + c [thousand USD]", "",
+              f"Cost file `{rep.costs.name}`; fuel relative to `{rep.costs.fuel_reference}` "
+              f"({rep.costs.fuel_basis} fuel).", "",
+              "| bus | paper | hesbus cost model fed the paper's Table 5 | hesbus cost model on hesbus's results |",
+              "|---|---|---|---|"]
+    for r in rep.eq15:
+        lines.append(f"| {r['vehicle']} | {_eq(r['paper_a_x'], r['paper_b_y'], r['paper_c'])} | "
+                     f"{_eq(r['from_paper_table5_a_x'], r['from_paper_table5_b_y'], r['from_paper_table5_c'])} | "
+                     f"{_eq(r['hesbus_a_x'], r['hesbus_b_y'], r['hesbus_c'])} |")
+    lines += ["", "The constants are the engine, the battery packs worn out over the period and the fuel "
+              "relative to the reference bus.  The paper's printed constants (8.7, 9, 7.79) round the fuel "
+              "differences: fed Table 5 as printed, its HEV burns 0.1 L/100 km more equivalent fuel than "
+              "the HESV, which is 0.37 thousand USD over the period; the paper's 8.7 leaves it out.", "",
+              "Share of the map (x, y in 0–"
+              f"{rep.costs.map.x_max_thousand_usd_per_100kw:g}) where each bus is cheapest:", "",
+              "| bus | from the paper's Table 5 | from hesbus's results |", "|---|---:|---:|"]
+    for v in rep.cost_paper_inputs["map_share_cheapest"]:
+        lines.append(f"| {v} | {100 * rep.cost_paper_inputs['map_share_cheapest'][v]:.0f} % | "
+                     f"{100 * rep.cost_hesbus['map_share_cheapest'][v]:.0f} % |")
+    lines += ["", "Equal-cost lines (hesbus's results):", ""]
+    lines += [f"- {b['bus_1']} = {b['bus_2']}: {b['line']}" for b in rep.cost_hesbus["boundaries"]]
+    lines += ["", "## Fig. 14: engine operation by BSFC band [% of cycle time]", ""]
+    bands = list(next(iter(rep.bsfc_shares.values())))
+    lines += ["| bus | " + " | ".join(bands) + " |", "|---|" + "---:|" * len(bands)]
+    for bus, sh in rep.bsfc_shares.items():
+        lines.append(f"| {bus} | " + " | ".join(f"{100 * sh[b]:.1f}" for b in bands) + " |")
+    lines += ["", "## Figures", ""]
+    lines += [f"- `{f}`: {d}" for f, d in FIGURES.items()]
+    lines += ["", "## Why hesbus differs", "",
+              "- Fuel: the bundled buses use a Willans model fitted to the public Cat 3126E map "
+              "(1999–2003 technology); the paper's 31.8 L/100 km for the TV implies about 226 g/kWh over "
+              "the cycle, near the best BSFC of the public maps.  The hybrids' savings over the TV are the "
+              "comparison that carries over.  `maps/diesel_euro6_lotus_willans.yaml` is a newer engine.",
+              "- 0–40 km/h: hesbus counts the gear shifts, the Eq. (2) engine torque lag and the engine "
+              "inertia in low gears.",
+              "- HESV grade: the halved machines and the final drive that gives Table 3's top speed limit "
+              "the drive force at 15 km/h.",
+              "- Battery life follows from the balanced strategies' battery throughput (Eqs. 5–8).", ""]
+    return "\n".join(lines)
+
+
+def _eq(a, b, c):
+    terms = []
+    if a:
+        terms.append(f"{a:.3g}x")
+    if b:
+        terms.append(f"{b:.3g}y")
+    terms.append(f"{c:.2f}")
+    return " + ".join(terms)

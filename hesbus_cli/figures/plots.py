@@ -1,0 +1,413 @@
+"""The figures: PNG files from plain data (time-series dicts, shares, grids).
+
+- ``soc_history``: battery state of charge over the cycle (paper Fig. 12);
+- ``engine_operating_points``: engine working points on its BSFC map (Fig. 13);
+- ``bsfc_distribution``: share of cycle time per BSFC band (Fig. 14);
+- ``cost_regions``: the cheapest bus over motor/hydraulic system cost (Fig. 15);
+- ``speed_trace``: target and achieved speeds of several buses;
+- ``single_run``: one run's speed, engine and storage (``hesbus simulate --plot``).
+
+Every function writes its PNG whole or not at all (a temporary file in the
+same folder, then an atomic rename) and raises ``InputError`` when the folder
+does not exist or cannot be written.  matplotlib is imported here only, with
+the non-interactive Agg backend.  No function runs a simulation.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import BoundaryNorm, ListedColormap
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+from hesbus_cli.errors import InputError
+
+DPI = 150
+BUS_LABELS = {"tv": "TV (conventional)", "hhv": "HHV (hydraulic hybrid)",
+              "hev": "HEV (electric hybrid)", "hesv": "HESV (hydraulic-electric)"}
+BUS_COLORS = {"tv": "tab:gray", "hhv": "tab:blue", "hev": "tab:green", "hesv": "tab:red"}
+_OTHER_COLORS = ["tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
+BSFC_LEVELS = (210, 215, 220, 230, 240, 250, 275, 300, 350, 400)
+
+
+# --- helpers ---------------------------------------------------------------
+
+def _label(name: str) -> str:
+    return BUS_LABELS.get(name.lower(), name)
+
+
+def _colors(names) -> dict[str, str]:
+    out, k = {}, 0
+    for n in names:
+        if n.lower() in BUS_COLORS:
+            out[n] = BUS_COLORS[n.lower()]
+        else:
+            out[n] = _OTHER_COLORS[k % len(_OTHER_COLORS)]
+            k += 1
+    return out
+
+
+def _check_folder(path) -> Path:
+    p = Path(path)
+    folder = p.parent if str(p.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"cannot write the figure: folder {str(folder)!r} does not exist", file=p)
+    if p.is_dir():
+        raise InputError("cannot write the figure: the path is a folder", file=p)
+    return p
+
+
+def _save(fig, path: Path) -> Path:
+    """Write ``fig`` to ``path`` as PNG, whole or not at all; always closes it."""
+    tmp = None
+    try:
+        fd, tmp = tempfile.mkstemp(suffix=".png", prefix="." + path.name + ".", dir=path.parent)
+        os.close(fd)
+        fig.savefig(tmp, format="png", dpi=DPI)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)          # mkstemp makes it 0600; give it a normal file's mode
+        os.replace(tmp, path)
+        tmp = None
+    except OSError as exc:
+        raise InputError(f"cannot write the figure: {exc.strerror or exc}", file=path) from exc
+    finally:
+        plt.close(fig)
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+    return path
+
+
+def _grid(n: int) -> tuple[int, int]:
+    if n <= 1:
+        return 1, 1
+    if n <= 3:
+        return 1, n
+    cols = math.ceil(math.sqrt(n))
+    return math.ceil(n / cols), cols
+
+
+def _arr(series: dict, key: str) -> np.ndarray:
+    return np.asarray(series[key], dtype=float)
+
+
+def _need(series: dict, keys, what: str):
+    missing = [k for k in keys if k not in series]
+    if missing:
+        raise InputError(f"{what}: the time series lacks column(s) {', '.join(missing)}")
+
+
+def _subplots(n: int, panel=(6.0, 4.2), **kw):
+    rows, cols = _grid(n)
+    fig, axes = plt.subplots(rows, cols, figsize=(panel[0] * cols, panel[1] * rows), squeeze=False, **kw)
+    flat = list(axes.ravel())
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    return fig, flat[:n]
+
+
+def _headroom(ax, bottom=0.0, frac=0.22):
+    """Room above the data for a legend at the top."""
+    lo, hi = ax.get_ylim()
+    if bottom is not None:
+        lo = bottom
+    ax.set_ylim(lo, hi + frac * (hi - lo))
+
+# --- Fig. 12 ---------------------------------------------------------------
+
+def soc_history(path, runs: dict[str, dict]) -> Path:
+    """Battery SOC [%] over time [s], one subplot per run that has ``soc_end``
+    (the paper's Fig. 12: (a) HEV, (b) HESV)."""
+    p = _check_folder(path)
+    with_soc = {n: s for n, s in runs.items() if "soc_end" in s}
+    if not with_soc:
+        raise InputError("SOC history: none of the runs has a battery (no 'soc_end' column)")
+    colors = _colors(with_soc)
+    fig, axes = _subplots(len(with_soc), panel=(6.5, 4.0), sharey=True)
+    letters = "abcdefghijklmnopqrstuvwxyz"
+    for i, (ax, (name, s)) in enumerate(zip(axes, with_soc.items())):
+        _need(s, ["time_end_s"], "SOC history")
+        t, soc = _arr(s, "time_end_s"), 100 * _arr(s, "soc_end")
+        t0 = float(s["time_start_s"][0]) if "time_start_s" in s and len(s["time_start_s"]) else None
+        soc0 = float(s["soc_start"][0]) * 100 if "soc_start" in s and len(s["soc_start"]) else None
+        if t0 is not None and soc0 is not None:
+            t, soc = np.r_[t0, t], np.r_[soc0, soc]
+        ax.plot(t, soc, color=colors[name], lw=1.4, label=_label(name))
+        ax.axhline(soc[0], color="k", lw=0.8, ls=":", label=f"initial {soc[0]:.1f} %")
+        ax.set_title(f"({letters[i % 26]}) {_label(name)}")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("battery SOC [%]")
+        ax.grid(True, alpha=0.4)
+        ax.legend(loc="best", fontsize=8)
+    fig.suptitle("Battery state of charge over the cycle")
+    fig.tight_layout()
+    return _save(fig, p)
+
+
+# --- Fig. 13 ---------------------------------------------------------------
+
+def _engine_for(engine, name):
+    if isinstance(engine, dict):
+        if name not in engine:
+            raise InputError(f"engine operating points: no engine given for {name!r}")
+        return engine[name]
+    return engine
+
+
+def _bsfc_map(ax, eng, levels):
+    w = np.linspace(eng.idle_speed, eng.speed_max, 160)
+    t_full = np.asarray(eng.max_torque(w), dtype=float)
+    t = np.linspace(0.05, 1.0, 140) * float(np.max(t_full))
+    ww, tt = np.meshgrid(w, t)
+    b = np.asarray(eng.bsfc_g_per_kwh(ww, tt), dtype=float)
+    b = np.ma.masked_where((tt > t_full[None, :]) | ~np.isfinite(b), b)
+    rpm = w * 30 / np.pi
+    lv = [x for x in levels if np.ma.min(b) <= x <= np.ma.max(b)] or None
+    cf = ax.contourf(rpm, t, b, levels=lv, cmap="viridis_r", alpha=0.55, extend="both")
+    cs = ax.contour(rpm, t, b, levels=lv, colors="k", linewidths=0.6, alpha=0.7)
+    ax.clabel(cs, fmt="%g", fontsize=7)
+    ax.plot(rpm, t_full, "k-", lw=1.8, label="full-load torque")
+    return cf, rpm, t_full
+
+
+def engine_operating_points(path, engine, runs: dict[str, dict], levels=BSFC_LEVELS) -> Path:
+    """Each run's engine working points (speed [rpm], torque [N·m], where the engine
+    runs with positive torque) on the engine's BSFC map [g/kWh] with its full-load
+    curve (the paper's Fig. 13).  ``engine`` is one ``Engine`` for all runs or a
+    dict run name -> ``Engine``."""
+    p = _check_folder(path)
+    if not runs:
+        raise InputError("engine operating points: no runs given")
+    colors = _colors(runs)
+    fig, axes = _subplots(len(runs), panel=(6.5, 4.6))
+    tmax = 0.0
+    for ax, (name, s) in zip(axes, runs.items()):
+        _need(s, ["engine_speed_rpm", "engine_torque_nm"], "engine operating points")
+        eng = _engine_for(engine, name)
+        cf, rpm, t_full = _bsfc_map(ax, eng, levels)
+        n, tq = _arr(s, "engine_speed_rpm"), _arr(s, "engine_torque_nm")
+        on = (n > 0) & (tq > 0)
+        if "engine_on" in s:
+            on &= np.asarray(s["engine_on"]).astype(bool)
+        ax.scatter(n[on], tq[on], s=7, color=colors[name], edgecolors="k", linewidths=0.2,
+                   label=f"working points ({int(on.sum())})", zorder=3)
+        ax.set_xlim(rpm[0] - 50, rpm[-1] + 50)
+        tmax = max(tmax, float(np.max(t_full)), float(np.max(tq[on])) if on.any() else 0.0)
+        ax.set_title(_label(name))
+        ax.set_xlabel("engine speed [rpm]")
+        ax.set_ylabel("engine torque [N·m]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="lower right", fontsize=8)
+        fig.colorbar(cf, ax=ax, label="BSFC [g/kWh]", shrink=0.9)
+    for ax in axes:
+        ax.set_ylim(0, tmax * 1.08)
+    fig.suptitle("Engine working points on the BSFC map")
+    fig.tight_layout()
+    return _save(fig, p)
+
+
+# --- Fig. 14 ---------------------------------------------------------------
+
+def bsfc_distribution(path, shares: dict[str, dict[str, float]]) -> Path:
+    """Grouped bars: share of cycle time [%] per class (engine off, no load, BSFC
+    bands [g/kWh]), one bar per bus (the paper's Fig. 14).  ``shares`` is bus name
+    -> ordered label -> share 0..1 (as from ``analyses.engine_operation``)."""
+    p = _check_folder(path)
+    if not shares:
+        raise InputError("BSFC distribution: no shares given")
+    labels: list[str] = []
+    for d in shares.values():
+        labels += [k for k in d if k not in labels]
+    colors = _colors(shares)
+    x = np.arange(len(labels))
+    width = 0.8 / len(shares)
+    fig, ax = plt.subplots(figsize=(10, 5))
+    for i, (name, d) in enumerate(shares.items()):
+        y = [100 * float(d.get(k, 0.0)) for k in labels]
+        ax.bar(x - 0.4 + width * (i + 0.5), y, width, color=colors[name], label=_label(name),
+               edgecolor="k", linewidth=0.4)
+    ax.set_xticks(x, labels)
+    ax.set_xlabel("engine state / BSFC band [g/kWh]")
+    ax.set_ylabel("share of cycle time [%]")
+    ax.set_title("Distribution of engine working points over the cycle")
+    ax.grid(True, axis="y", alpha=0.4)
+    ax.set_axisbelow(True)
+    ax.legend()
+    fig.tight_layout()
+    return _save(fig, p)
+
+
+# --- Fig. 15 ---------------------------------------------------------------
+
+def _line_in_box(a, b, c, xlim, ylim):
+    """Segment of a*x + b*y + c = 0 inside the box, or None."""
+    pts = []
+    if abs(b) > 1e-300:
+        for x in xlim:
+            y = -(a * x + c) / b
+            if ylim[0] - 1e-9 <= y <= ylim[1] + 1e-9:
+                pts.append((x, y))
+    if abs(a) > 1e-300:
+        for y in ylim:
+            x = -(b * y + c) / a
+            if xlim[0] - 1e-9 <= x <= xlim[1] + 1e-9:
+                pts.append((x, y))
+    pts = sorted(set(pts))
+    if len(pts) < 2 or pts[0] == pts[-1]:
+        return None
+    return pts[0], pts[-1]
+
+
+def cost_regions(path, x_values, y_values, cheapest, names: list[str], boundaries=()) -> Path:
+    """Which bus is cheapest over the hydraulic (x) and motor (y) system costs
+    [thousand USD per 100 kW] (the paper's Fig. 15).  ``cheapest[j, i]`` is the
+    index into ``names`` of the cheapest bus at ``(x_values[i], y_values[j])``;
+    ``boundaries`` are ``(name_i, name_j, a, b, c)``: the line ``a*x + b*y + c = 0``
+    where buses i and j cost the same, drawn where it falls inside the plot."""
+    p = _check_folder(path)
+    x = np.asarray(x_values, dtype=float)
+    y = np.asarray(y_values, dtype=float)
+    k = np.asarray(cheapest)
+    if k.shape != (len(y), len(x)):
+        raise InputError(f"cost regions: 'cheapest' has shape {k.shape}, expected (len(y), len(x)) = "
+                         f"{(len(y), len(x))}")
+    if not names:
+        raise InputError("cost regions: no bus names given")
+    if k.size and (np.min(k) < 0 or np.max(k) >= len(names)):
+        raise InputError(f"cost regions: 'cheapest' holds indices outside 0..{len(names) - 1}")
+    colors = [_colors(names)[n] for n in names]
+    cmap = ListedColormap(colors)
+    norm = BoundaryNorm(np.arange(len(names) + 1) - 0.5, len(names))
+    fig, ax = plt.subplots(figsize=(9, 6))
+    ax.pcolormesh(x, y, k, cmap=cmap, norm=norm, shading="nearest", alpha=0.55)
+    xlim = (float(x.min() - (x[1] - x[0]) / 2 if len(x) > 1 else x.min() - 0.5),
+            float(x.max() + (x[-1] - x[-2]) / 2 if len(x) > 1 else x.max() + 0.5))
+    ylim = (float(y.min() - (y[1] - y[0]) / 2 if len(y) > 1 else y.min() - 0.5),
+            float(y.max() + (y[-1] - y[-2]) / 2 if len(y) > 1 else y.max() + 0.5))
+    handles = [Patch(facecolor=colors[i], alpha=0.55, edgecolor="k", label=f"{_label(n)} cheapest")
+               for i, n in enumerate(names) if np.any(k == i)]
+    styles = [("-", "k"), ("--", "k"), ("-.", "k"), (":", "k"), ("-", "tab:brown"), ("--", "tab:brown"),
+              ("-.", "tab:brown"), (":", "tab:brown")]
+    for m, (ni, nj, a, b, c) in enumerate(boundaries):
+        seg = _line_in_box(float(a), float(b), float(c), xlim, ylim)
+        if seg is None:
+            continue
+        (x0, y0), (x1, y1) = seg
+        ls, lc = styles[m % len(styles)]
+        ax.plot([x0, x1], [y0, y1], color=lc, lw=1.4, ls=ls)
+        handles.append(Line2D([], [], color=lc, lw=1.4, ls=ls, label=f"{ni} = {nj}"))
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    ax.set_xlabel("hydraulic system cost x [thousand USD per 100 kW]")
+    ax.set_ylabel("motor system cost y [thousand USD per 100 kW]")
+    ax.set_title("Cheapest bus by hydraulic and motor system cost")
+    ax.grid(True, alpha=0.3)
+    ax.legend(handles=handles, loc="best", fontsize=8, framealpha=0.9)
+    fig.tight_layout()
+    return _save(fig, p)
+
+
+# --- speed traces ----------------------------------------------------------
+
+def speed_trace(path, runs: dict[str, dict], cycle_name: str) -> Path:
+    """The cycle's target speed and each bus's achieved speed [km/h] over time [s],
+    with the speed error (achieved - target) [km/h] below (the traces overlap
+    where the buses follow the cycle)."""
+    p = _check_folder(path)
+    if not runs:
+        raise InputError("speed trace: no runs given")
+    colors = _colors(runs)
+    fig, (ax, ae) = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 1.2]})
+    first = next(iter(runs.values()))
+    _need(first, ["time_end_s", "target_speed_kmh"], "speed trace")
+    ax.plot(_arr(first, "time_end_s"), _arr(first, "target_speed_kmh"), color="k", lw=2.2, alpha=0.35,
+            label=f"target ({cycle_name})")
+    for name, s in runs.items():
+        _need(s, ["time_end_s", "target_speed_kmh", "achieved_speed_kmh"], "speed trace")
+        t, v = _arr(s, "time_end_s"), _arr(s, "achieved_speed_kmh")
+        ax.plot(t, v, color=colors[name], lw=0.9, label=_label(name))
+        ae.plot(t, v - _arr(s, "target_speed_kmh"), color=colors[name], lw=0.9)
+    ax.set_ylabel("speed [km/h]")
+    ax.set_title(f"Target and achieved speed, cycle {cycle_name}")
+    _headroom(ax)
+    ax.legend(loc="upper left", fontsize=8, ncol=len(runs) + 1)
+    ae.axhline(0, color="k", lw=0.6)
+    ae.set_ylabel("speed error [km/h]")
+    ae.set_xlabel("time [s]")
+    for a in (ax, ae):
+        a.grid(True, alpha=0.4)
+    fig.align_ylabels((ax, ae))
+    fig.tight_layout()
+    return _save(fig, p)
+
+
+# --- hesbus simulate --plot -------------------------------------------------
+
+def single_run(path, series: dict, title: str) -> Path:
+    """One run: speed (target, achieved) [km/h]; engine speed [rpm] and fuel rate
+    [g/s]; the storage level (SOC [%] and/or pressure [bar]) where there is one,
+    else the engine torque [N·m]; all over time [s]."""
+    p = _check_folder(path)
+    _need(series, ["time_end_s", "target_speed_kmh", "achieved_speed_kmh", "engine_speed_rpm",
+                   "fuel_rate_g_per_s"], "single-run plot")
+    t = _arr(series, "time_end_s")
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(11, 8.5), sharex=True)
+    a1.plot(t, _arr(series, "target_speed_kmh"), color="k", lw=2.0, alpha=0.35, label="target")
+    a1.plot(t, _arr(series, "achieved_speed_kmh"), color="tab:blue", lw=0.9, label="achieved")
+    a1.set_ylabel("speed [km/h]")
+    _headroom(a1)
+    a1.legend(loc="upper left", fontsize=8, ncol=2)
+    a1.set_title(title)
+
+    a2.plot(t, _arr(series, "engine_speed_rpm"), color="tab:gray", lw=0.9, label="engine speed")
+    a2.set_ylabel("engine speed [rpm]")
+    a2b = a2.twinx()
+    a2b.plot(t, _arr(series, "fuel_rate_g_per_s"), color="tab:orange", lw=0.9, label="fuel rate")
+    a2b.set_ylabel("fuel rate [g/s]", color="tab:orange")
+    a2b.tick_params(axis="y", colors="tab:orange")
+    _headroom(a2)
+    _headroom(a2b)
+    h = a2.get_legend_handles_labels()[0] + a2b.get_legend_handles_labels()[0]
+    a2b.legend(handles=h, loc="upper left", fontsize=8, ncol=2)      # on the top axes: not hidden
+
+    has_soc, has_p = "soc_end" in series, "pressure_end_bar" in series
+    if has_soc or has_p:
+        hs = []
+        if has_soc:
+            hs += a3.plot(t, 100 * _arr(series, "soc_end"), color="tab:green", lw=1.1, label="battery SOC")
+            a3.set_ylabel("battery SOC [%]", color="tab:green" if has_p else "k")
+        ap = a3.twinx() if has_soc and has_p else a3
+        if has_p:
+            hs += ap.plot(t, _arr(series, "pressure_end_bar"), color="tab:purple", lw=1.1,
+                          label="accumulator pressure")
+            ap.set_ylabel("accumulator pressure [bar]", color="tab:purple" if has_soc else "k")
+        _headroom(a3, bottom=None)
+        if ap is not a3:
+            _headroom(ap, bottom=None)
+        ap.legend(handles=hs, loc="upper left", fontsize=8, ncol=2)
+    else:
+        _need(series, ["engine_torque_nm"], "single-run plot")
+        a3.plot(t, _arr(series, "engine_torque_nm"), color="tab:red", lw=0.9, label="engine torque")
+        a3.axhline(0, color="k", lw=0.6)
+        a3.set_ylabel("engine torque [N·m]")
+        _headroom(a3, bottom=None)
+        a3.legend(loc="upper left", fontsize=8)
+    a3.set_xlabel("time [s]")
+    for ax in (a1, a2, a3):
+        ax.grid(True, alpha=0.4)
+    fig.align_ylabels((a1, a2, a3))
+    fig.tight_layout()
+    return _save(fig, p)

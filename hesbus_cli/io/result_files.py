@@ -1,0 +1,82 @@
+"""Results files: what buses burn on a cycle, and how they perform.
+
+A results file (``kind: results``) holds, per bus, the figures a cost needs
+from a simulation: fuel per 100 km and battery life in cycles, on one cycle
+of a given distance.  ``hesbus compare --json`` prints one, so a comparison
+can be kept and costed later, or a published table (the paper's Table 5,
+bundled as ``paper_table5``) costed as it stands.  A performance results
+file (``kind: performance_results``) holds Table 3's figures.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from hesbus_cli import bundled
+from hesbus_cli.io.schema import Spec, read_spec
+from hesbus_cli.io.specs import NonNegative, Notes, Positive
+
+
+class BusResult(Spec):
+    vehicle: str
+    vehicle_file: str | None = None
+    powertrain: str | None = None
+    engine_fuel_l_per_100km: Annotated[float, Field(gt=0, le=1000)]
+    equivalent_fuel_l_per_100km: Annotated[float, Field(gt=0, le=1000)] | None = None
+    battery_life_cycles: Positive | None = None
+    fuel_economy_improvement_pct: float | None = None
+    distance_km: Positive | None = None
+    max_speed_error_kmh: NonNegative | None = None
+    balance_threshold: str | None = None
+    balance_value: float | None = None
+    notes: Notes = None
+
+
+class ResultsSpec(Spec):
+    kind: Literal["results"]
+    name: str = ""
+    source: str = ""
+    notes: Notes = None
+    cycle: str
+    cycle_distance_km: Annotated[float, Field(gt=0, le=1e4)]
+    reference: str | None = None
+    vehicles: list[BusResult] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _distinct_vehicles(self):
+        names = [v.vehicle for v in self.vehicles]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"vehicle {dup[0]!r} appears more than once")
+        return self
+
+
+class BusPerformance(Spec):
+    vehicle: str
+    accel_0_40_s: Positive
+    max_grade_15kmh_pct: NonNegative
+    top_speed_kmh: Positive
+
+
+class PerformanceResultsSpec(Spec):
+    kind: Literal["performance_results"]
+    name: str = ""
+    source: str = ""
+    notes: Notes = None
+    vehicles: list[BusPerformance] = Field(min_length=1)
+
+
+def load_results(name_or_path: str) -> ResultsSpec:
+    path = bundled.resolve("results", name_or_path, what="results file")
+    _, spec = read_spec(path, "results file", ResultsSpec,
+                        "kind: results, cycle, cycle_distance_km and a list of vehicles")
+    return spec
+
+
+def load_performance_results(name_or_path: str) -> PerformanceResultsSpec:
+    path = bundled.resolve("results", name_or_path, what="performance results file")
+    _, spec = read_spec(path, "performance results file", PerformanceResultsSpec,
+                        "kind: performance_results and a list of vehicles")
+    return spec

@@ -1,0 +1,2 @@
+- kind: results
+- cycle: ccbc
