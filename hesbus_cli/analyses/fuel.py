@@ -13,7 +13,7 @@ CLUTCH_NAMES = {CLUTCH_OPEN: "open", 1: "slipping", CLUTCH_ENGAGED: "engaged"}
 
 def summary(result: SimulationResult) -> dict:
     """The figures a bus engineer asks for first, with units in the keys."""
-    if hasattr(result, "modes") and hasattr(result, "rec"):
+    if hasattr(result, "rec"):
         return planetary_summary(result)
     s = result.steps
     audit = energy_audit(result)
@@ -39,6 +39,8 @@ def summary(result: SimulationResult) -> dict:
         "max_speed_error_kmh": result.max_speed_error_kmh,
         "rms_speed_error_kmh": result.rms_speed_error_kmh,
         "corrected_steps": result.corrected_steps,
+        "mode_time_s": result.mode_time_s,
+        "mode_switches": result.mode_switches,
         "energy_audit_error": audit.residual_fraction,
         "energy_audit": audit.as_dict(),
         "engine": eng.scaling_note,
@@ -77,7 +79,7 @@ def hybrid_summary(result) -> dict:
 
 def time_series(result: SimulationResult) -> dict:
     """One row per interval of the cycle, units in the column names."""
-    if hasattr(result, "modes") and hasattr(result, "rec"):
+    if hasattr(result, "rec"):
         return planetary_time_series(result)
     s = result.steps
     t = result.time_s
@@ -94,6 +96,7 @@ def time_series(result: SimulationResult) -> dict:
         "mean_speed_kmh": s.vm * 3.6,
         "accel_m_per_s2": s.accel,
         "grade_pct": s.grade * 100,
+        "mode": result.modes,
         "gear": gear_col if gear_col is not None else np.zeros(n, int),
         "clutch": [CLUTCH_NAMES[int(c)] for c in s.clutch_state],
         "engine_speed_rpm": s.engine_speed * 30 / np.pi,

@@ -6,14 +6,13 @@ from __future__ import annotations
 def run(graph, cycle, *, balance: bool | None = None, initial_level: float | None = None):
     """Simulate ``graph`` over ``cycle``.
 
-    Conventional buses run ``quasi_static.simulate``; parallel hybrids run
-    ``hybrid.simulate_hybrid`` with the strategy from their file, balanced
-    (charge sustaining, see ``analyses.balance``) when ``balance`` is true or,
-    if it is None, when the file asks for it.
+    Every bus runs the one engine (``engine.simulate``) on its powertrain
+    model (``engine.powertrain_run``); hybrids with the strategy from their
+    file, balanced (charge sustaining, see ``analyses.balance``) when
+    ``balance`` is true or, if it is None, when the file asks for it.
     """
     if graph.powertrain == "conventional":
-        from hesbus_cli.simulation.quasi_static import simulate
-        return simulate(graph, cycle)
+        return single_pass(graph, cycle, None)
     strategy = graph.strategy
     if strategy is None:
         from hesbus_cli.errors import InputError
@@ -27,9 +26,6 @@ def run(graph, cycle, *, balance: bool | None = None, initial_level: float | Non
 
 
 def single_pass(graph, cycle, strategy, initial_level=None):
-    """One run of a hybrid with a given strategy (no balancing)."""
-    if graph.powertrain == "planetary_hybrid":
-        from hesbus_cli.simulation.planetary import simulate_planetary
-        return simulate_planetary(graph, cycle, strategy=strategy, initial_soc=initial_level)
-    from hesbus_cli.simulation.hybrid import simulate_hybrid
-    return simulate_hybrid(graph, cycle, strategy=strategy, initial_level=initial_level)
+    """One run with a given strategy (no balancing)."""
+    from hesbus_cli.simulation.engine import powertrain_run, simulate
+    return simulate(powertrain_run(graph, cycle, strategy, initial_level))

@@ -1,4 +1,4 @@
-"""Quasi-static simulation of a planetary hybrid (the HESV), mode by mode.
+"""A planetary hybrid (the HESV), mode by mode, run by ``engine.simulate``.
 
 Each time step the strategy picks a mode (Table 1); the model graph's
 kinematics of that mode (``graph.kinematics.analyse_mode``) give every
@@ -25,9 +25,9 @@ from hesbus_cli.errors import SimulationError
 from hesbus_cli.graph.kinematics import analyse_mode
 from hesbus_cli.io.cycle_files import Cycle
 from hesbus_cli.simulation.drives import ElectricDrive, HydraulicDrive
-from hesbus_cli.simulation.forward_check import highest_reachable_speed
+from hesbus_cli.simulation.engine import STANDSTILL, mode_switches, mode_time_s
 
-MODE_NONE = "standstill"
+MODE_NONE = STANDSTILL
 
 
 @dataclass
@@ -65,14 +65,11 @@ class PlanetaryResult:
 
     @property
     def mode_time_s(self) -> dict:
-        out: dict = {}
-        for m, d in zip(self.modes, self.dt.tolist()):
-            out[m] = out.get(m, 0.0) + d
-        return out
+        return mode_time_s(self.modes, self.dt)
 
     @property
     def mode_switches(self) -> int:
-        return sum(1 for a, b in zip(self.modes, self.modes[1:]) if a != b)
+        return mode_switches(self.modes)
 
 
 def _setup(graph):
@@ -182,256 +179,280 @@ def _machine_power(member_power, eta):
 
 
 def simulate_planetary(graph, cycle: Cycle, *, strategy=None, initial_soc=None, initial_pressure=None):
-    strategy = strategy or graph.strategy
-    eng, mg, pm, battery, acc, reports, gear_of, fd = _setup(graph)
-    st = strategy
-    ele = ElectricDrive(mg, battery, graph.chassis.accessory_power_w)
-    hyd = HydraulicDrive(pm, acc)
-    p_acc = graph.chassis.accessory_power_w
-    r_elec_e = reports[st.modes["electric_with_engine"]]
-    r_direct = reports[st.modes["direct"]]
-    r_reg_lo = reports[st.modes["regeneration_low_speed"]]
-    r_reg_hi = reports[st.modes["regeneration_high_speed"]]
-    r_park = reports.get(st.modes.get("parking_charge"))
-    eta_mg = gear_of["mg"].efficiency if "mg" in gear_of else 1.0
-    eta_pm = gear_of["pm"].efficiency if "pm" in gear_of else 1.0
-    ool_p, ool_w, ool_t = optimal_operating_line(eng)
-    ch = graph.chassis
-    r = graph.wheels.radius_m
-    i_fd, eta_fd = fd.ratio, fd.efficiency
-    j = graph.shaft_inertia
-    j_wheel = j.get(graph.wheel_shaft, 0.0) + j.get(fd.input, 0.0) * i_fd ** 2
-    by_name = {m.name: m for m in reports.values()}
-    # rotating inertia turning with the drive shaft in each one-degree-of-freedom mode
-    # (the power split's rotors follow the engine speed too; their inertia is left out)
-    skip = {graph.wheel_shaft, graph.ratio_reference_shaft}
-    j_mode = {m.name: (0.0 if ch.rotating_mass_factor is not None else
-                       sum(graph.shaft_inertia.get(sh, 0.0) * ratio * ratio
-                           for sh, ratio in m.shaft_ratios.items() if sh not in skip))
-              for m in reports.values()}
-    # the clutch on the engine's shaft, whose Eq. (12) slip torque limits a slipping engine
-    engine_clutch_slip = next((c.slip_torque for c in graph.components.values()
-                               if isinstance(c, ShaftClutch) and eng.shaft in c.shafts), None)
-    # the mode reports name sources by component; the rules below speak of their kinds
-    names = {"engine": eng.name, "motor_generator": mg.name, "pump_motor": pm.name}
+    """The planetary hybrid over a cycle (``engine.simulate`` with ``PlanetaryRun``)."""
+    from hesbus_cli.simulation.engine import simulate
+    return simulate(PlanetaryRun(graph, cycle, strategy=strategy, initial_soc=initial_soc,
+                                 initial_pressure=initial_pressure))
 
-    t = cycle.time_s
-    v = cycle.speed_mps.astype(float).copy()
-    n = len(t) - 1
-    grade_all = 0.5 * (cycle.grade[1:] + cycle.grade[:-1])
-    soc = np.empty(n + 1)
-    soc[0] = graph.initial_levels[mg.storage] if initial_soc is None else initial_soc
-    vgas = np.empty(n + 1)
-    vgas[0] = acc.gas_volume(graph.initial_levels[pm.storage] if initial_pressure is None else initial_pressure)
-    keys = ("fuel_rate", "w_e", "t_e", "w_mg", "t_mg", "p_mg_el", "i_batt", "w_pm", "t_pm", "q_pm",
-            "p_gas", "p_port", "t_brake", "t_wheel", "w_wheel", "t_drive_src", "f_road", "f_grade", "vm",
-            "gear_loss", "fd_loss", "engine_on", "clutch_loss", "t_acc", "inertia_power")
-    rec = {k: np.zeros(n) for k in keys}
-    mode_of = [MODE_NONE] * n
-    corrected = 0
 
-    rl = ch.road_load
-    psi = getattr(rl, "b0", None) is not None
-    mg_ = ch.mass_kg * ch.gravity_m_per_s2
+class PlanetaryRun:
+    """One run of a planetary hybrid, interval by interval (``engine.PowertrainRun``)."""
 
-    def demand(v0, v1, dt, grade):
-        vm = 0.5 * (v0 + v1)
-        a = (v1 - v0) / dt
-        moving = vm > 0
-        if moving and psi and grade == 0.0:
-            u = vm * 3.6
-            f_road = mg_ * (rl.b0 + rl.b1_per_kmh * u + rl.b2_per_kmh2 * u * u)
-        else:
-            f_road = float(ch.road_force(vm, grade)) if moving else 0.0
-        f_grade = float(ch.grade_force(grade)) if moving and grade != 0.0 else 0.0
-        f_acc = (ch.rotating_mass_factor or 1.0) * ch.mass_kg * a
-        jw = 0.0 if ch.rotating_mass_factor is not None else j_wheel
-        return vm, a, (f_road + f_grade + f_acc) * r + jw * a / r, f_road, f_grade
+    candidates = 48
 
-    def step(k, v0, v1, s_soc, s_vgas, band_state):
-        dt = t[k + 1] - t[k]
-        vm, a, t_w, f_road, f_grade = demand(v0, v1, dt, grade_all[k])
-        w_w = vm / r
-        w_d = w_w * i_fd
-        al_d = a / r * i_fd
-        out = dict(fuel_rate=0.0, w_e=0.0, t_e=0.0, w_mg=0.0, t_mg=0.0, p_mg_el=0.0, i_batt=0.0,
-                   w_pm=0.0, t_pm=0.0, q_pm=0.0, p_gas=acc.pressure(s_vgas), p_port=0.0, t_brake=0.0,
-                   t_wheel=t_w, w_wheel=w_w, t_drive_src=0.0, f_road=f_road, f_grade=f_grade, vm=vm,
-                   gear_loss=0.0, fd_loss=0.0, engine_on=0.0, clutch_loss=0.0, t_acc=0.0, inertia_power=0.0)
-        mode = MODE_NONE
-        band, dwell = band_state
-        pressure = acc.pressure(s_vgas)
-        contrib = {}                     # source -> drive-shaft torque it delivers
-        t_e_member = None
-        split = None
-        feasible = True
-        if vm <= 0:
-            if r_park is not None and st.parking_charge_below is not None and pressure < st.parking_charge_below:
-                mode = r_park.name
-                w_e = st.parking_engine_speed
-                ratio_pm = r_park.ratios.get(names["pump_motor"], 0.0)
-                w_pm = abs(ratio_pm) * w_e
-                cap = hyd.regen_cap(w_pm, s_vgas, dt)
-                t_e_member = min(cap * abs(ratio_pm) / eta_pm, float(eng.max_torque(float(w_e))))
-                # lossless gear set: the P/M's member takes the engine's power; its gear pair loses the rest
-                contrib["pump_motor_park"] = (w_pm, -t_e_member / abs(ratio_pm) if ratio_pm else 0.0)
-                out.update(w_e=w_e, t_e=t_e_member, engine_on=1.0)
-        else:
-            t_d = t_w / (i_fd * eta_fd) if t_w >= 0 else t_w * eta_fd / i_fd
-            if t_d > 0:
-                new_band = st.traction_band(vm, band)
-                if band is not None and new_band != band and dwell < st.min_dwell_s:
-                    new_band = band
-                band, dwell = (new_band, 0.0) if new_band != band else (band, dwell + dt)
-                # the band's mode first; where it cannot deliver, parallel mode 1 with the
-                # engine (all three sources), then parallel mode 2
-                tried = {"electric": ["electric", "electric_with_engine", "direct"],
-                         "power_split": ["power_split", "electric_with_engine", "direct"],
-                         "direct": ["direct", "electric_with_engine"]}[band]
-                t_d_road = t_d
-                for role in tried:
-                    rep = reports[st.modes[role]]
-                    t_d = t_d_road + j_mode[rep.name] * al_d
-                    if role == "power_split":
-                        res = _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg,
-                                              s_soc, dt, st)
-                    else:
-                        res = _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele,
-                                                 eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st, names,
-                                                 engine_clutch_slip, fallback=role != tried[0])
-                    contrib, mode, feasible, split = res
-                    if feasible:
-                        break
+    def __init__(self, graph, cycle: Cycle, *, strategy=None, initial_soc=None, initial_pressure=None):
+        self._setup(graph, cycle, strategy or graph.strategy, initial_soc, initial_pressure)
+
+    def _setup(self, graph, cycle, strategy, initial_soc, initial_pressure):
+        eng, mg, pm, battery, acc, reports, gear_of, fd = _setup(graph)
+        st = strategy
+        ele = ElectricDrive(mg, battery, graph.chassis.accessory_power_w)
+        hyd = HydraulicDrive(pm, acc)
+        p_acc = graph.chassis.accessory_power_w
+        r_elec_e = reports[st.modes["electric_with_engine"]]
+        r_direct = reports[st.modes["direct"]]
+        r_reg_lo = reports[st.modes["regeneration_low_speed"]]
+        r_reg_hi = reports[st.modes["regeneration_high_speed"]]
+        r_park = reports.get(st.modes.get("parking_charge"))
+        eta_mg = gear_of["mg"].efficiency if "mg" in gear_of else 1.0
+        eta_pm = gear_of["pm"].efficiency if "pm" in gear_of else 1.0
+        ool_p, ool_w, ool_t = optimal_operating_line(eng)
+        ch = graph.chassis
+        r = graph.wheels.radius_m
+        i_fd, eta_fd = fd.ratio, fd.efficiency
+        j = graph.shaft_inertia
+        j_wheel = j.get(graph.wheel_shaft, 0.0) + j.get(fd.input, 0.0) * i_fd ** 2
+        by_name = {m.name: m for m in reports.values()}
+        # rotating inertia turning with the drive shaft in each one-degree-of-freedom mode
+        # (the power split's rotors follow the engine speed too; their inertia is left out)
+        skip = {graph.wheel_shaft, graph.ratio_reference_shaft}
+        j_mode = {m.name: (0.0 if ch.rotating_mass_factor is not None else
+                           sum(graph.shaft_inertia.get(sh, 0.0) * ratio * ratio
+                               for sh, ratio in m.shaft_ratios.items() if sh not in skip))
+                  for m in reports.values()}
+        # the clutch on the engine's shaft, whose Eq. (12) slip torque limits a slipping engine
+        engine_clutch_slip = next((c.slip_torque for c in graph.components.values()
+                                   if isinstance(c, ShaftClutch) and eng.shaft in c.shafts), None)
+        # the mode reports name sources by component; the rules below speak of their kinds
+        names = {"engine": eng.name, "motor_generator": mg.name, "pump_motor": pm.name}
+
+        t = cycle.time_s
+        v = cycle.speed_mps.astype(float).copy()
+        n = len(t) - 1
+        grade_all = 0.5 * (cycle.grade[1:] + cycle.grade[:-1])
+        soc = np.empty(n + 1)
+        soc[0] = graph.initial_levels[mg.storage] if initial_soc is None else initial_soc
+        vgas = np.empty(n + 1)
+        vgas[0] = acc.gas_volume(graph.initial_levels[pm.storage] if initial_pressure is None else initial_pressure)
+        keys = ("fuel_rate", "w_e", "t_e", "w_mg", "t_mg", "p_mg_el", "i_batt", "w_pm", "t_pm", "q_pm",
+                "p_gas", "p_port", "t_brake", "t_wheel", "w_wheel", "t_drive_src", "f_road", "f_grade", "vm",
+                "gear_loss", "fd_loss", "engine_on", "clutch_loss", "t_acc", "inertia_power")
+        rec = {k: np.zeros(n) for k in keys}
+        mode_of = [MODE_NONE] * n
+
+        rl = ch.road_load
+        psi = getattr(rl, "b0", None) is not None
+        mg_ = ch.mass_kg * ch.gravity_m_per_s2
+
+        def demand(v0, v1, dt, grade):
+            vm = 0.5 * (v0 + v1)
+            a = (v1 - v0) / dt
+            moving = vm > 0
+            if moving and psi and grade == 0.0:
+                u = vm * 3.6
+                f_road = mg_ * (rl.b0 + rl.b1_per_kmh * u + rl.b2_per_kmh2 * u * u)
             else:
-                band, dwell = None, 0.0
-                rep = r_reg_hi if vm >= st.v_regen_1 else r_reg_lo
-                mode = rep.name
-                t_d += j_mode[rep.name] * al_d        # the rotors give back their energy too
-                remaining = t_d                       # negative
-                e_ratio = rep.ratios.get(names["engine"])
-                if e_ratio and vm >= st.regen_min_speed:
-                    # Table 1: the engine clutch stays engaged; the stopped engine is dragged (fuel cut)
-                    w_e = e_ratio * w_d
-                    drag = float(eng.closed_throttle_torque(float(w_e))) * e_ratio
-                    contrib["engine_drag"] = max(drag, remaining)
-                    remaining -= contrib["engine_drag"]
-                    out.update(w_e=w_e, t_e=contrib["engine_drag"] / e_ratio)
-                if vm >= st.regen_min_speed:
-                    for src in ("pump_motor", "motor_generator"):
-                        ratio = rep.ratios.get(names[src])
-                        if ratio is None or remaining >= -1e-9:
-                            continue
-                        w_s = abs(ratio) * w_d
-                        if src == "pump_motor":
-                            cap = hyd.regen_cap(w_s, s_vgas, dt) if pressure < st.p_h else 0.0
-                            cap_d = cap * abs(ratio) / eta_pm
+                f_road = float(ch.road_force(vm, grade)) if moving else 0.0
+            f_grade = float(ch.grade_force(grade)) if moving and grade != 0.0 else 0.0
+            f_acc = (ch.rotating_mass_factor or 1.0) * ch.mass_kg * a
+            jw = 0.0 if ch.rotating_mass_factor is not None else j_wheel
+            return vm, a, (f_road + f_grade + f_acc) * r + jw * a / r, f_road, f_grade
+
+        def step(k, v0, v1, s_soc, s_vgas, band_state):
+            dt = t[k + 1] - t[k]
+            vm, a, t_w, f_road, f_grade = demand(v0, v1, dt, grade_all[k])
+            w_w = vm / r
+            w_d = w_w * i_fd
+            al_d = a / r * i_fd
+            out = dict(fuel_rate=0.0, w_e=0.0, t_e=0.0, w_mg=0.0, t_mg=0.0, p_mg_el=0.0, i_batt=0.0,
+                       w_pm=0.0, t_pm=0.0, q_pm=0.0, p_gas=acc.pressure(s_vgas), p_port=0.0, t_brake=0.0,
+                       t_wheel=t_w, w_wheel=w_w, t_drive_src=0.0, f_road=f_road, f_grade=f_grade, vm=vm,
+                       gear_loss=0.0, fd_loss=0.0, engine_on=0.0, clutch_loss=0.0, t_acc=0.0, inertia_power=0.0)
+            mode = MODE_NONE
+            band, dwell = band_state
+            pressure = acc.pressure(s_vgas)
+            contrib = {}                     # source -> drive-shaft torque it delivers
+            t_e_member = None
+            split = None
+            feasible = True
+            if vm <= 0:
+                if r_park is not None and st.parking_charge_below is not None and pressure < st.parking_charge_below:
+                    mode = r_park.name
+                    w_e = st.parking_engine_speed
+                    ratio_pm = r_park.ratios.get(names["pump_motor"], 0.0)
+                    w_pm = abs(ratio_pm) * w_e
+                    cap = hyd.regen_cap(w_pm, s_vgas, dt)
+                    t_e_member = min(cap * abs(ratio_pm) / eta_pm, float(eng.max_torque(float(w_e))))
+                    # lossless gear set: the P/M's member takes the engine's power; its gear pair loses the rest
+                    contrib["pump_motor_park"] = (w_pm, -t_e_member / abs(ratio_pm) if ratio_pm else 0.0)
+                    out.update(w_e=w_e, t_e=t_e_member, engine_on=1.0)
+            else:
+                t_d = t_w / (i_fd * eta_fd) if t_w >= 0 else t_w * eta_fd / i_fd
+                if t_d > 0:
+                    new_band = st.traction_band(vm, band)
+                    if band is not None and new_band != band and dwell < st.min_dwell_s:
+                        new_band = band
+                    band, dwell = (new_band, 0.0) if new_band != band else (band, dwell + dt)
+                    # the band's mode first; where it cannot deliver, parallel mode 1 with the
+                    # engine (all three sources), then parallel mode 2
+                    tried = {"electric": ["electric", "electric_with_engine", "direct"],
+                             "power_split": ["power_split", "electric_with_engine", "direct"],
+                             "direct": ["direct", "electric_with_engine"]}[band]
+                    t_d_road = t_d
+                    for role in tried:
+                        rep = reports[st.modes[role]]
+                        t_d = t_d_road + j_mode[rep.name] * al_d
+                        if role == "power_split":
+                            res = _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg,
+                                                  s_soc, dt, st)
                         else:
-                            cap = ele.regen_cap(w_s, s_soc, dt) if s_soc < st.soc_full else 0.0
-                            cap_d = cap * abs(ratio) / eta_mg
-                        c = max(remaining, -cap_d)
-                        contrib[src] = c
-                        remaining -= c
-        # --- the sources' operating points from their drive-shaft shares
-        new_soc, new_vgas = s_soc, s_vgas
-        p_mg_member = 0.0
-        p_pm_member = 0.0
-        if split is not None:
-            w_e, t_e, w_sun, t_sun = split
-            out.update(w_e=w_e, t_e=t_e, engine_on=1.0)
-            p_mg_member = t_sun * w_sun
-            w_mg_shaft = w_sun
-        else:
-            w_mg_shaft = 0.0
-        if "engine" in contrib:
-            ratio = (r_elec_e if mode == r_elec_e.name else r_direct).ratios[names["engine"]]
-            w_in = ratio * w_d
-            w_e = max(w_in, eng.idle_speed)       # below idle the engine clutch slips
-            t_e = contrib["engine"] / ratio
-            out.update(w_e=w_e, t_e=t_e, engine_on=1.0, clutch_loss=t_e * (w_e - w_in))
-        if "motor_generator" in contrib:
-            rep = by_name[mode]
-            ratio = rep.ratios[names["motor_generator"]]
-            w_mg_shaft = ratio * w_d
-            p_mg_member = contrib["motor_generator"] * w_d
-        if "pump_motor" in contrib or "pump_motor_park" in contrib:
-            if "pump_motor_park" in contrib:
-                w_pm_shaft, t_member = contrib["pump_motor_park"]
-                p_pm_member = t_member * w_pm_shaft
-            else:
-                rep = by_name[mode]
-                w_pm_shaft = rep.ratios[names["pump_motor"]] * w_d
-                p_pm_member = contrib["pump_motor"] * w_d
-            p_pm_shaft = _machine_power(p_pm_member, eta_pm)
-            t_pm = p_pm_shaft / abs(w_pm_shaft) if abs(w_pm_shaft) > 1e-9 else 0.0
-            new_vgas, q, x, p_gas, port, t_done = hyd.apply(abs(w_pm_shaft), t_pm, s_vgas, dt, True)
-            if t_done != t_pm:
-                # the accumulator ran full or empty within the step: the P/M gave less
-                p_pm_shaft = t_done * abs(w_pm_shaft)
-                p_pm_member = p_pm_shaft * eta_pm if p_pm_shaft > 0 else p_pm_shaft / eta_pm
-                t_pm = t_done
-                if "pump_motor_park" in contrib:
-                    out["t_e"] = -p_pm_member / out["w_e"] if out["w_e"] > 0 else 0.0
+                            res = _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele,
+                                                     eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st, names,
+                                                     engine_clutch_slip, fallback=role != tried[0])
+                        contrib, mode, feasible, split = res
+                        if feasible:
+                            break
                 else:
-                    contrib["pump_motor"] = p_pm_member / w_d
-                    if p_pm_member > 0:
-                        feasible = False          # traction fell short: the forward check lowers the speed
-            out.update(w_pm=abs(w_pm_shaft), t_pm=t_pm, q_pm=q, p_gas=p_gas, p_port=port,
-                       gear_loss=out["gear_loss"] + abs(p_pm_shaft - p_pm_member))
-        if p_acc > 0 and not out["engine_on"] and s_soc <= st.soc_off:
-            # a low battery cannot carry the accessories: the engine idles for them
-            out.update(w_e=eng.idle_speed, t_e=0.0, engine_on=1.0)
-        if p_mg_member != 0.0 or (p_acc > 0 and not out["engine_on"]):
-            p_mg_shaft = _machine_power(p_mg_member, eta_mg) if p_mg_member != 0.0 else 0.0
-            t_mg = p_mg_shaft / w_mg_shaft if abs(w_mg_shaft) > 1e-6 else 0.0
-            new_soc, i, p_el, p_term = ele.apply(abs(w_mg_shaft), t_mg * (1 if w_mg_shaft >= 0 else -1),
-                                                 s_soc, dt, bool(out["engine_on"]))
-            out.update(w_mg=w_mg_shaft, t_mg=t_mg, p_mg_el=p_el, i_batt=i,
-                       gear_loss=out["gear_loss"] + abs(p_mg_shaft - p_mg_member))
-        if out["engine_on"]:
-            w_e = out["w_e"]
-            out["t_acc"] = p_acc / w_e if w_e > 0 else 0.0
-            t_e = out["t_e"] + out["t_acc"]
-            out["fuel_rate"] = float(eng.fuel_rate(float(w_e), float(t_e)))
-            if t_e > float(eng.max_torque(float(w_e))) * (1 + 1e-9) + 1e-6 or w_e > eng.speed_max * (1 + 1e-9):
-                feasible = False
-        # --- what reaches the wheels, and the friction brake
-        if vm > 0:
-            t_src = sum(c for key, c in contrib.items() if key != "pump_motor_park")
-            inertia = j_mode.get(mode, 0.0) * al_d     # what the rotors of this mode take
-            t_net = t_src - inertia
-            t_wheel_from = t_net * i_fd * eta_fd if t_net >= 0 else t_net * i_fd / eta_fd
-            out["t_drive_src"] = t_src
-            out["inertia_power"] = inertia * w_d
-            out["fd_loss"] = t_net * w_d - t_wheel_from * w_w
-            out["t_brake"] = min(0.0, t_w - t_wheel_from)
-            if t_w - t_wheel_from > 1e-6:
-                feasible = False
-        return out, mode, new_soc, new_vgas, (band, dwell), feasible
+                    band, dwell = None, 0.0
+                    rep = r_reg_hi if vm >= st.v_regen_1 else r_reg_lo
+                    mode = rep.name
+                    t_d += j_mode[rep.name] * al_d        # the rotors give back their energy too
+                    remaining = t_d                       # negative
+                    e_ratio = rep.ratios.get(names["engine"])
+                    if e_ratio and vm >= st.regen_min_speed:
+                        # Table 1: the engine clutch stays engaged; the stopped engine is dragged (fuel cut)
+                        w_e = e_ratio * w_d
+                        drag = float(eng.closed_throttle_torque(float(w_e))) * e_ratio
+                        contrib["engine_drag"] = max(drag, remaining)
+                        remaining -= contrib["engine_drag"]
+                        out.update(w_e=w_e, t_e=contrib["engine_drag"] / e_ratio)
+                    if vm >= st.regen_min_speed:
+                        for src in ("pump_motor", "motor_generator"):
+                            ratio = rep.ratios.get(names[src])
+                            if ratio is None or remaining >= -1e-9:
+                                continue
+                            w_s = abs(ratio) * w_d
+                            if src == "pump_motor":
+                                cap = hyd.regen_cap(w_s, s_vgas, dt) if pressure < st.p_h else 0.0
+                                cap_d = cap * abs(ratio) / eta_pm
+                            else:
+                                cap = ele.regen_cap(w_s, s_soc, dt) if s_soc < st.soc_full else 0.0
+                                cap_d = cap * abs(ratio) / eta_mg
+                            c = max(remaining, -cap_d)
+                            contrib[src] = c
+                            remaining -= c
+            # --- the sources' operating points from their drive-shaft shares
+            new_soc, new_vgas = s_soc, s_vgas
+            p_mg_member = 0.0
+            p_pm_member = 0.0
+            if split is not None:
+                w_e, t_e, w_sun, t_sun = split
+                out.update(w_e=w_e, t_e=t_e, engine_on=1.0)
+                p_mg_member = t_sun * w_sun
+                w_mg_shaft = w_sun
+            else:
+                w_mg_shaft = 0.0
+            if "engine" in contrib:
+                ratio = (r_elec_e if mode == r_elec_e.name else r_direct).ratios[names["engine"]]
+                w_in = ratio * w_d
+                w_e = max(w_in, eng.idle_speed)       # below idle the engine clutch slips
+                t_e = contrib["engine"] / ratio
+                out.update(w_e=w_e, t_e=t_e, engine_on=1.0, clutch_loss=t_e * (w_e - w_in))
+            if "motor_generator" in contrib:
+                rep = by_name[mode]
+                ratio = rep.ratios[names["motor_generator"]]
+                w_mg_shaft = ratio * w_d
+                p_mg_member = contrib["motor_generator"] * w_d
+            if "pump_motor" in contrib or "pump_motor_park" in contrib:
+                if "pump_motor_park" in contrib:
+                    w_pm_shaft, t_member = contrib["pump_motor_park"]
+                    p_pm_member = t_member * w_pm_shaft
+                else:
+                    rep = by_name[mode]
+                    w_pm_shaft = rep.ratios[names["pump_motor"]] * w_d
+                    p_pm_member = contrib["pump_motor"] * w_d
+                p_pm_shaft = _machine_power(p_pm_member, eta_pm)
+                t_pm = p_pm_shaft / abs(w_pm_shaft) if abs(w_pm_shaft) > 1e-9 else 0.0
+                new_vgas, q, x, p_gas, port, t_done = hyd.apply(abs(w_pm_shaft), t_pm, s_vgas, dt, True)
+                if t_done != t_pm:
+                    # the accumulator ran full or empty within the step: the P/M gave less
+                    p_pm_shaft = t_done * abs(w_pm_shaft)
+                    p_pm_member = p_pm_shaft * eta_pm if p_pm_shaft > 0 else p_pm_shaft / eta_pm
+                    t_pm = t_done
+                    if "pump_motor_park" in contrib:
+                        out["t_e"] = -p_pm_member / out["w_e"] if out["w_e"] > 0 else 0.0
+                    else:
+                        contrib["pump_motor"] = p_pm_member / w_d
+                        if p_pm_member > 0:
+                            feasible = False          # traction fell short: the forward check lowers the speed
+                out.update(w_pm=abs(w_pm_shaft), t_pm=t_pm, q_pm=q, p_gas=p_gas, p_port=port,
+                           gear_loss=out["gear_loss"] + abs(p_pm_shaft - p_pm_member))
+            if p_acc > 0 and not out["engine_on"] and s_soc <= st.soc_off:
+                # a low battery cannot carry the accessories: the engine idles for them
+                out.update(w_e=eng.idle_speed, t_e=0.0, engine_on=1.0)
+            if p_mg_member != 0.0 or (p_acc > 0 and not out["engine_on"]):
+                p_mg_shaft = _machine_power(p_mg_member, eta_mg) if p_mg_member != 0.0 else 0.0
+                t_mg = p_mg_shaft / w_mg_shaft if abs(w_mg_shaft) > 1e-6 else 0.0
+                new_soc, i, p_el, p_term = ele.apply(abs(w_mg_shaft), t_mg * (1 if w_mg_shaft >= 0 else -1),
+                                                     s_soc, dt, bool(out["engine_on"]))
+                out.update(w_mg=w_mg_shaft, t_mg=t_mg, p_mg_el=p_el, i_batt=i,
+                           gear_loss=out["gear_loss"] + abs(p_mg_shaft - p_mg_member))
+            if out["engine_on"]:
+                w_e = out["w_e"]
+                out["t_acc"] = p_acc / w_e if w_e > 0 else 0.0
+                t_e = out["t_e"] + out["t_acc"]
+                out["fuel_rate"] = float(eng.fuel_rate(float(w_e), float(t_e)))
+                if t_e > float(eng.max_torque(float(w_e))) * (1 + 1e-9) + 1e-6 or w_e > eng.speed_max * (1 + 1e-9):
+                    feasible = False
+            # --- what reaches the wheels, and the friction brake
+            if vm > 0:
+                t_src = sum(c for key, c in contrib.items() if key != "pump_motor_park")
+                inertia = j_mode.get(mode, 0.0) * al_d     # what the rotors of this mode take
+                t_net = t_src - inertia
+                t_wheel_from = t_net * i_fd * eta_fd if t_net >= 0 else t_net * i_fd / eta_fd
+                out["t_drive_src"] = t_src
+                out["inertia_power"] = inertia * w_d
+                out["fd_loss"] = t_net * w_d - t_wheel_from * w_w
+                out["t_brake"] = min(0.0, t_w - t_wheel_from)
+                if t_w - t_wheel_from > 1e-6:
+                    feasible = False
+            return out, mode, new_soc, new_vgas, (band, dwell), feasible
+        self.graph, self.cycle, self.strategy = graph, cycle, strategy
+        self.t, self.v, self.n = t, v, n
+        self.soc, self.vgas, self.rec, self.keys = soc, vgas, rec, keys
+        self.mode_of = mode_of
+        self.acc, self.eng, self.battery, self.pm = acc, eng, battery, pm
+        self.band_state = (None, 0.0)
+        self._step = step
 
-    k = 0
-    band_state = (None, 0.0)
-    while k < n:
-        out, mode, s1, g1, bs, ok = step(k, v[k], v[k + 1], soc[k], vgas[k], band_state)
-        if not ok:
-            corrected += 1
-            # the highest end speed the powertrain can reach (shared forward check)
-            best_v = highest_reachable_speed(
-                lambda cand: [step(k, v[k], x, soc[k], vgas[k], band_state)[5] for x in cand], v[k + 1])
-            if best_v is None:
-                raise SimulationError(f"{graph.name}: at t = {t[k]:g} s no mode can follow the cycle")
-            best = (best_v, step(k, v[k], best_v, soc[k], vgas[k], band_state))
-            v[k + 1] = best[0]
-            out, mode, s1, g1, bs, ok = best[1]
-        for key in keys:
-            rec[key][k] = out[key]
-        mode_of[k] = mode
-        soc[k + 1], vgas[k + 1] = s1, g1
-        band_state = bs
-        k += 1
-    pressure = np.array([acc.pressure(x) for x in vgas])
-    audit = _audit(graph, eng, battery, acc, pm, rec, soc, vgas, v, np.diff(t))
-    return PlanetaryResult(graph.name, cycle.name, t, cycle.speed_mps, v, rec, mode_of, graph, strategy,
-                           soc, pressure, audit, corrected)
+    def run_from(self, k):
+        v, soc, vgas, rec = self.v, self.soc, self.vgas, self.rec
+        while k < self.n:
+            out, mode, s1, g1, bs, ok = self._step(k, v[k], v[k + 1], soc[k], vgas[k], self.band_state)
+            if not ok:
+                return k
+            for key in self.keys:
+                rec[key][k] = out[key]
+            self.mode_of[k] = mode
+            soc[k + 1], vgas[k + 1] = s1, g1
+            self.band_state = bs
+            k += 1
+        return None
+
+    def feasible_at(self, k, cand):
+        v, soc, vgas = self.v, self.soc, self.vgas
+        return [self._step(k, v[k], x, soc[k], vgas[k], self.band_state)[5] for x in cand]
+
+    def cannot_follow(self, k):
+        return f"{self.graph.name}: at t = {self.t[k]:g} s no mode can follow the cycle"
+
+    def result(self, corrected):
+        acc, t, v = self.acc, self.t, self.v
+        pressure = np.array([acc.pressure(x) for x in self.vgas])
+        audit = _audit(self.graph, self.eng, self.battery, acc, self.pm, self.rec, self.soc, self.vgas, v,
+                       np.diff(t))
+        return PlanetaryResult(self.graph.name, self.cycle.name, t, self.cycle.speed_mps, v, self.rec,
+                               self.mode_of, self.graph, self.strategy, self.soc, pressure, audit, corrected)
 
 
 def _audit(graph, eng, battery, acc, pm, rec, soc, vgas, v, dt) -> EnergyAudit:

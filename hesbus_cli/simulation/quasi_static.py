@@ -1,4 +1,4 @@
-"""Quasi-static (backward) simulation with a forward check.
+"""Quasi-static (backward) evaluation of a source's path of elements, on arrays.
 
 Over each interval of the cycle's own time steps the vehicle's speed goes
 linearly from ``v0`` to ``v1``; the mean speed and the constant acceleration
@@ -7,14 +7,11 @@ the source's path of elements (ratios, efficiencies, shaft inertias) to the
 engine, which supplies it between its closed-throttle and full-load torque;
 what the engine cannot absorb goes to the friction brake.
 
-Forward check: where the powertrain cannot deliver (torque above full load,
-engine above its maximum speed), the interval's end speed is lowered to the
-highest one it can reach, and the next interval starts from there and aims
-at the trace again.  The achieved speed then falls behind the trace and the
-result reports the maximum and RMS speed error instead of pretending.
-
-All of this runs on whole arrays; only the gear schedule (a state machine)
-and the rare correction of an undeliverable step loop in Python.
+``evaluate`` says, for every interval, whether the path can deliver it
+(torque above full load, engine above its maximum speed); the engine's
+forward check (``engine.simulate``) lowers the end speed of one it cannot.
+All of it runs on whole arrays; only the gear schedule (a state machine)
+loops in Python.
 """
 
 from __future__ import annotations
@@ -24,10 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hesbus_cli.components.driveline import FrictionClutch
-from hesbus_cli.errors import SimulationError
 from hesbus_cli.graph.model_graph import ModelGraph, SourcePath
 from hesbus_cli.io.cycle_files import Cycle
-from hesbus_cli.simulation.forward_check import highest_reachable_speed
 
 CLUTCH_OPEN, CLUTCH_SLIP, CLUTCH_ENGAGED = 0, 1, 2
 TORQUE_TOL = 1e-6
@@ -179,6 +174,7 @@ class SimulationResult:
     graph: ModelGraph
     path: SourcePath
     corrected_steps: int
+    modes: list = None          # per interval: the implicit mode (gear_N, machine_alone, standstill)
 
     @property
     def distance_m(self) -> float:
@@ -209,50 +205,19 @@ class SimulationResult:
     def rms_speed_error_kmh(self) -> float:
         return float(np.sqrt(np.mean(self.speed_error_kmh ** 2)))
 
+    @property
+    def mode_time_s(self) -> dict:
+        from hesbus_cli.simulation.engine import mode_time_s
+        return mode_time_s(self.modes, self.steps.dt)
 
-def simulate(graph: ModelGraph, cycle: Cycle, *, candidates: int = 64) -> SimulationResult:
-    """Run the vehicle over the cycle (quasi-static with forward check)."""
-    path = graph.primary
-    t = cycle.time_s
-    dt = np.diff(t)
-    grade = 0.5 * (cycle.grade[1:] + cycle.grade[:-1])
-    v = cycle.speed_mps.astype(float).copy()
-    vm = 0.5 * (v[1:] + v[:-1])
-    states = path.states(vm)
-    steps = evaluate(graph, path, v[:-1], v[1:], dt, grade, states)
-    corrected = 0
-    k0 = 0
-    gearbox_index = path.gearbox_index
-    while True:
-        bad = np.flatnonzero(~steps.feasible[k0:])
-        if len(bad) == 0:
-            break
-        k = k0 + int(bad[0])
-        corrected += 1
-        prev = [s[k - 1] if k > 0 else 0 for s in states]
-        v1 = _best_end_speed(graph, path, v[k], v[k + 1], dt[k], grade[k], prev, gearbox_index, candidates)
-        if v1 is None:
-            raise SimulationError(
-                f"{graph.name}: at t = {t[k]:g} s the powertrain cannot hold even a coast-down "
-                f"from {v[k] * 3.6:.1f} km/h (engine over its speed or torque limit in every gear)")
-        v[k + 1] = v1
-        vm = 0.5 * (v[1:] + v[:-1])
-        states = path.states(vm)
-        tail = evaluate(graph, path, v[k:-1], v[k + 1:], dt[k:], grade[k:], [s[k:] for s in states])
-        steps.splice(k, tail)
-        k0 = k
-    return SimulationResult(graph.name, cycle.name, t, cycle.speed_mps, v, steps, graph, path, corrected)
+    @property
+    def mode_switches(self) -> int:
+        from hesbus_cli.simulation.engine import mode_switches
+        return mode_switches(self.modes)
 
 
-def _best_end_speed(graph, path, v0, v_target, dt, grade, prev_states, gearbox_index, n):
-    """Highest end speed ≤ the target that the powertrain can deliver."""
-    def feasible(cand):
-        m = len(cand)
-        vm = 0.5 * (v0 + cand)
-        states = [np.full(m, s, np.intp) for s in prev_states]
-        if gearbox_index is not None:
-            gb = path.elements[gearbox_index]
-            states[gearbox_index] = np.array([gb.next_gear(int(prev_states[gearbox_index]), x)
-                                              for x in vm.tolist()], np.intp)
-        return evaluate(graph, path, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade), states).feasible
-    return highest_reachable_speed(feasible, v_target, n)
+def simulate(graph: ModelGraph, cycle: Cycle) -> SimulationResult:
+    """A conventional bus over a cycle (``engine.simulate`` with ``chain.ChainRun``)."""
+    from hesbus_cli.simulation.chain import ChainRun
+    from hesbus_cli.simulation.engine import simulate as run
+    return run(ChainRun(graph, cycle))

@@ -1,0 +1,202 @@
+"""Buses whose sources reach the wheels along chains of elements: the TV, HEV and HHV.
+
+The model graph gives each source its path of elements to the wheel shaft
+(``graph.model_graph.SourcePath``); the modes are the graph's implicit ones
+(``graph.kinematics.implicit_modes``): each gear with the engine clutch
+engaged, and, for a hybrid, the machine alone with the clutch open.
+
+- Alone on its path, the engine supplies the whole wheel torque; its strategy
+  (the gear schedule) carries no state, so stretches of intervals are
+  evaluated at once on arrays (``quasi_static.evaluate``).
+- A parallel hybrid's strategy (``strategies.parallel_rule_based``) shares
+  the wheel torque between the engine path and the machine path interval by
+  interval, within what each and the storage can give this step
+  (``hybrid.step_decision``); the engine path is then evaluated on whole
+  arrays with its share.
+
+Both run through ``engine.simulate`` with its forward check.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hesbus_cli.components.electric import ElectricMachine
+from hesbus_cli.simulation.engine import STANDSTILL
+from hesbus_cli.simulation.quasi_static import SimulationResult, evaluate
+
+
+class ChainRun:
+    def __init__(self, graph, cycle, *, strategy=None, initial_level=None):
+        self.graph = graph
+        self.cycle = cycle
+        self.t = cycle.time_s
+        self.dt = np.diff(self.t)
+        self.grade = 0.5 * (cycle.grade[1:] + cycle.grade[:-1])
+        self.v = cycle.speed_mps.astype(float).copy()
+        self.n = len(self.dt)
+        machines = graph.machine_paths() if graph.powertrain != "conventional" else []
+        self.hybrid = bool(machines)
+        self.path = graph.engine_path if self.hybrid else graph.primary
+        self._evaluated_v = None
+        if self.hybrid:
+            self._init_hybrid(machines[0], strategy or graph.strategy, initial_level)
+            self.candidates = 48
+        else:
+            self.steps = None
+            self.states = None
+            self.candidates = 64
+
+    # ------------------------------------------------------------------ engine alone
+    def _run_batch(self, k):
+        v = self.v
+        vm = 0.5 * (v[1:] + v[:-1])
+        # the gear schedule is a state machine from the start: its states over the whole cycle
+        self.states = self.path.states(vm)
+        if self.steps is None:
+            self.steps = evaluate(self.graph, self.path, v[:-1], v[1:], self.dt, self.grade, self.states)
+        else:
+            tail = evaluate(self.graph, self.path, v[k:-1], v[k + 1:], self.dt[k:], self.grade[k:],
+                            [s[k:] for s in self.states])
+            self.steps.splice(k, tail)
+        bad = np.flatnonzero(~self.steps.feasible[k:])
+        return k + int(bad[0]) if len(bad) else None
+
+    def _feasible_batch(self, k, cand):
+        path = self.path
+        m = len(cand)
+        prev = [s[k - 1] if k > 0 else 0 for s in self.states]
+        vm = 0.5 * (self.v[k] + cand)
+        states = [np.full(m, s, np.intp) for s in prev]
+        gb = path.gearbox_index
+        if gb is not None:
+            gearbox = path.elements[gb]
+            states[gb] = np.array([gearbox.next_gear(int(prev[gb]), x) for x in vm.tolist()], np.intp)
+        return evaluate(self.graph, path, np.full(m, self.v[k]), cand, np.full(m, self.dt[k]),
+                        np.full(m, self.grade[k]), states).feasible
+
+    # ------------------------------------------------------------------ parallel hybrid
+    def _init_hybrid(self, mp, strategy, initial_level):
+        from hesbus_cli.simulation.hybrid import ElectricDrive, lumped_shafts, make_drive
+
+        graph = self.graph
+        self.mp = mp
+        self.strategy = strategy
+        self.drive = make_drive(graph, mp)
+        storage = mp.source.storage
+        level0 = graph.initial_levels[storage] if initial_level is None else initial_level
+        self.lumped = lumped_shafts(graph, self.path, mp)
+        self.state = np.empty(self.n + 1)
+        self.state[0] = self.drive.state_of(level0)
+        self.rec = {k: np.zeros(self.n) for k in ("t_engine_wheel", "t_machine_wheel", "t_machine", "t_brake",
+                                                  "rec1", "rec2", "rec3", "rec4")}
+        self.engine_on = np.zeros(self.n, bool)
+        self.acc_power = graph.chassis.accessory_power_w
+        self.electric = isinstance(self.drive, ElectricDrive)
+        self.pre = None
+
+    def _precompute(self):
+        from hesbus_cli.simulation.hybrid import precompute
+        if self._evaluated_v is None or not np.array_equal(self._evaluated_v, self.v):
+            # the gears after a corrected interval follow from the new speed (hysteresis)
+            self.pre = precompute(self.graph, self.path, self.mp, self.lumped, self.v[:-1], self.v[1:],
+                                  self.dt, self.grade)
+            self._evaluated_v = self.v.copy()
+        return self.pre
+
+    def _run_hybrid(self, k):
+        from hesbus_cli.simulation.hybrid import step_decision
+
+        pre = self._precompute()
+        strategy, drive, rec, state = self.strategy, self.drive, self.rec, self.state
+        cols = [pre[c].tolist() for c in ("vm", "dt", "t_wheel", "w_wheel", "cap_e", "r_m", "eta_m", "w_m")]
+        st = state[k]
+        for i in range(k, self.n):
+            vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m = (c[i] for c in cols)
+            t_e, t_mw, t_m, t_b, ok, on = step_decision(strategy, drive, st, vm_i, dt_i, dem, ww, cap_e,
+                                                        r_m, eta_m, w_m)
+            if not ok:
+                return i
+            # the engine also runs where accessories need it: an accumulator cannot power
+            # them, and a battery not below the strategy's lowest charge
+            on = (on or not strategy.stop_engine_when_not_needed
+                  or (self.acc_power > 0 and (not self.electric
+                                              or drive.level_of(st) <= strategy.machine_off_below)))
+            st_new, r1, r2, r3, *more = drive.apply(w_m, t_m, st, dt_i, on)
+            rec["t_engine_wheel"][i] = t_e
+            rec["t_machine_wheel"][i] = t_mw
+            rec["t_machine"][i] = t_m
+            rec["t_brake"][i] = t_b
+            rec["rec1"][i], rec["rec2"][i], rec["rec3"][i] = r1, r2, r3
+            rec["rec4"][i] = more[0] if more else 0.0
+            self.engine_on[i] = on
+            st = st_new
+            state[i + 1] = st
+        return None
+
+    def _feasible_hybrid(self, i, cand):
+        from hesbus_cli.simulation.hybrid import candidate_feasible
+        pre = self._precompute()
+        gb = self.path.gearbox_index
+        gear_before = int(pre["states"][gb][i - 1]) if gb is not None and i > 0 else 0
+        return candidate_feasible(self.graph, self.path, self.mp, self.drive, self.lumped, self.strategy,
+                                  self.state[i], self.v[i], cand, self.dt[i], self.grade[i], gear_before)
+
+    # ------------------------------------------------------------------ the engine's protocol
+    def run_from(self, k):
+        return self._run_hybrid(k) if self.hybrid else self._run_batch(k)
+
+    def feasible_at(self, k, cand):
+        return self._feasible_hybrid(k, cand) if self.hybrid else self._feasible_batch(k, cand)
+
+    def cannot_follow(self, k):
+        extra = "" if self.hybrid else " (engine over its speed or torque limit in every gear)"
+        return (f"{self.graph.name}: at t = {self.t[k]:g} s the powertrain cannot hold even a coast-down "
+                f"from {self.v[k] * 3.6:.1f} km/h{extra}")
+
+    def result(self, corrected):
+        if not self.hybrid:
+            modes = chain_modes(self.path, self.steps.states, self.steps.vm)
+            return SimulationResult(self.graph.name, self.cycle.name, self.t, self.cycle.speed_mps, self.v,
+                                    self.steps, self.graph, self.path, corrected, modes=modes)
+        return self._hybrid_result(corrected)
+
+    def _hybrid_result(self, corrected):
+        from hesbus_cli.simulation.hybrid import HybridResult
+
+        graph, ep, rec, pre = self.graph, self.path, self.rec, self._precompute()
+        v = self.v
+        # the engine path with its share, on whole arrays
+        states = ep.states(pre["vm"])
+        steps = evaluate(graph, ep, v[:-1], v[1:], self.dt, self.grade, states,
+                         t_wheel_share=rec["t_engine_wheel"], engine_off=~self.engine_on,
+                         inertia_shafts=set(ep.shafts[:1]))
+        steps.data["t_wheel"] = pre["t_wheel"]
+        steps.data["j_lumped"] = pre["j_lumped"]
+        steps.data["brake_torque"] = np.minimum(rec["t_brake"] + np.minimum(steps.brake_torque, 0.0), 0.0)
+        machine = {"speed": pre["w_m"], "torque": rec["t_machine"], "wheel_torque": rec["t_machine_wheel"],
+                   "r_m": pre["r_m"], "eta_m": pre["eta_m"], "engine_on": self.engine_on}
+        if isinstance(self.mp.source, ElectricMachine):
+            machine.update(current=rec["rec1"], electric_power=rec["rec2"], terminal_power=rec["rec3"])
+        else:
+            machine.update(flow=rec["rec1"], displacement=rec["rec2"], gas_pressure=rec["rec3"],
+                           port_pressure=rec["rec4"])
+        level = np.array([self.drive.level_of(s) for s in self.state.tolist()])
+        modes = chain_modes(ep, states, pre["vm"], self.engine_on)
+        return HybridResult(graph.name, self.cycle.name, self.t, self.cycle.speed_mps, v, steps, graph, ep,
+                            corrected, modes=modes, machine_path=self.mp, drive=self.drive,
+                            strategy=self.strategy, level=level, machine=machine,
+                            lumped_shafts=tuple(self.lumped))
+
+
+def chain_modes(path, states, vm, engine_on=None) -> list:
+    """The implicit mode of each interval (``graph.kinematics.implicit_modes``):
+    ``gear_N`` with the engine clutch engaged, ``machine_alone`` with the engine
+    stopped, ``standstill``."""
+    gb = path.gearbox_index
+    gears = states[gb].tolist() if gb is not None else [None] * len(vm)
+    moving = (np.asarray(vm) > 0).tolist()
+    on = [True] * len(vm) if engine_on is None else np.asarray(engine_on).tolist()
+    return [STANDSTILL if not mv else ("machine_alone" if not e else
+                                       (f"gear_{g + 1}" if g is not None else "direct"))
+            for mv, e, g in zip(moving, on, gears)]
