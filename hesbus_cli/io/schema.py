@@ -84,7 +84,8 @@ def _describe(error: dict, cls) -> str:
         msg = msg[len("Value error, "):]
     if got is not None and not isinstance(got, (dict, list)):
         return f"{msg} (got {got!r})"
-    if isinstance(got, (dict, list)):
+    if isinstance(got, (dict, list)) and kind not in ("value_error", "union_tag_invalid"):
+        # what a mapping or list holds is for the checks' own words; a wrong type says what came
         return f"{msg} (got a {'mapping' if isinstance(got, dict) else 'list'})"
     return msg
 

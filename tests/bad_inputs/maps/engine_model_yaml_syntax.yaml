@@ -1,0 +1,3 @@
+kind: engine_model
+name: x
+  geometry: [1, 2

@@ -1,0 +1,2 @@
+- kind: machine_model
+- name: list

@@ -1,0 +1,165 @@
+# The paper's hydraulic/electric synergy bus (HESV), Sections 2 and 3.4:
+# a 150 kW engine, a dual planetary gear set (k1 = 2.6, k2 = 1.35) with three
+# clutches and a brake, a halved P/M with a halved accumulator and a halved
+# M/G with a 5 kWh battery.  The clutches and the brake follow MODEL.md's
+# reading of Table 1; the modes below are Table 1's rows.
+kind: vehicle
+name: hesv
+description: Hydraulic/electric synergy bus, dual planetary set, 150 kW engine, 111 kW P/M, 55.5 kW M/G (paper Section 3.4)
+powertrain: planetary_hybrid
+ratio_reference_shaft: drive_shaft   # the ratios of Section 5.3 (2.35, 2.51) are to this shaft
+
+chassis:
+  mass_kg: 15500
+  gravity_m_per_s2: 9.81
+  road_load:
+    model: psi_polynomial
+    b0: 6.6295406e-3
+    b1_per_kmh: 1.96293e-4
+    b2_per_kmh2: 4.80351e-7
+  driven_axle_load_fraction: 0.63
+  adhesion_coefficient: 0.7
+  accessory_power_kw: 0.0
+
+components:
+  engine:
+    type: diesel_engine
+    shaft: crankshaft
+    model: diesel_cat3126e_willans
+    scaling:
+      rated_power_kw: 150
+      max_speed_rpm: 3300
+      reason: Section 3.4 downsizes the engine to 150 kW as in the HEV.
+    inertia_kg_m2: 1.2
+    time_constant_s: 0.3
+  clutch_1:
+    type: clutch                       # Table 1 Clutch1: engine to the ring1/sun2 shaft
+    shafts: [crankshaft, ring1_sun2]
+  pg1:
+    type: planetary_gear_set
+    sun: sun1
+    carrier: carrier
+    ring: ring1_sun2
+    ring_to_sun_teeth_ratio: 2.6       # Section 3.4, k1; Eq. (14) n_s1 - 3.6 n_j1 + 2.6 n_r1 = 0
+  pg2:
+    type: planetary_gear_set
+    sun: ring1_sun2                    # Eq. (14): n_r1 = n_s2
+    carrier: carrier                   # Eq. (14): n_j1 = n_j2, a common carrier
+    ring: ring2
+    ring_to_sun_teeth_ratio: 1.35      # Section 3.4, k2
+  clutch_2:
+    type: clutch                       # Table 1 Clutch2: locks PG1 (sun 1 to the carrier)
+    shafts: [sun1, carrier]
+  clutch_3:
+    type: brake                        # Table 1 Clutch3: holds ring 2 (Eq. 14's n_r2 = 0)
+    shaft: ring2
+  brake:
+    type: clutch                       # Table 1 Brake: carrier to the drive shaft; open while parked
+    shafts: [carrier, drive_shaft]
+  mg_gear:
+    type: fixed_gear                   # Section 3.4: "both speed ratios of the gear pairs are 1"
+    input: mg_shaft
+    output: sun1
+    ratio: 1.0
+    efficiency: 0.98
+  pm_gear:
+    type: fixed_gear                   # on the carrier side of the brake (MODEL.md: parking row 1)
+    input: pm_shaft
+    output: carrier
+    ratio: 1.0
+    efficiency: 0.98
+  motor_generator:
+    type: electric_machine
+    shaft: mg_shaft
+    model: machine_ac187_losses
+    scaling:
+      max_power_kw: 55.5
+      max_torque_nm: 321
+      reason: Section 3.4 halves the HEV's 111 kW / 642 N*m machine (same base speed).
+    storage: battery
+    inertia_kg_m2: 0.2
+    time_constant_s: 0.05
+  pump_motor:
+    type: hydraulic_pump_motor
+    shaft: pm_shaft
+    model: pump_motor_pourmovahed_107cc
+    displacement_cm3_per_rev: 67.5     # half the HHV's unit
+    max_torque_nm: 321
+    max_power_kw: 111
+    max_speed_rpm: 3600
+    storage: accumulator
+    inertia_kg_m2: 0.03
+  final_drive:
+    type: fixed_gear
+    input: drive_shaft
+    output: axle
+    ratio: 6.557
+    efficiency: 0.96
+    notes: 6.557 = 0.879 x 7.46, the TV's sixth-gear ratio, so that parallel mode 2 (1:1) at
+      3300 rpm gives Table 3's 96.69 km/h; with the TV's 7.46 it would give 85 km/h (MODEL.md).
+  wheels:
+    type: wheels
+    shaft: axle
+    radius_m: 0.51
+    inertia_kg_m2: 70.0
+  friction_brake:
+    type: friction_brake
+    shaft: axle
+  battery:
+    type: battery
+    open_circuit_voltage_v: 600
+    capacity_kwh: 5                    # Section 3.4, halved
+    max_c_rate: 10
+    internal_resistance_ohm: 0.6       # half the cells in parallel of the HEV's pack: twice the resistance
+    soc_min: 0.3
+    soc_max: 0.9
+    initial_soc: 0.6
+  accumulator:
+    type: hydraulic_accumulator
+    precharge_pressure_bar: 125
+    gas_volume_max_l: 63.5             # Section 3.4, halved
+    gas_volume_min_l: 31.75
+    polytropic_index: 1.4
+    efficiency: 0.96
+    max_pressure_bar: 360
+    initial_pressure_bar: 150
+
+modes:                                 # Table 1, one entry per row
+  parallel_1_electric: {table1_row: 1, engaged: [clutch_3, brake], sources_on: [motor_generator, pump_motor]}
+  parallel_1:          {table1_row: 2, engaged: [clutch_1, clutch_3, brake], sources_on: [engine, motor_generator, pump_motor]}
+  parallel_2:          {table1_row: 3, engaged: [clutch_1, clutch_2, brake], sources_on: [engine, motor_generator]}
+  power_split:         {table1_row: 4, engaged: [clutch_1, brake], sources_on: [engine, motor_generator]}
+  regeneration_1:      {table1_row: 5, engaged: [clutch_1, clutch_2, brake], sources_on: [motor_generator, pump_motor]}
+  regeneration_2:      {table1_row: 6, engaged: [clutch_3, brake], sources_on: [motor_generator, pump_motor]}
+  parking_accumulator: {table1_row: 7, engaged: [clutch_1, clutch_3], sources_on: [engine, pump_motor], drives_wheels: false}
+  parking_battery:     {table1_row: 8, engaged: [clutch_1], sources_on: [engine, motor_generator], drives_wheels: false}
+
+strategy:
+  type: synergy_rule_based             # Section 5.3
+  modes:
+    electric: parallel_1_electric
+    electric_with_engine: parallel_1
+    power_split: power_split
+    direct: parallel_2
+    regeneration_low_speed: regeneration_2
+    regeneration_high_speed: regeneration_1
+    parking_charge: parking_accumulator
+  electric_below_kmh: 20               # v1; searched by the charge balance when it is on
+  parallel_2_above_kmh: 15             # v2; assumption (engine at 1530 rpm in 1:1)
+  speed_hysteresis_kmh: 1.0
+  min_mode_dwell_s: 2.0
+  regeneration_1_above_kmh: 50         # assumption: the regeneration mode threshold
+  regeneration_min_speed_kmh: 5
+  pump_motor_off_below_bar: 150        # p1
+  pump_motor_regeneration_off_above_bar: 320   # p_h
+  machine_off_below_soc: 0.35
+  regeneration_off_above_soc: 0.85
+  parking_charge_below_bar: 140        # parking charge of the accumulator below this
+  parking_engine_speed_rpm: 1500
+  equivalent_fuel_conversion_efficiency: 0.30
+  balance:
+    threshold: electric_below_kmh
+    range: [0, 44]
+    soc_tolerance: 0.005
+    fallback_threshold: parallel_2_above_kmh     # a later parallel mode 2 charges more in the split
+    fallback_range: [45, 80]
