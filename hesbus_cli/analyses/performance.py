@@ -89,8 +89,12 @@ def total_force(graph, path, v, gear, *, allow_slip=True, grade=0.0):
     return np.minimum(f, graph.chassis.adhesion_limit(grade))
 
 
-def top_speed(graph: ModelGraph, path: SourcePath | None = None):
-    """Highest steady speed on the flat: (km/h, gear index, limiting factor)."""
+def top_speed(graph: ModelGraph, path: SourcePath | None = None, grade: float = 0.0):
+    """Highest steady speed on the flat, or on a ``grade`` (rise over run):
+    (km/h, gear index, limiting factor)."""
+    if graph.powertrain == "planetary_hybrid":
+        v, limit = planetary_top_speed(graph, grade)
+        return v * 3.6, None, limit
     path = path or graph.primary
     r = graph.wheels.radius_m
     best = (0.0, 0, "none")
@@ -98,7 +102,8 @@ def top_speed(graph: ModelGraph, path: SourcePath | None = None):
         ratio = float(path.overall_ratio(path.constant_states(1, g))[0])
         v_lim = path.source.speed_max * r / ratio
         v = np.linspace(0.1, v_lim, 2000)
-        surplus = total_force(graph, path, v, g, allow_slip=False) - graph.chassis.road_force(v)
+        surplus = (total_force(graph, path, v, g, allow_slip=False, grade=grade)
+                   - graph.chassis.road_force(v, grade) - graph.chassis.grade_force(grade))
         if surplus[-1] >= 0:
             cand = (v_lim, g, "engine speed")
         else:
@@ -108,13 +113,13 @@ def top_speed(graph: ModelGraph, path: SourcePath | None = None):
             lo, hi = v[ok[-1]], v[ok[-1] + 1]
             for _ in range(50):
                 mid = 0.5 * (lo + hi)
-                s = (total_force(graph, path, mid, g, allow_slip=False)
-                     - graph.chassis.road_force(mid))[0]
+                s = (total_force(graph, path, mid, g, allow_slip=False, grade=grade)
+                     - graph.chassis.road_force(mid, grade) - graph.chassis.grade_force(grade))[0]
                 lo, hi = (mid, hi) if s >= 0 else (lo, mid)
             cand = (lo, g, "power")
         if cand[0] > best[0]:
             best = cand
-    return best[0] * 3.6, best[1], best[2]
+    return float(best[0]) * 3.6, best[1], best[2]
 
 
 def max_grade(graph: ModelGraph, speed_kmh: float = 15.0, path: SourcePath | None = None):
@@ -284,13 +289,24 @@ def planetary_performance(graph) -> Performance:
         g = math.tan(mid)
         ok = planetary_drive_force(graph, vg, g, ctx) > ch.road_force(vg, g) + ch.grade_force(g)
         lo, hi = (mid, hi) if ok else (lo, mid)
+    top, limited = planetary_top_speed(graph, 0.0, ctx)
+    return Performance(graph.name, t, 100 * math.tan(lo), None, top * 3.6, None, limited, trace)
+
+
+def planetary_top_speed(graph, grade: float = 0.0, ctx=None):
+    """Highest steady speed of a planetary hybrid [m/s] on a grade, and what limits it."""
+    ctx = ctx or _planetary_context(graph)
+    ch = graph.chassis
+    fd_ratio = next(c.ratio for c in graph.components.values() if getattr(c, "output", None) == graph.wheel_shaft)
     eng = next(c for c in graph.components.values() if c.__class__.__name__ == "Engine")
     v_lim = eng.speed_max * graph.wheels.radius_m / fd_ratio      # the engine at full speed, 1:1
     vs = np.linspace(1.0, v_lim, 400)
-    ok = [planetary_drive_force(graph, x, 0.0, ctx) >= float(ch.road_force(x)) for x in vs]
+    ok = [planetary_drive_force(graph, x, grade, ctx) >= float(ch.road_force(x, grade)) + float(ch.grade_force(grade))
+          for x in vs]
+    if not any(ok):
+        return 0.0, "power"
     top = float(vs[max(i for i, o in enumerate(ok) if o)])
-    limited = "engine speed" if ok[-1] else "power"
-    return Performance(graph.name, t, 100 * math.tan(lo), None, top * 3.6, None, limited, trace)
+    return top, ("engine speed" if ok[-1] else "power")
 
 
 def performance(graph: ModelGraph) -> Performance:

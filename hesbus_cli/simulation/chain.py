@@ -82,7 +82,7 @@ class ChainRun:
         graph = self.graph
         self.mp = mp
         self.strategy = strategy
-        self.drive = make_drive(graph, mp)
+        self.drive = make_drive(graph, mp, strategy)
         storage = mp.source.storage
         level0 = graph.initial_levels[storage] if initial_level is None else initial_level
         self.lumped = lumped_shafts(graph, self.path, mp)

@@ -66,10 +66,16 @@ class ElectricDrive:
 class HydraulicDrive:
     kind = "pressure"
 
-    def __init__(self, pm: PumpMotor, acc: Accumulator):
+    def __init__(self, pm: PumpMotor, acc: Accumulator, fill_to_pressure: float | None = None):
+        """``fill_to_pressure``: the strategy's regeneration limit (p_h); the unit pumps
+        until the gas reaches it within a step and stops, instead of pumping a whole
+        step from just below it."""
         self.pm = pm
         self.acc = acc
         self.sqrt_eta = math.sqrt(acc.efficiency)
+        self.v_fill_min = acc.gas_volume_min
+        if fill_to_pressure is not None:
+            self.v_fill_min = max(acc.gas_volume_min, acc.gas_volume(fill_to_pressure))
 
     def state_of(self, pressure: float) -> float:
         return self.acc.gas_volume(pressure)
@@ -93,9 +99,10 @@ class HydraulicDrive:
         _, t_pump = self.pm.torque_limits(w, dp)
         if t_pump <= 0 or w <= 0:
             return 0.0
-        room = (v_gas - self.acc.gas_volume_min) / dt
-        t_pump = min(t_pump, -self.pm.torque_for_flow(w, -room, dp))
-        # pumping below the unit's own losses returns nothing
+        if v_gas <= self.v_fill_min * (1 + 1e-12):
+            return 0.0                       # full: nothing more goes in
+        # pumping below the unit's own losses returns nothing; where the accumulator
+        # fills within the step, ``apply`` pumps at this torque until it is full
         x, q = self.pm.operate(w, -t_pump, dp)
         return t_pump if q < 0 else 0.0
 
@@ -113,7 +120,7 @@ class HydraulicDrive:
         # a predictor with the pressure at the start, then two corrections.
         for _ in range(3):
             x, q = self.pm.operate(w, t, p * factor - self.pm.reservoir_pressure)
-            v_new = min(acc.gas_volume_max, max(acc.gas_volume_min, v_gas + q * dt))
+            v_new = min(acc.gas_volume_max, max(self.v_fill_min if q < 0 else acc.gas_volume_min, v_gas + q * dt))
             dv = v_new - v_gas
             if abs(dv) < 1e-15:
                 break
@@ -121,6 +128,9 @@ class HydraulicDrive:
         q_asked = q
         q = (v_new - v_gas) / dt
         if abs(q - q_asked) > 1e-12:
-            # the gas reached a volume limit: the unit passed less flow, so less torque
-            t = self.pm.torque_for_flow(w, q, p * factor - self.pm.reservoir_pressure)
+            # the gas reached a volume limit within the step: the unit works at this
+            # torque and flow until then and stops, so the step's mean torque is the
+            # fraction of the step it worked (not a small displacement all step long,
+            # where its own losses would eat the flow)
+            t = t * (q / q_asked) if q_asked != 0 else 0.0
         return v_new, q, x, p, p * factor, t

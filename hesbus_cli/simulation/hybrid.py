@@ -27,12 +27,15 @@ from hesbus_cli.simulation.quasi_static import SimulationResult, evaluate
 TOL = 1e-6
 
 
-def make_drive(graph: ModelGraph, path: SourcePath):
+def make_drive(graph: ModelGraph, path: SourcePath, strategy=None):
+    """The machine and its storage; a hydraulic one fills up to the strategy's
+    regeneration limit (p_h) within a step."""
     m = path.source
     storage = graph.storages[m.storage]
     if isinstance(m, ElectricMachine):
         return ElectricDrive(m, storage, graph.chassis.accessory_power_w)
-    return HydraulicDrive(m, storage)
+    limit = getattr(strategy, "regeneration_off_above", None)
+    return HydraulicDrive(m, storage, limit)
 
 
 @dataclass

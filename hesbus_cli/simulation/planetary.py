@@ -197,7 +197,7 @@ class PlanetaryRun:
         eng, mg, pm, battery, acc, reports, gear_of, fd = _setup(graph)
         st = strategy
         ele = ElectricDrive(mg, battery, graph.chassis.accessory_power_w)
-        hyd = HydraulicDrive(pm, acc)
+        hyd = HydraulicDrive(pm, acc, st.p_h)
         p_acc = graph.chassis.accessory_power_w
         r_elec_e = reports[st.modes["electric_with_engine"]]
         r_direct = reports[st.modes["direct"]]

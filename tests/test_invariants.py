@@ -1,0 +1,148 @@
+"""Physical invariants over many random but physical buses and cycles (hypothesis).
+
+Each bundled bus with its mass and rolling resistance drawn from a band around
+its file's, over cycles built from random stop-go segments on a random grade:
+the energy audit closes, the storages stay inside their limits, no interval
+burns negative fuel; a heavier bus and a higher rolling resistance never burn
+less; a steeper grade never raises the top speed; a larger battery never lasts
+fewer cycles under the same current.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from hesbus_cli.analyses.energy_audit import energy_audit
+from hesbus_cli.analyses.fuel import summary
+from hesbus_cli.analyses.performance import top_speed
+from hesbus_cli.components.electric import Battery, battery_life_cycles, severity_factor
+from hesbus_cli.components.hydraulic import Accumulator
+from hesbus_cli.io.cycle_files import Cycle
+from hesbus_cli.io.vehicle_files import load_vehicle
+from hesbus_cli.simulation import run
+
+BUSES = {b: load_vehicle(b) for b in ("tv", "hhv", "hev", "hesv")}
+SETTINGS = settings(max_examples=25, deadline=None, derandomize=True,
+                    suppress_health_check=[HealthCheck.too_slow])
+
+
+@st.composite
+def cycles(draw):
+    """Stop-go segments: stand, accelerate to a speed, cruise, brake to a stop; 1 s steps."""
+    grade = draw(st.floats(-0.03, 0.04))
+    v, trace = 0.0, [0.0]
+    for _ in range(draw(st.integers(1, 4))):
+        trace += [0.0] * draw(st.integers(0, 15))
+        top = draw(st.floats(8.0, 70.0)) / 3.6
+        accel = draw(st.floats(0.3, 1.0))
+        while v < top:
+            v = min(top, v + accel)
+            trace.append(v)
+        trace += [v] * draw(st.integers(0, 60))
+        decel = draw(st.floats(0.4, 1.5))
+        while v > 0:
+            v = max(0.0, v - decel)
+            trace.append(v)
+    trace += [0.0] * 5
+    t = np.arange(len(trace), dtype=float)
+    return Cycle(name="random", time_s=t, speed_mps=np.array(trace), grade=np.full(len(t), grade))
+
+
+def variant(graph, mass_factor=1.0, rolling_factor=1.0):
+    ch = graph.chassis
+    rl = dataclasses.replace(ch.road_load, b0=ch.road_load.b0 * rolling_factor)
+    return dataclasses.replace(graph, chassis=dataclasses.replace(ch, mass_kg=ch.mass_kg * mass_factor,
+                                                                  road_load=rl))
+
+
+def fuel_of(result) -> float:
+    """The fuel a bus is judged by: equivalent fuel where it has a storage (Table 5)."""
+    s = summary(result)
+    return s.get("equivalent_fuel_kg", s["fuel_kg"])
+
+
+def storage_levels(result):
+    """(storage, levels over the cycle) for every storage of the run: SOC [-] or pressure [Pa]."""
+    g = result.graph
+    if hasattr(result, "soc"):
+        batt = next(s for s in g.storages.values() if isinstance(s, Battery))
+        acc = next(s for s in g.storages.values() if isinstance(s, Accumulator))
+        return [(batt, result.soc), (acc, result.pressure)]
+    if hasattr(result, "level"):
+        return [(g.storages[result.machine_path.source.storage], result.level)]
+    return []
+
+
+def fuel_rates(result):
+    return result.rec["fuel_rate"] if hasattr(result, "rec") else result.steps.fuel_rate
+
+
+@SETTINGS
+@given(bus=st.sampled_from(sorted(BUSES)), cycle=cycles(), mass=st.floats(0.8, 1.3),
+       rolling=st.floats(0.7, 1.5))
+def test_audit_closes_storages_stay_inside_fuel_never_negative(bus, cycle, mass, rolling):
+    res = run(variant(BUSES[bus], mass, rolling), cycle, balance=False)
+    audit = energy_audit(res)
+    assert abs(audit.residual_fraction) < 0.005
+    assert np.all(fuel_rates(res) >= 0)
+    for storage, levels in storage_levels(res):
+        if isinstance(storage, Battery):
+            assert np.all(levels >= storage.soc_min - 1e-9) and np.all(levels <= storage.soc_max + 1e-9)
+        else:
+            assert np.all(levels >= storage.min_pressure * (1 - 1e-9))
+            assert np.all(levels <= storage.max_pressure * (1 + 1e-9))
+
+
+@SETTINGS
+@given(bus=st.sampled_from(sorted(BUSES)), cycle=cycles(), more=st.floats(0.05, 0.3))
+def test_heavier_bus_burns_more(bus, cycle, more):
+    g = BUSES[bus]
+    light = run(g, cycle, balance=False)
+    heavy = run(variant(g, 1 + more), cycle, balance=False)
+    assume(not light.corrected_steps and not heavy.corrected_steps)   # one that falls behind drives another cycle
+    assert fuel_of(heavy) > fuel_of(light)
+
+
+@SETTINGS
+@given(bus=st.sampled_from(sorted(BUSES)), cycle=cycles(), more=st.floats(0.05, 0.5))
+def test_higher_rolling_resistance_never_lowers_fuel(bus, cycle, more):
+    g = BUSES[bus]
+    low = run(g, cycle, balance=False)
+    high = run(variant(g, 1.0, 1 + more), cycle, balance=False)
+    assume(not low.corrected_steps and not high.corrected_steps)
+    assert fuel_of(high) >= fuel_of(low)
+
+
+@settings(max_examples=15, deadline=None, derandomize=True)
+@given(bus=st.sampled_from(sorted(BUSES)), grade=st.floats(0.0, 0.08), steeper=st.floats(0.002, 0.05),
+       mass=st.floats(0.8, 1.3))
+def test_steeper_grade_never_raises_top_speed(bus, grade, steeper, mass):
+    g = variant(BUSES[bus], mass)
+    assert top_speed(g, grade=grade + steeper)[0] <= top_speed(g, grade=grade)[0] + 1e-9
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(current=st.lists(st.floats(-400, 400), min_size=10, max_size=200), capacity=st.floats(5, 100),
+       larger=st.floats(1.01, 3.0))
+def test_larger_battery_never_lasts_fewer_cycles(current, capacity, larger):
+    i = np.abs(np.array(current))
+    assume(i.any())
+
+    def life(q):
+        return battery_life_cycles(float(np.sum(severity_factor(i / q) * i)), q)
+    assert life(capacity * larger) > life(capacity)
+
+
+@pytest.mark.parametrize("bus", ["hev", "hesv"])
+def test_battery_life_grows_with_capacity_in_a_run(bus):
+    """The same bus and cycle with a larger pack: the C-rate severity falls, so the pack lasts longer."""
+    from hesbus_cli.io.cycle_files import load_cycle
+    g = BUSES[bus]
+    name, batt = next((k, s) for k, s in g.storages.items() if isinstance(s, Battery))
+    big = dataclasses.replace(g, storages={**g.storages, name: dataclasses.replace(batt, capacity_ah=batt.capacity_ah * 2)})
+    c = load_cycle("ccbc")
+    base = summary(run(g, c, balance=False))["battery_life_cycles"]
+    assert summary(run(big, c, balance=False))["battery_life_cycles"] > base
