@@ -266,7 +266,6 @@ def planetary_drive_force(graph, v_mps, grade=0.0, ctx=None):
 
 def planetary_performance(graph) -> Performance:
     ch = graph.chassis
-    fd_ratio = next(c.ratio for c in graph.components.values() if getattr(c, "output", None) == graph.wheel_shaft)
     j = graph.shaft_inertia.get(graph.wheel_shaft, 0.0)
     m_eff = ch.mass_kg * (ch.rotating_mass_factor or 1.0) + (0.0 if ch.rotating_mass_factor else j / graph.wheels.radius_m ** 2)
     ctx = _planetary_context(graph)
