@@ -155,3 +155,16 @@ def test_same_inputs_give_byte_identical_outputs(cli, tmp_path, vehicle):
         assert r.returncode == 0, r.stderr
         outs.append((r.stdout, csv_path.read_bytes()))
     assert outs[0] == outs[1]
+
+
+def test_compare_and_cost_give_byte_identical_outputs(cli, tmp_path):
+    runs = []
+    for k in range(2):
+        table = tmp_path / f"table{k}.csv"
+        folder = tmp_path / f"cost{k}"
+        a = cli("compare", "--json", "--out", table)
+        b = cli("cost", "--json", "--out", folder, "--results", "paper_table5")
+        assert a.returncode == 0 and b.returncode == 0, (a.stderr, b.stderr)
+        runs.append((a.stdout, table.read_bytes(), b.stdout,
+                     {p.name: p.read_bytes() for p in sorted(folder.iterdir())}))
+    assert runs[0] == runs[1]
