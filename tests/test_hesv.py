@@ -79,9 +79,23 @@ def test_power_split_balance_and_generation(hesv_ccbc, hesv):
     p_engine = rec["w_e"] * rec["t_e"]
     p_out = rec["t_drive_src"] * w_d
     p_mg_shaft = rec["w_mg"] * rec["t_mg"]
-    # engine = output + M/G (its shaft power through the 98 % gear pair), at every step
+    # engine + M/G (its shaft power through the 98 % gear pair) = output + what the
+    # rotors take (Lagrange: their kinetic energy changes with the engine and drive speeds),
+    # at every step
     member = np.where(p_mg_shaft < 0, p_mg_shaft / 0.98, p_mg_shaft * 0.98)
-    np.testing.assert_allclose((p_engine + member - p_out)[split], 0.0, atol=1e-6 * np.max(np.abs(p_engine)))
+    p_rotors = rec["inertia_power"]
+    np.testing.assert_allclose((p_engine + member - p_out - p_rotors)[split], 0.0,
+                               atol=1e-6 * np.max(np.abs(p_engine)))
+    assert np.count_nonzero(np.abs(p_rotors[split]) > 100) > 10
+    # the rotors' power is ω·J·α summed over the engine (1.2 kg m², ω_e) and M/G (0.2 kg m²,
+    # 3.6 ω_d − 2.6 ω_e) sides and the P/M (0.03 kg m², ω_d): check one interval by hand
+    k = next(i for i in range(1, len(split)) if split[i] and split[i - 1] and abs(p_rotors[i]) > 100)
+    dt = r.time_s[k + 1] - r.time_s[k]
+    al_e = (rec["w_e"][k] - rec["w_e"][k - 1]) / dt
+    al_d = (r.achieved_speed[k + 1] - r.achieved_speed[k]) / dt / hesv.wheels.radius_m * fd.ratio
+    w_mg, al_mg = 3.6 * w_d[k] - 2.6 * rec["w_e"][k], 3.6 * al_d - 2.6 * al_e
+    hand = 1.2 * rec["w_e"][k] * al_e + 0.2 * w_mg * al_mg + 0.03 * w_d[k] * al_d
+    assert p_rotors[k] == pytest.approx(hand, rel=1e-9)
     # the M/G generates wherever the engine turns faster than 3.6/2.6 of the output
     fast = split & (rec["w_e"] > 3.6 / 2.6 * w_d * 1.01)
     assert fast.sum() > 10

@@ -61,6 +61,7 @@ class ModeReport:
     feasible: bool
     problems: list = field(default_factory=list)
     shaft_ratios: dict = field(default_factory=dict)   # every shaft's ω / ω_output (dof 1)
+    shaft_relations: dict = field(default_factory=dict)  # every shaft's (a, b) as speed_relations (dof 2)
 
     def as_dict(self) -> dict:
         return {"name": self.name, "dof": self.dof, "ratios": self.ratios,
@@ -147,7 +148,7 @@ def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeRepo
         out_row = n[sidx[output]] if output in sidx else np.zeros(dof)
         if dof == 0 or np.all(np.abs(out_row) < TOL):
             problems.append(f"the output shaft {output!r} cannot turn in this mode (locked)")
-    ratios, relations, free_name, shaft_ratios = {}, {}, None, {}
+    ratios, relations, free_name, shaft_ratios, shaft_relations = {}, {}, None, {}, {}
     if mode.drives_wheels and dof >= 1 and output in sidx and np.any(np.abs(n[sidx[output]]) > TOL):
         # a basis whose first vector moves the output by 1 and the others not at all
         o = n[sidx[output]]
@@ -169,6 +170,7 @@ def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeRepo
                 for src, sh in source_shaft.items():
                     if sh in sidx:
                         relations[src] = (_clean(base[sidx[sh]]), _clean(free[sidx[sh]]))
+                shaft_relations = {sh: (_clean(base[sidx[sh]]), _clean(free[sidx[sh]])) for sh in sub}
                 free_name = ref
     if not mode.drives_wheels and dof == 1 and source_shaft:
         # no output: speeds relative to the first running source (the engine where it runs)
@@ -206,7 +208,8 @@ def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeRepo
                     balance = {src: _clean((-v[k] if src == "output" else v[k]) / v[ref_k])
                                for k, src in enumerate(sub_names)}
     feasible = not problems
-    return ModeReport(mode.name, dof, ratios, relations, free_name, balance, feasible, problems, shaft_ratios)
+    return ModeReport(mode.name, dof, ratios, relations, free_name, balance, feasible, problems, shaft_ratios,
+                      shaft_relations)
 
 
 def _clean(x: float) -> float:

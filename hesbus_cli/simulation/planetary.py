@@ -140,37 +140,49 @@ def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc
     return contrib, rep.name, remaining <= 1e-6, None
 
 
-def _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc, dt, st):
+def _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc, dt, st,
+                    inertia=(0.0, 0.0, 0.0), al_d=0.0, w_e_prev=None):
     """The power split: the engine torque follows from the output torque, its
     speed from the minimum-BSFC line, moved towards no M/G power where the
-    battery cannot take or give what the line would ask."""
+    battery cannot take or give what the line would ask.
+
+    With two degrees of freedom the rotors' kinetic energy is
+    ½ (A ω_d² + 2 B ω_d ω_e + C ω_e²) (``inertia`` = (A, B, C), from every
+    shaft's speed relation ω = a ω_d + b ω_e); Lagrange's equations with the
+    drive-shaft acceleration of the cycle and the engine's from its speed in
+    the interval before (when that was in the split too) give the M/G and
+    engine torques:  a_mg T_mg − T_d = A α_d + B α_e,  T_e + b_mg T_mg = B α_d + C α_e."""
     if rep.free_speed != eng.name or mg.name not in rep.speed_relations:
         return {}, rep.name, False, None
     tb = rep.torque_balance
     a_mg, b_mg = rep.speed_relations[mg.name]
-    t_e = t_d / tb["output"]
-    t_sun = tb[mg.name] * t_e
+    t_e_steady = t_d / tb["output"]
     lo, hi = eng.idle_speed, eng.speed_max
     w_zero = min(hi, max(lo, -a_mg * w_d / b_mg))
     # near the minimum-BSFC line, but never below the speed at which the M/G stops
     # generating: in the split "the remainder is converted into electric energy" (Section 2.2)
-    w_e = min(hi, max(lo, float(np.interp(t_e, ool_t, ool_w)), w_zero))
+    w_e = min(hi, max(lo, float(np.interp(t_e_steady, ool_t, ool_w)), w_zero))
+    j_a, j_b, j_c = inertia
 
-    def mg_power(w_e):
+    def operating_point(w_e):
+        al_e = (w_e - w_e_prev) / dt if w_e_prev is not None else 0.0
+        q_d, q_e = j_a * al_d + j_b * al_e, j_b * al_d + j_c * al_e
+        t_sun = (t_d + q_d) / a_mg
+        t_e = q_e - b_mg * t_sun
         w_sun = a_mg * w_d + b_mg * w_e
         p_shaft = _machine_power(t_sun * w_sun, eta_mg)
         t_mg = p_shaft / w_sun if abs(w_sun) > 1e-6 else t_sun
-        return w_sun, mg.electric_power(w_sun, t_mg)
+        return t_e, t_sun, w_sun, mg.electric_power(w_sun, t_mg), q_d * w_d + q_e * w_e
 
-    w_sun, p_el = mg_power(w_e)
+    t_e, t_sun, w_sun, p_el, p_rotors = operating_point(w_e)
     p_dis, p_chg = battery.power_limits(s_soc, dt)
     if (p_el < 0 and (p_el < -p_chg or s_soc >= st.soc_full)) or (p_el > 0 and (p_el > p_dis or s_soc <= st.soc_off)):
         w_e = w_zero
-        w_sun, p_el = mg_power(w_e)
+        t_e, t_sun, w_sun, p_el, p_rotors = operating_point(w_e)
     t_max = float(eng.max_torque(float(w_e)))
     feasible = (t_e <= t_max * (1 + 1e-9) and abs(t_sun) <= mg.max_torque(w_sun) * (1 + 1e-9)
                 and lo <= w_e <= hi and (p_el <= p_dis + 1e-6) and (p_el >= -p_chg - 1e-6))
-    return {"engine_split": t_d}, rep.name, feasible, (w_e, t_e, w_sun, t_sun)
+    return {"engine_split": t_d}, rep.name, feasible, (w_e, t_e, w_sun, t_sun, p_rotors)
 
 
 def _machine_power(member_power, eta):
@@ -214,8 +226,15 @@ class PlanetaryRun:
         j_wheel = j.get(graph.wheel_shaft, 0.0) + j.get(fd.input, 0.0) * i_fd ** 2
         by_name = {m.name: m for m in reports.values()}
         # rotating inertia turning with the drive shaft in each one-degree-of-freedom mode
-        # (the power split's rotors follow the engine speed too; their inertia is left out)
         skip = {graph.wheel_shaft, graph.ratio_reference_shaft}
+        # the two-degree-of-freedom modes' rotors: (A, B, C) of ½ (A ω_d² + 2 B ω_d ω_e + C ω_e²)
+        split_inertia = {}
+        for m in reports.values():
+            rel = {sh: ab for sh, ab in m.shaft_relations.items() if sh not in skip}
+            js = [(graph.shaft_inertia.get(sh, 0.0) if ch.rotating_mass_factor is None else 0.0, a, b)
+                  for sh, (a, b) in rel.items()]
+            split_inertia[m.name] = (sum(j * a * a for j, a, _ in js), sum(j * a * b for j, a, b in js),
+                                     sum(j * b * b for j, _, b in js))
         j_mode = {m.name: (0.0 if ch.rotating_mass_factor is not None else
                            sum(graph.shaft_inertia.get(sh, 0.0) * ratio * ratio
                                for sh, ratio in m.shaft_ratios.items() if sh not in skip))
@@ -303,8 +322,10 @@ class PlanetaryRun:
                         rep = reports[st.modes[role]]
                         t_d = t_d_road + j_mode[rep.name] * al_d
                         if role == "power_split":
+                            prev = rep.name if k > 0 and mode_of[k - 1] == rep.name else None
                             res = _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg,
-                                                  s_soc, dt, st)
+                                                  s_soc, dt, st, split_inertia[rep.name], al_d,
+                                                  rec["w_e"][k - 1] if prev else None)
                         else:
                             res = _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele,
                                                      eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st, names,
@@ -346,7 +367,7 @@ class PlanetaryRun:
             p_mg_member = 0.0
             p_pm_member = 0.0
             if split is not None:
-                w_e, t_e, w_sun, t_sun = split
+                w_e, t_e, w_sun, t_sun, p_rotors = split
                 out.update(w_e=w_e, t_e=t_e, engine_on=1.0)
                 p_mg_member = t_sun * w_sun
                 w_mg_shaft = w_sun
@@ -411,7 +432,7 @@ class PlanetaryRun:
                 t_net = t_src - inertia
                 t_wheel_from = t_net * i_fd * eta_fd if t_net >= 0 else t_net * i_fd / eta_fd
                 out["t_drive_src"] = t_src
-                out["inertia_power"] = inertia * w_d
+                out["inertia_power"] = inertia * w_d + (split[4] if split is not None else 0.0)
                 out["fd_loss"] = t_net * w_d - t_wheel_from * w_w
                 out["t_brake"] = min(0.0, t_w - t_wheel_from)
                 if t_w - t_wheel_from > 1e-6:
