@@ -215,3 +215,17 @@ def test_performance_of_several_buses(cli, tmp_path):
                                                                   rel=1e-5)
     single = json.loads(cli("performance", "tv", "--json").stdout)
     assert single["vehicle"] == "tv" and math.isclose(single["accel_0_40_s"], doc["vehicles"][0]["accel_0_40_s"])
+
+
+def test_compare_goes_on_where_a_bus_cannot_balance(cli):
+    """On the short New York bus cycle the HEV and HESV strategies cannot sustain their
+    charge: their rows are single passes, marked, and the table still comes out."""
+    r = cli("compare", "--cycle", "new_york_bus", "--json")
+    assert r.returncode == 0, r.stderr
+    rows = {v["vehicle"]: v for v in json.loads(r.stdout)["vehicles"]}
+    assert rows["hev"]["balanced"] is False and "could not be balanced" in rows["hev"]["balance_note"]
+    assert rows["hhv"]["balanced"] is None            # its file asks for no balancing
+    assert "tv" in rows and "balanced" not in rows["tv"]
+    assert "warning: hev" in r.stderr
+    ccbc = {v["vehicle"]: v for v in json.loads(cli("compare", "hev", "--json").stdout)["vehicles"]}
+    assert ccbc["hev"]["balanced"] is True and ccbc["hev"]["balance_note"] is None

@@ -11,6 +11,10 @@ from __future__ import annotations
 from hesbus_cli.errors import InputError, SimulationError
 
 
+class BalanceError(SimulationError):
+    """No threshold in the ranges the file gives ends the cycle with the storage where it began."""
+
+
 def _imbalance(result):
     return float(result.level[-1] - result.level[0])
 
@@ -53,7 +57,7 @@ def balanced_run(graph, cycle, *, initial_level=None):
             return r
         tried += f", then {name2} in [{spec.fallback_range[0]:g}, {spec.fallback_range[1]:g}] with " \
                  f"{spec.threshold} = {x_best:g} ({ends2[0]:+.4f} and {ends2[1]:+.4f})"
-    raise SimulationError(f"{graph.name}: the storage could not be balanced within {spec.soc_tolerance:g} "
+    raise BalanceError(f"{graph.name}: the storage could not be balanced within {spec.soc_tolerance:g} "
                           f"on {cycle.name}: tried {tried}; widen the ranges or change the other thresholds")
 
 

@@ -53,7 +53,9 @@ def improvements(rows: list[dict], reference: str | None) -> str:
 def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None = None,
             balance: bool | None = None) -> dict:
     """Run every (label, graph) on ``cycle`` and tabulate (balanced as each file asks,
-    or as ``balance`` says for all hybrids)."""
+    or as ``balance`` says for all hybrids).  A hybrid that cannot be balanced on the
+    cycle gets its single pass, with ``balanced: false`` and the reason in
+    ``balance_note`` (its equivalent fuel counts the storage's change)."""
     from hesbus_cli.analyses.cycles import cycle_stats
     from hesbus_cli.simulation import run
 
@@ -63,12 +65,26 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
         raise InputError(f"vehicle {dup[0]!r} is given more than once")
     if reference is not None and reference not in names:
         raise InputError(f"--reference {reference!r} is not among the buses compared ({', '.join(names)})")
+    from hesbus_cli.analyses.balance import BalanceError
+
     rows = []
     results = {}
     for label, g in vehicles:
-        res = run(g, cycle, balance=None if g.powertrain == "conventional" else balance)
+        note = None
+        try:
+            res = run(g, cycle, balance=None if g.powertrain == "conventional" else balance)
+        except BalanceError as exc:
+            # one bus that cannot sustain its charge on this cycle does not stop the table:
+            # its row is the single pass with its file's thresholds, and says so
+            res = run(g, cycle, balance=False)
+            note = str(exc)
         results[g.name] = res
-        rows.append(result_row(label, g, res))
+        row = result_row(label, g, res)
+        if g.powertrain != "conventional":
+            asked = balance if balance is not None else g.strategy.balance is not None
+            row["balanced"] = (note is None) if asked else None
+            row["balance_note"] = note
+        rows.append(row)
     ref = improvements(rows, reference)
     doc = {
         "kind": "results",

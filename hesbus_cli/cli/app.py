@@ -166,6 +166,10 @@ def compare(vehicles: Optional[list[str]] = typer.Argument(
     graphs = _load_vehicles(vehicles or list(PAPER_BUSES), load_vehicle)
     cyc = load_cycle(cycle)
     doc, _ = run_compare(graphs, cyc, reference=reference, balance=balance)
+    for r in doc["vehicles"]:
+        if r.get("balance_note"):
+            sys.stderr.write(f"hesbus: warning: {r['balance_note']}; its row is a single pass "
+                             "(its equivalent fuel counts the storage's change)\n")
     if out is not None:
         write_atomic(out, csv_text(rows_to_columns(doc["vehicles"])))
     if json_out:

@@ -122,7 +122,8 @@ def compare_table(doc: dict) -> None:
                 f"improvement over {doc['reference']} %", "charge balance"):
         t.add_column(col, justify="left" if col in ("vehicle", "charge balance") else "right")
     for r in doc["vehicles"]:
-        bal = (f"{r['balance_threshold']} = {r['balance_value']:.2f}" if r.get("balance_threshold") else "-")
+        bal = (f"{r['balance_threshold']} = {r['balance_value']:.2f}" if r.get("balance_threshold") else
+               ("not reached: single pass" if r.get("balanced") is False else "-"))
         t.add_row(r["vehicle"], f"{r['engine_fuel_l_per_100km']:.2f}",
                   _num(r["equivalent_fuel_l_per_100km"], ".2f"), _num(r["battery_life_cycles"], ",.0f"),
                   _num(r["fuel_economy_improvement_pct"], ".1f"), bal)

@@ -31,6 +31,8 @@ class BusResult(Spec):
     max_speed_error_kmh: NonNegative | None = None
     balance_threshold: str | None = None
     balance_value: float | None = None
+    balanced: bool | None = None
+    balance_note: str | None = None
     notes: Notes = None
 
 
