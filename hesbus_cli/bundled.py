@@ -44,7 +44,8 @@ def resolve(kind: str, name_or_path: str, *, what: str) -> Path:
         if path.is_dir():
             raise InputError(f"{what} {name_or_path!r} is a directory, expected a file")
         if not path.is_file():
-            raise InputError(f"{what} file {name_or_path!r} does not exist")
+            noun = what if what.endswith("file") else f"{what} file"
+            raise InputError(f"{noun} {name_or_path!r} does not exist")
         return path
     stem = ALIASES.get(kind, {}).get(name_or_path, name_or_path)
     path = folder(kind) / f"{stem}.yaml"

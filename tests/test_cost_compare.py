@@ -225,7 +225,49 @@ def test_compare_goes_on_where_a_bus_cannot_balance(cli):
     rows = {v["vehicle"]: v for v in json.loads(r.stdout)["vehicles"]}
     assert rows["hev"]["balanced"] is False and "could not be balanced" in rows["hev"]["balance_note"]
     assert rows["hhv"]["balanced"] is None            # its file asks for no balancing
-    assert "tv" in rows and "balanced" not in rows["tv"]
+    assert rows["tv"]["balanced"] is None and rows["tv"]["balance_note"] is None
     assert "warning: hev" in r.stderr
     ccbc = {v["vehicle"]: v for v in json.loads(cli("compare", "hev", "--json").stdout)["vehicles"]}
     assert ccbc["hev"]["balanced"] is True and ccbc["hev"]["balance_note"] is None
+
+
+def test_output_folder_with_a_directory_in_the_way_is_refused_before_work(cli, tmp_path):
+    for cmd in (("cost", "--results", "paper_table5"), ("reproduce",)):
+        out = tmp_path / cmd[0]
+        (out / ("cost_map.png" if cmd[0] == "cost" else "report.md")).mkdir(parents=True)
+        r = cli(*cmd, "--out", out)
+        assert r.returncode == 2 and "is a directory" in r.stderr and "Traceback" not in r.stderr, r.stderr
+        assert [p.name for p in out.iterdir()] == ["cost_map.png" if cmd[0] == "cost" else "report.md"]
+
+
+def test_cost_refuses_a_cycle_beside_a_results_file(cli):
+    r = cli("cost", "--results", "paper_table5", "--cycle", "ccbc")
+    assert r.returncode == 2 and "names its own cycle" in r.stderr
+
+
+def test_compare_results_carry_absolute_vehicle_paths(cli, tmp_path):
+    from pathlib import Path
+    (tmp_path / "buses").mkdir()
+    bus = tmp_path / "buses" / "mytv.yaml"
+    bus.write_text((Path(__file__).parents[1] / "vehicles" / "tv.yaml").read_text())
+    r = cli("compare", "buses/mytv.yaml", "hhv", "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    res = tmp_path / "results.json"
+    res.write_text(r.stdout)
+    (tmp_path / "elsewhere").mkdir()
+    c = cli("cost", "--results", res, "--json", cwd=tmp_path / "elsewhere")
+    assert c.returncode == 0, c.stderr
+    assert json.loads(r.stdout)["vehicles"][0]["vehicle_file"] == str(bus)
+
+
+def test_compare_on_a_standing_or_crawling_cycle(cli, tmp_path):
+    still = tmp_path / "still.csv"
+    still.write_text("time_s,speed_kmh\n0,0\n10,0\n")
+    r = cli("compare", "tv", "--cycle", still)
+    assert r.returncode == 2 and "covers no distance" in r.stderr
+    crawl = tmp_path / "crawl.csv"
+    crawl.write_text("time_s,speed_kmh\n0,0\n300,0\n305,2\n310,0\n")
+    r = cli("cost", "tv", "hev", "--cycle", crawl, "--json")
+    assert r.returncode == 0, r.stderr
+    lines = {v["vehicle"]: v for v in json.loads(r.stdout)["vehicles"]}
+    assert lines["tv"]["fuel_l_per_100km"] > 1000          # idling for a few metres

@@ -154,3 +154,38 @@ def test_measured_machine_map_by_path(tmp_path):
     eff.write_text("speed_rpm,torque_nm,efficiency\n0,0,0.9\n0,1,1.2\n1,0,0.9\n1,1,0.9\n")
     with pytest.raises(InputError, match=r"efficiency must be in \(0, 1\]"):
         read_machine_map(eff, env)
+
+
+def test_accumulator_fills_to_the_strategy_limit_within_a_step(hhv):
+    """Pumping from just below p_h: the unit pumps at the torque asked until the gas
+    reaches p_h and stops; the step's mean torque is that fraction of it, and the gas
+    gains what the port passed.  Above p_h nothing goes in (and no torque comes out)."""
+    from hesbus_cli.simulation.hybrid import make_drive
+    mp = hhv.machine_paths()[0]
+    drive = make_drive(hhv, mp, hhv.strategy)
+    acc = drive.acc
+    p_h = hhv.strategy.regeneration_off_above
+    v_fill = acc.gas_volume(p_h)
+    w = 200.0
+    full_step = drive.apply(w, -400.0, acc.gas_volume(0.9 * p_h), 1.0, True)
+    assert full_step[5] == -400.0 and full_step[0] > v_fill
+    v0 = acc.gas_volume(0.998 * p_h)
+    v1, q, x, p_gas, p_port, t_done = drive.apply(w, -400.0, v0, 1.0, True)
+    assert v1 == pytest.approx(v_fill, rel=1e-12)
+    assert -400.0 < t_done < 0
+    _, q_full = drive.pm.operate(w, -400.0, p_port - drive.pm.reservoir_pressure)
+    assert t_done == pytest.approx(-400.0 * q / q_full, rel=1e-9)
+    gained = acc.stored_energy(v1) - acc.stored_energy(v0)
+    assert gained == pytest.approx(-q * p_gas * 1.0, rel=1e-9)
+    above = drive.apply(w, -400.0, acc.gas_volume(1.002 * p_h), 1.0, True)
+    assert above[5] == 0.0 and above[0] == acc.gas_volume(1.002 * p_h)
+    assert drive.regen_cap(w, acc.gas_volume(1.002 * p_h), 1.0) == 0.0
+
+
+def test_hhv_reaches_p_h_and_stops_there(hhv):
+    """A run that starts near p_h fills the accumulator to p_h exactly, never past it."""
+    from hesbus_cli.io.cycle_files import load_cycle
+    from hesbus_cli.simulation import run
+    p_h = hhv.strategy.regeneration_off_above
+    r = run(hhv, load_cycle("udds_hdv"), balance=False, initial_level=0.97 * p_h)
+    assert r.level.max() == pytest.approx(p_h, rel=1e-9)

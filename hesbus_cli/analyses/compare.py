@@ -7,6 +7,8 @@ read back by ``hesbus cost --results``.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from hesbus_cli.errors import InputError
 
 
@@ -19,11 +21,14 @@ def result_row(label: str, graph, result) -> dict:
     """One bus's line of Table 5 from a simulation result."""
     from hesbus_cli.analyses.fuel import summary
 
+    from hesbus_cli import bundled
+
     s = summary(result)
     bal = s.get("balance") or {}
     return {
         "vehicle": graph.name,
-        "vehicle_file": label,
+        # a path as an absolute one, so that the results file can be read from anywhere
+        "vehicle_file": str(Path(label).resolve()) if bundled.looks_like_path(label) else label,
         "powertrain": graph.powertrain,
         "engine_fuel_l_per_100km": s["fuel_l_per_100km"],
         "equivalent_fuel_l_per_100km": s.get("equivalent_fuel_l_per_100km"),
@@ -33,6 +38,8 @@ def result_row(label: str, graph, result) -> dict:
         "max_speed_error_kmh": s["max_speed_error_kmh"],
         "balance_threshold": bal.get("threshold"),
         "balance_value": bal.get("value"),
+        "balanced": None,
+        "balance_note": None,
     }
 
 
@@ -65,14 +72,21 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
         raise InputError(f"vehicle {dup[0]!r} is given more than once")
     if reference is not None and reference not in names:
         raise InputError(f"--reference {reference!r} is not among the buses compared ({', '.join(names)})")
+    if cycle_stats(cycle)["distance_km"] <= 0:
+        raise InputError(f"cycle {cycle.name!r} covers no distance: fuel per 100 km has no meaning on it")
     from hesbus_cli.analyses.balance import BalanceError
 
     rows = []
     results = {}
     for label, g in vehicles:
         note = None
+        # balanced where the file says how (a balance section) unless --no-balance;
+        # --balance cannot balance a hybrid whose file gives no threshold to search
+        can = g.powertrain != "conventional" and g.strategy is not None and g.strategy.balance is not None
+        asked = can and balance is not False
+        wanted = None if g.powertrain == "conventional" else asked
         try:
-            res = run(g, cycle, balance=None if g.powertrain == "conventional" else balance)
+            res = run(g, cycle, balance=wanted)
         except BalanceError as exc:
             # one bus that cannot sustain its charge on this cycle does not stop the table:
             # its row is the single pass with its file's thresholds, and says so
@@ -80,16 +94,18 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
             note = str(exc)
         results[g.name] = res
         row = result_row(label, g, res)
-        if g.powertrain != "conventional":
-            asked = balance if balance is not None else g.strategy.balance is not None
-            row["balanced"] = (note is None) if asked else None
+        if asked:
+            row["balanced"] = note is None
             row["balance_note"] = note
         rows.append(row)
     ref = improvements(rows, reference)
     doc = {
         "kind": "results",
         "name": f"hesbus compare on {cycle.name}",
-        "source": "hesbus simulate (charge balanced as each vehicle file asks)",
+        "source": ("hesbus simulate, single passes" if balance is False else
+                   "hesbus simulate, hybrids charge balanced where their files say how"
+                   + ("; not reached for " + ", ".join(r["vehicle"] for r in rows if r["balanced"] is False)
+                      if any(r["balanced"] is False for r in rows) else "")),
         "cycle": cycle.name,
         "cycle_distance_km": cycle_stats(cycle)["distance_km"],
         "reference": ref,

@@ -249,7 +249,8 @@ def grid_columns(lines: list[CostLine], costs) -> dict:
     xs, ys = map_axes(costs)
     x, y = np.meshgrid(xs, ys)
     grid = cheapest_grid(lines, xs, ys)
-    cols = {"x_thousand_usd_per_100kw": x.ravel(), "y_thousand_usd_per_100kw": y.ravel()}
+    unit = f"{costs.system_power_unit_kw:g}kw"
+    cols = {f"x_thousand_usd_per_{unit}": x.ravel(), f"y_thousand_usd_per_{unit}": y.ravel()}
     for ln in lines:
         cols[f"{ln.vehicle}_cost_thousand_usd"] = (ln.a_x * x + ln.b_y * y + ln.c).ravel()
     cols["cheapest"] = [lines[i].vehicle for i in grid.ravel()]

@@ -36,6 +36,7 @@ class Reproduction:
     cost_lines_paper: list = field(default_factory=list)
     cost_lines_hesbus: list = field(default_factory=list)
     costs: object = None
+    compare_doc: dict = field(default_factory=dict)
 
 
 def reproduce(cycle_name: str = "ccbc", costs_name: str = "paper_2019") -> Reproduction:
@@ -71,6 +72,7 @@ def reproduce(cycle_name: str = "ccbc", costs_name: str = "paper_2019") -> Repro
                                "difference_pct": _diff_pct(val, paper)})
 
     doc, results = compare(graphs, cyc, reference="tv")
+    rep.compare_doc = doc
     for row in doc["vehicles"]:
         ref = paper5.get(row["vehicle"])
         for key, label in (("engine_fuel_l_per_100km", "engine fuel [L/100 km]"),
@@ -112,6 +114,8 @@ def reproduce(cycle_name: str = "ccbc", costs_name: str = "paper_2019") -> Repro
     return rep
 
 
+TABLES = ("table3.csv", "table5.csv", "eq15.csv", "cost_map.csv", "report.md")
+
 FIGURES = {
     "fig12_soc.png": "Fig. 12: battery SOC over the cycle (HEV, HESV)",
     "fig13_engine_points.png": "Fig. 13: engine operating points on the BSFC map",
@@ -120,6 +124,9 @@ FIGURES = {
     "fig15_cost_regions_paper_table5.png": "Fig. 15 from the paper's own Table 5",
     "speed_trace.png": "speed trace followed by each bus",
 }
+
+
+OUTPUT_FILES = TABLES + tuple(FIGURES)
 
 
 def write_reproduction(rep: Reproduction, out: Path) -> list[Path]:
@@ -210,7 +217,11 @@ def report_markdown(rep: Reproduction) -> str:
               "inertia in low gears.",
               "- HESV grade: the halved machines and the final drive that gives Table 3's top speed limit "
               "the drive force at 15 km/h.",
-              "- Battery life follows from the balanced strategies' battery throughput (Eqs. 5–8).", ""]
+              "- Battery life follows from the strategies' battery throughput over the cycle (Eqs. 5–8)"
+              + ("." if not any(r["balanced"] is False for r in rep.compare_doc.get("vehicles", [])) else
+                 "; not charge balanced on this cycle: "
+                 + ", ".join(r["vehicle"] for r in rep.compare_doc["vehicles"] if r["balanced"] is False)
+                 + " (single passes; equivalent fuel counts the storage's change)."), ""]
     return "\n".join(lines)
 
 

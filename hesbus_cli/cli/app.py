@@ -166,10 +166,7 @@ def compare(vehicles: Optional[list[str]] = typer.Argument(
     graphs = _load_vehicles(vehicles or list(PAPER_BUSES), load_vehicle)
     cyc = load_cycle(cycle)
     doc, _ = run_compare(graphs, cyc, reference=reference, balance=balance)
-    for r in doc["vehicles"]:
-        if r.get("balance_note"):
-            sys.stderr.write(f"hesbus: warning: {r['balance_note']}; its row is a single pass "
-                             "(its equivalent fuel counts the storage's change)\n")
+    _warn_unbalanced(doc)
     if out is not None:
         write_atomic(out, csv_text(rows_to_columns(doc["vehicles"])))
     if json_out:
@@ -179,6 +176,16 @@ def compare(vehicles: Optional[list[str]] = typer.Argument(
         compare_table(doc)
 
 
+def _warn_unbalanced(doc) -> None:
+    for r in doc["vehicles"]:
+        if r.get("balance_note"):
+            sys.stderr.write(f"hesbus: warning: {r['balance_note']}; its row is a single pass "
+                             "(its equivalent fuel counts the storage's change)\n")
+
+
+COST_FILES = ("cost_lines.csv", "cost_boundaries.csv", "cost_map.csv", "cost_map.png")
+
+
 @app.command()
 def cost(vehicles: Optional[list[str]] = typer.Argument(
              None, help=VEHICLE_HELP + " (default: tv hhv hev hesv, or every bus of --results)"),
@@ -186,7 +193,8 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
          results: Optional[str] = typer.Option(
              None, "--results", help="results file (bundled name such as paper_table5, or a path, e.g. "
                                      "what hesbus compare --json wrote) instead of a fresh simulation"),
-         cycle: str = typer.Option("ccbc", "--cycle", "-c", help=CYCLE_HELP + " (for a fresh simulation)"),
+         cycle: Optional[str] = typer.Option(None, "--cycle", "-c",
+                                             help=CYCLE_HELP + " (a fresh simulation; default ccbc)"),
          x: Optional[float] = typer.Option(None, "--x", help="hydraulic system cost [thousand USD per 100 kW]"),
          y: Optional[float] = typer.Option(None, "--y", help="motor system cost [thousand USD per 100 kW]"),
          json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
@@ -206,7 +214,9 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
     for name, val in (("--x", x), ("--y", y)):
         if val is not None and not (0 <= val < 1e6):
             raise InputError(f"{name} must be a cost of at least 0 thousand USD per 100 kW, got {val:g}")
-    out_dir = check_out_folder(out, "--out folder")
+    out_dir = check_out_folder(out, "--out folder", COST_FILES)
+    if results is not None and cycle is not None:
+        raise InputError("--cycle is for a fresh simulation; a results file names its own cycle")
     spec = load_costs(costs)
     if results is not None:
         from hesbus_cli.io.result_files import load_results
@@ -224,7 +234,8 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
         from hesbus_cli.io.cycle_files import load_cycle
         from hesbus_cli.io.result_files import ResultsSpec
         graphs = _load_vehicles(vehicles or list(PAPER_BUSES), load_vehicle)
-        doc, _ = run_compare(graphs, load_cycle(cycle))
+        doc, _ = run_compare(graphs, load_cycle(cycle or "ccbc"))
+        _warn_unbalanced(doc)
         res = ResultsSpec.model_validate(doc, strict=False)
         results_file = None
     lines = cost_model.cost_lines([cost_model.bus_parts(g) for _, g in graphs], res, spec,
@@ -233,6 +244,7 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
     report = cost_model.cost_report(lines, spec, x, y)
     report["cycle"] = res.cycle
     report["results"] = results or "fresh simulation"
+    report["not_balanced"] = [r.vehicle for r in res.vehicles if r.balanced is False]
     if out_dir is not None:
         from hesbus_cli.figures.plots import cost_regions
         make_folder(out_dir)
@@ -261,8 +273,11 @@ def reproduce(out: Path = typer.Option(Path("hesbus_reproduction"), "--out",
     from hesbus_cli.analyses.reproduce import write_reproduction
     from hesbus_cli.cli.output import check_out_folder, json_text, make_folder
 
-    folder = check_out_folder(out, "--out folder")
+    from hesbus_cli.analyses.reproduce import OUTPUT_FILES
+
+    folder = check_out_folder(out, "--out folder", OUTPUT_FILES)
     rep = run_reproduce(cycle, costs)
+    _warn_unbalanced(rep.compare_doc)
     written = write_reproduction(rep, make_folder(folder))
     if json_out:
         _print(json_text({"cycle": rep.cycle, "folder": str(folder), "files": [p.name for p in written],

@@ -28,14 +28,18 @@ def check_writable(path: str | Path | None, what: str = "output file") -> Path |
     return path
 
 
-def check_out_folder(path: str | Path | None, what: str = "output folder") -> Path | None:
+def check_out_folder(path: str | Path | None, what: str = "output folder", names=()) -> Path | None:
     """An output folder that exists, or can be made (its parent exists), and can be
-    written; nothing is made here (``make_folder`` does it when there is something to write)."""
+    written, with each of the file ``names`` it will hold writable; nothing is made
+    here (``make_folder`` does it when there is something to write)."""
     if path is None:
         return None
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise InputError(f"{what} {str(path)!r} is a file; give a folder")
+    for name in names:
+        if path.is_dir():
+            check_writable(path / name, f"{what} file")
     target = path if path.exists() else (path.parent if str(path.parent) else Path("."))
     if not target.is_dir():
         raise InputError(f"cannot make {what} {str(path)!r}: folder {str(target)!r} does not exist")

@@ -23,8 +23,9 @@ class BusResult(Spec):
     vehicle: str
     vehicle_file: str | None = None
     powertrain: str | None = None
-    engine_fuel_l_per_100km: Annotated[float, Field(gt=0, le=1000)]
-    equivalent_fuel_l_per_100km: Annotated[float, Field(gt=0, le=1000)] | None = None
+    engine_fuel_l_per_100km: NonNegative
+    # below zero where a cycle downhill leaves the storages fuller than they began
+    equivalent_fuel_l_per_100km: float | None = None
     battery_life_cycles: Positive | None = None
     fuel_economy_improvement_pct: float | None = None
     distance_km: Positive | None = None

@@ -124,7 +124,9 @@ def validate(cls: type[BaseModel], data: Any, doc: YamlDocument, prefix=()) -> A
         errors = exc.errors()
         # A misspelt key shows as both "unknown" and "missing": name the unknown one,
         # whose message suggests the right spelling.
-        error = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
+        # A file of another kind is named by its kind first, not by its many unknown keys.
+        error = next((e for e in errors if tuple(e["loc"]) == ("kind",)), None) or \
+            next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
         loc = list(prefix) + _strip_tags(data, list(error["loc"]))
         message = _describe(error, cls)
         if error["type"] == "missing":

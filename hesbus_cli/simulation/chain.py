@@ -105,7 +105,7 @@ class ChainRun:
         return self.pre
 
     def _run_hybrid(self, k):
-        from hesbus_cli.simulation.hybrid import step_decision
+        from hesbus_cli.simulation.hybrid import decide_interval
 
         pre = self._precompute()
         strategy, drive, rec, state = self.strategy, self.drive, self.rec, self.state
@@ -113,8 +113,8 @@ class ChainRun:
         st = state[k]
         for i in range(k, self.n):
             vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m = (c[i] for c in cols)
-            t_e, t_mw, t_m, t_b, ok, on = step_decision(strategy, drive, st, vm_i, dt_i, dem, ww, cap_e,
-                                                        r_m, eta_m, w_m)
+            t_e, t_mw, t_m, t_b, ok, on, applied = decide_interval(strategy, drive, st, vm_i, dt_i, dem, ww,
+                                                                   cap_e, r_m, eta_m, w_m)
             if not ok:
                 return i
             # the engine also runs where accessories need it: an accumulator cannot power
@@ -122,7 +122,8 @@ class ChainRun:
             on = (on or not strategy.stop_engine_when_not_needed
                   or (self.acc_power > 0 and (not self.electric
                                               or drive.level_of(st) <= strategy.machine_off_below)))
-            st_new, r1, r2, r3, *more = drive.apply(w_m, t_m, st, dt_i, on)
+            # an accumulator moved as the decision found (once); a battery by the torque chosen
+            st_new, r1, r2, r3, *more = applied if applied is not None else drive.apply(w_m, t_m, st, dt_i, on)
             rec["t_engine_wheel"][i] = t_e
             rec["t_machine_wheel"][i] = t_mw
             rec["t_machine"][i] = t_m

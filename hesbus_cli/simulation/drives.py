@@ -120,7 +120,10 @@ class HydraulicDrive:
         # a predictor with the pressure at the start, then two corrections.
         for _ in range(3):
             x, q = self.pm.operate(w, t, p * factor - self.pm.reservoir_pressure)
-            v_new = min(acc.gas_volume_max, max(self.v_fill_min if q < 0 else acc.gas_volume_min, v_gas + q * dt))
+            if q < 0:      # fluid in: the gas shrinks, to the fill limit (p_h) at most
+                v_new = min(v_gas, max(self.v_fill_min, v_gas + q * dt))
+            else:          # fluid out: the gas expands, to its largest volume at most
+                v_new = max(v_gas, min(acc.gas_volume_max, v_gas + q * dt))
             dv = v_new - v_gas
             if abs(dv) < 1e-15:
                 break

@@ -67,8 +67,10 @@ def simulate(run: PowertrainRun):
         if bad is None:
             break
         if bad == last:
-            # the speed the check found is not deliverable either: nothing more to try
-            raise SimulationError(run.cannot_follow(bad))
+            # the end speed the check found deliverable is not when the interval is run:
+            # the two disagree (a bug, not the bus); say so rather than loop
+            raise SimulationError(f"{run.cannot_follow(bad)}: the forward check's end speed "
+                                  f"{run.v[bad + 1] * 3.6:.2f} km/h was not deliverable when run")
         corrected += 1
         target = float(run.v[bad + 1])
         best = highest_reachable_speed(lambda cand: run.feasible_at(bad, cand), target, run.candidates)

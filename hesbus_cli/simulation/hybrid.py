@@ -102,34 +102,45 @@ def precompute(graph, ep, mp, lumped, v0, v1, dt, grade, states=None):
 
 def step_decision(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m):
     """One interval: (t_engine_wheel, t_machine_wheel, t_machine_shaft, t_brake_wheel, feasible, engine_on)."""
+    return decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m)[:6]
+
+
+def decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m):
+    """``step_decision`` and, for an accumulator, what ``HydraulicDrive.apply`` did with
+    the machine torque asked (None otherwise): the storage moves by that, once."""
     level = drive.level_of(state)
     if demand > 0:
         machine_ok = level > strategy.machine_off_below
         cap_m = drive.traction_cap(w_m, state, dt) * r_m * eta_m if machine_ok else 0.0
         t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, cap_m, machine_ok)
         t_m = t_mw / (r_m * eta_m) if t_mw > 0 else 0.0
-        t_m_done = _achievable(drive, w_m, t_m, state, dt)
-        if t_m_done != t_m:      # the accumulator runs empty within the step: the engine makes up the rest
-            t_m = t_m_done
+        applied = _applied(drive, w_m, t_m, state, dt)
+        if applied is not None and applied[5] != t_m:
+            # the accumulator runs empty within the step: the engine makes up the rest
+            t_m = applied[5]
             t_e += t_mw - t_m * r_m * eta_m
             t_mw = t_m * r_m * eta_m
         feasible = t_e <= cap_e * (1 + 1e-9) + TOL and t_e + t_mw >= demand - TOL
-        return t_e, t_mw, t_m, 0.0, feasible, t_e > 0
+        return t_e, t_mw, t_m, 0.0, feasible, t_e > 0, applied
     if demand < 0 and vm > 0 and strategy.regeneration_allowed(vm, level):
         cap = drive.regen_cap(w_m, state, dt)
         t_mw = max(demand, -cap * r_m / eta_m)
-        t_m = _achievable(drive, w_m, t_mw * eta_m / r_m, state, dt)   # a full accumulator takes less
+        t_m = t_mw * eta_m / r_m
+        applied = _applied(drive, w_m, t_m, state, dt)
+        if applied is not None:
+            t_m = applied[5]                  # a full accumulator takes less
         t_mw = t_m * r_m / eta_m
-        return 0.0, t_mw, t_m, demand - t_mw, True, False
-    return 0.0, 0.0, 0.0, min(demand, 0.0), True, False
+        return 0.0, t_mw, t_m, demand - t_mw, True, False, applied
+    return 0.0, 0.0, 0.0, min(demand, 0.0), True, False, None
 
 
-def _achievable(drive, w_m, t_m, state, dt):
-    """The machine torque the storage can take or give this step (the accumulator
-    may reach a volume limit within it); a battery's limits are in its caps."""
+def _applied(drive, w_m, t_m, state, dt):
+    """What an accumulator does with this machine torque this step (it may fill or
+    empty within it: ``apply``'s last value is the torque achieved); None for a
+    battery, whose limits are in its caps."""
     if t_m == 0.0 or not isinstance(drive, HydraulicDrive):
-        return t_m
-    return drive.apply(w_m, t_m, state, dt, True)[5]
+        return None
+    return drive.apply(w_m, t_m, state, dt, True)
 
 
 def simulate_hybrid(graph: ModelGraph, cycle: Cycle, *, strategy=None, initial_level: float | None = None):

@@ -322,10 +322,14 @@ class PlanetaryRun:
                         rep = reports[st.modes[role]]
                         t_d = t_d_road + j_mode[rep.name] * al_d
                         if role == "power_split":
-                            prev = rep.name if k > 0 and mode_of[k - 1] == rep.name else None
+                            # the engine's acceleration within the split; the jump of its speed
+                            # where the mode changes is not counted, as at a gear shift of the TV
+                            # or an engine start in any bus (counting one side of such jumps
+                            # would credit energy that was never charged)
+                            within = k > 0 and mode_of[k - 1] == rep.name
                             res = _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg,
                                                   s_soc, dt, st, split_inertia[rep.name], al_d,
-                                                  rec["w_e"][k - 1] if prev else None)
+                                                  rec["w_e"][k - 1] if within else None)
                         else:
                             res = _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele,
                                                      eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st, names,
