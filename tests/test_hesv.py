@@ -143,10 +143,32 @@ def test_cli_hesv(cli, tmp_path):
     assert {"mode_time_s", "mode_switches", "engine_fuel_l_per_100km", "equivalent_fuel_l_per_100km",
             "soc_initial", "soc_final", "pressure_initial_bar", "pressure_final_bar"} <= set(d)
     with open(out) as fh:
-        row = next(csv.DictReader(fh))
+        rows = list(csv.DictReader(fh))
+    row = rows[0]
     for col in ("mode", "clutch_1_engaged", "clutch_3_engaged", "brake_engaged", "engine_speed_rpm",
                 "motor_generator_speed_rpm", "pump_motor_speed_rpm", "drive_shaft_speed_rpm"):
         assert col in row
+    # every shaft's speed, from its mode's kinematics (Eq. 14)
+    from hesbus_cli.io.vehicle_files import load_vehicle
+    shafts = load_vehicle("hesv").shafts
+    assert {f"{s}_speed_rpm" for s in shafts} <= set(row)
+
+    def speeds(mode):
+        return [{k: float(v) for k, v in r.items() if k.endswith("_speed_rpm")} for r in rows
+                if r["mode"] == mode and float(r["drive_shaft_speed_rpm"]) > 50]
+    for r in speeds("parallel_1_electric"):
+        assert r["ring1_sun2_speed_rpm"] == pytest.approx(2.35 * r["drive_shaft_speed_rpm"], rel=1e-4)
+        assert r["sun1_speed_rpm"] == pytest.approx(-2.51 * r["drive_shaft_speed_rpm"], rel=1e-4)
+        assert r["ring2_speed_rpm"] == 0 and r["crankshaft_speed_rpm"] == 0
+    split = speeds("power_split")
+    assert split
+    for r in split:
+        assert r["sun1_speed_rpm"] == pytest.approx(3.6 * r["drive_shaft_speed_rpm"] - 2.6 * r["ring1_sun2_speed_rpm"],
+                                                    rel=1e-4, abs=0.1)
+        assert r["crankshaft_speed_rpm"] == pytest.approx(r["ring1_sun2_speed_rpm"], rel=1e-4)
+    for r in speeds("parallel_2"):
+        assert r["crankshaft_speed_rpm"] == pytest.approx(r["drive_shaft_speed_rpm"], rel=1e-4)
+        assert r["sun1_speed_rpm"] == pytest.approx(r["drive_shaft_speed_rpm"], rel=1e-4)
     r = cli("performance", "hesv", "--json")
     assert r.returncode == 0 and json.loads(r.stdout)["top_speed_kmh"] > 95
 

@@ -211,4 +211,44 @@ def planetary_time_series(result) -> dict:
         "pressure_end_bar": result.pressure[1:] / 1e5,
         "brake_power_kw": -rec["t_brake"] * rec["w_wheel"] / 1000,
     })
+    shafts = shaft_speed_columns(result)
+    # a machine turns with its shaft whether or not it is working
+    for name in ("motor_generator", "pump_motor"):
+        comp = g.components.get(name)
+        if comp is not None:
+            cols[f"{name}_speed_rpm"] = shafts[f"{comp.shaft}_speed_rpm"]
+    cols.update(shafts)
     return cols
+
+
+def shaft_speed_columns(result) -> dict:
+    """Every shaft's speed [rpm] in every interval of a planetary run, from its mode's
+    kinematics (``ModeReport.shaft_ratios`` / ``shaft_relations``); shafts a mode leaves
+    free and unloaded (and everything at a standstill) are at rest."""
+    from hesbus_cli.graph.kinematics import analyse_mode
+
+    g, rec = result.graph, result.rec
+    modes = {m.name: m for m in g.modes}
+    reports = {name: analyse_mode(g, modes[name], g.ratio_reference_shaft) for name in set(result.modes)
+               if name in modes}
+    fd = next(c.ratio for c in g.components.values() if getattr(c, "output", None) == g.wheel_shaft)
+    w_d = rec["w_wheel"] * fd
+    w_e = rec["w_e"]
+    engine_shaft = g.engine_component().shaft
+    out = {}
+    for shaft in sorted(g.shafts):
+        speed = np.zeros(len(w_d))
+        for k, name in enumerate(result.modes):
+            rep = reports.get(name)
+            if shaft == engine_shaft:
+                speed[k] = w_e[k]          # the engine's own speed (it slips its clutch below idle)
+            elif rep is None:
+                speed[k] = 0.0
+            elif shaft in rep.shaft_relations:
+                a, b = rep.shaft_relations[shaft]
+                speed[k] = a * w_d[k] + b * w_e[k]
+            elif shaft in rep.shaft_ratios:
+                base = w_d[k] if modes[name].drives_wheels else w_e[k]
+                speed[k] = rep.shaft_ratios[shaft] * base
+        out[f"{shaft}_speed_rpm"] = speed * 30 / np.pi
+    return out

@@ -60,7 +60,8 @@ class ModeReport:
     torque_balance: dict
     feasible: bool
     problems: list = field(default_factory=list)
-    shaft_ratios: dict = field(default_factory=dict)   # every shaft's ω / ω_output (dof 1)
+    shaft_ratios: dict = field(default_factory=dict)   # every shaft's ω / ω_output (dof 1; ω / ω_engine
+                                                       # in a mode that does not drive the wheels)
     shaft_relations: dict = field(default_factory=dict)  # every shaft's (a, b) as speed_relations (dof 2)
 
     def as_dict(self) -> dict:
@@ -180,6 +181,8 @@ def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeRepo
         if abs(v[sidx[source_shaft[ref]]]) > TOL:
             for src, sh in source_shaft.items():
                 ratios[src] = _clean(v[sidx[sh]] / v[sidx[source_shaft[ref]]])
+            # here relative to that source: nothing turns the output
+            shaft_ratios = {sh: _clean(v[sidx[sh]] / v[sidx[source_shaft[ref]]]) for sh in sub}
     # statics: torques on the running sources (and the output load) orthogonal to every motion
     bearing = [sh for sh in source_shaft.values() if sh in sidx]
     names = [src for src, sh in source_shaft.items() if sh in sidx]
