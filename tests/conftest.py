@@ -9,6 +9,15 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
+
+# Property tests (tests/test_invariants.py): a fixed, repeatable sample in CI; set
+# HESBUS_HYPOTHESIS=hunt to search many more random buses and cycles.
+settings.register_profile("ci", max_examples=25, derandomize=True, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow], database=None)
+settings.register_profile("hunt", max_examples=300, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+settings.load_profile(os.environ.get("HESBUS_HYPOTHESIS", "ci"))
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = Path(os.environ.get("HESBUS_REFERENCE_DATA", ROOT.parent / "shared" / "data"))
