@@ -9,6 +9,10 @@ notes: >
   (80 000 km x 5 years = 67 824 cycles).
 cycle: ccbc
 cycle_distance_km: 5.8976
+# Table 5 prints one decimal: two buses 0.1 L/100 km apart (HEV 22.0, HESV 21.9) are
+# within its rounding, so a cost counts no fuel difference between them (the paper's own
+# Eq. 15 does not either: its HEV constant is engine + packs alone)
+fuel_resolution_l_per_100km: 0.1
 reference: tv
 vehicles:
   - vehicle: tv

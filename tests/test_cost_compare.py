@@ -49,26 +49,40 @@ def test_eq15_from_the_papers_table5(paper_lines):
     assert round(hesv.c, 2) == 7.83
     # 80 000 km x 5 years / 5.8976 km = 67 824 cycles
     assert hev.cycles_driven == pytest.approx(67824, abs=1)
-    # the HEV's engine and packs are the paper's 8.70 ...
-    assert round(hev.engine_kusd + hev.battery_kusd, 2) == 8.70
+    # the HEV: engine and packs; its 0.1 L/100 km above the HESV is within Table 5's
+    # printed precision (the results file's fuel_resolution_l_per_100km), so not counted
+    assert round(hev.c, 2) == 8.70 and hev.fuel_kusd == 0
     assert hev.battery_packs == pytest.approx(67824.2 / 22591, rel=1e-4)
-    # ... and its 0.1 L/100 km more than the HESV, which the paper rounds away, is
-    # 0.1 x 4000 (hundred km) x 0.93 USD/L
-    assert hev.fuel_kusd == pytest.approx(0.1 * 4000 * 0.93 / 1000, rel=1e-9)
+    # the HHV's 0.8 L/100 km above the HESV is: 0.8 x 4000 (hundred km) x 0.93 USD/L
+    assert hhv.fuel_kusd == pytest.approx(0.8 * 4000 * 0.93 / 1000, rel=1e-9)
+
+
+def test_full_precision_results_count_every_fuel_difference(costs):
+    """Simulated results carry no rounding (resolution 0): the HEV's 0.1 L/100 km above
+    the HESV is then 0.1 x 4000 x 0.93 = 0.372 thousand USD."""
+    parts = [cost_model.bus_parts(load_vehicle(b)) for b in HYBRIDS]
+    exact = load_results("paper_table5").model_copy(update={"fuel_resolution_l_per_100km": 0.0})
+    hev = {ln.vehicle: ln for ln in cost_model.cost_lines(parts, exact, costs)}["hev"]
+    assert hev.fuel_kusd == pytest.approx(0.372, rel=1e-9)
     assert hev.c == pytest.approx(4.5 + 67824.2 / 22591 * 1.4 + 0.372, abs=1e-3)
 
 
-def test_fuel_reference_and_absolute_fuel_change_no_ranking(costs, paper_lines):
+def test_fuel_reference_and_absolute_fuel_change_no_ranking(costs):
+    """At full precision, costing the whole fuel bill or the differences to the lowest
+    shifts every bus by the same amount."""
     parts = [cost_model.bus_parts(load_vehicle(b)) for b in HYBRIDS]
+    exact = load_results("paper_table5").model_copy(update={"fuel_resolution_l_per_100km": 0.0})
+    relative = {ln.vehicle: ln for ln in cost_model.cost_lines(parts, exact, costs)}
     absolute = {ln.vehicle: ln for ln in cost_model.cost_lines(
-        parts, load_results("paper_table5"), costs.model_copy(update={"fuel_reference": "none"}))}
-    shift = {b: absolute[b].c - paper_lines[b].c for b in HYBRIDS}
+        parts, exact, costs.model_copy(update={"fuel_reference": "none"}))}
+    shift = {b: absolute[b].c - relative[b].c for b in HYBRIDS}
     # the HESV's whole fuel bill: 21.9 L/100 km over 400 000 km at 0.93 USD/L
     assert shift["hesv"] == pytest.approx(21.9 * 4000 * 0.93 / 1000)
     assert max(shift.values()) - min(shift.values()) < 1e-9
     named = {ln.vehicle: ln for ln in cost_model.cost_lines(
         parts, load_results("paper_table5"), costs.model_copy(update={"fuel_reference": "hev"}))}
     assert named["hev"].fuel_kusd == 0 and named["hhv"].fuel_kusd == pytest.approx(0.7 * 3.72)
+    assert named["hesv"].fuel_kusd == 0              # -0.1: within Table 5's rounding
 
 
 def test_whole_packs_round_up(costs):

@@ -12,7 +12,10 @@ results, never typed in:
   energy times the cell price), and the fuel over the period.  The fuel is
   costed relative to a reference bus (the one that burns least, by default),
   as the paper does: a cost common to every bus cannot change which is
-  cheapest.  With ``fuel_reference: none`` the whole fuel bill is in c.
+  cheapest.  With ``fuel_reference: none`` the whole fuel bill is in c.  A
+  difference no larger than the results' ``fuel_resolution_l_per_100km`` (the
+  precision a published table was printed to) is not one the data can show,
+  and is not counted.
 
 All amounts are in thousand USD, as Eq. (15).
 
@@ -134,6 +137,7 @@ def cost_lines(parts: list[BusParts], results, costs, *, costs_file=None, result
         raise InputError(f"{ref!r} is none of the buses costed ({', '.join(fuels)}); "
                          "give one of them, 'lowest' or 'none'", file=costs_file, where="fuel_reference")
     unit = costs.system_power_unit_kw
+    resolution = getattr(results, "fuel_resolution_l_per_100km", 0.0) or 0.0
     out = []
     for p in parts:
         row = rows[p.vehicle]
@@ -147,7 +151,10 @@ def cost_lines(parts: list[BusParts], results, costs, *, costs_file=None, result
             if costs.battery_packs == "whole":
                 packs = float(math.ceil(packs - 1e-9))
         battery = packs * p.battery_energy_kwh * costs.battery_cell_price_usd_per_kwh / KUSD
-        fuel = (fuels[p.vehicle] - ref_fuel) * period_km / 100.0 * costs.fuel_price_usd_per_l / KUSD
+        diff = fuels[p.vehicle] - ref_fuel
+        if ref != "none" and abs(diff) <= resolution * (1 + 1e-9):
+            diff = 0.0          # within the results' rounding: no difference the data can show
+        fuel = diff * period_km / 100.0 * costs.fuel_price_usd_per_l / KUSD
         out.append(CostLine(p.vehicle, p.hydraulic_power_kw / unit, p.motor_power_kw / unit,
                             engine + battery + fuel, engine, battery, packs, fuel, fuels[p.vehicle],
                             ref_fuel, cycles, p))

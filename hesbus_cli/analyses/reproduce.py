@@ -190,9 +190,11 @@ def report_markdown(rep: Reproduction) -> str:
                      f"{_eq(r['from_paper_table5_a_x'], r['from_paper_table5_b_y'], r['from_paper_table5_c'])} | "
                      f"{_eq(r['hesbus_a_x'], r['hesbus_b_y'], r['hesbus_c'])} |")
     lines += ["", "The constants are the engine, the battery packs worn out over the period and the fuel "
-              "relative to the reference bus.  The paper's printed constants (8.7, 9, 7.79) round the fuel "
-              "differences: fed Table 5 as printed, its HEV burns 0.1 L/100 km more equivalent fuel than "
-              "the HESV, which is 0.37 thousand USD over the period; the paper's 8.7 leaves it out.", "",
+              "relative to the reference bus.  Table 5 prints one decimal, so its HEV (22.0) and HESV "
+              "(21.9) are within its rounding and no fuel difference is counted between them, as in the "
+              "paper's constants (results/paper_table5.yaml: fuel_resolution_l_per_100km 0.1); hesbus's "
+              "own results count every difference.  The paper prints 9 and 7.79 where its parts give "
+              "8.98 and 7.83 (MODEL.md).", "",
               "Share of the map (x, y in 0–"
               f"{rep.costs.map.x_max_thousand_usd_per_100kw:g}) where each bus is cheapest:", "",
               "| bus | from the paper's Table 5 | from hesbus's results |", "|---|---:|---:|"]

@@ -45,6 +45,9 @@ class ResultsSpec(Spec):
     cycle: str
     cycle_distance_km: Annotated[float, Field(gt=0, le=1e4)]
     reference: str | None = None
+    # the precision the fuel figures were given to: a published table rounded to 0.1 L/100 km
+    # cannot tell apart two buses 0.1 apart, so a cost counts no such difference
+    fuel_resolution_l_per_100km: Annotated[float, Field(ge=0, le=5)] = 0.0
     vehicles: list[BusResult] = Field(min_length=1)
 
     @model_validator(mode="after")
