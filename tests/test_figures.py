@@ -221,7 +221,8 @@ def test_write_failure_leaves_nothing(ccbc, tmp_path, monkeypatch):
     def boom(*a, **k):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(plots.os, "replace", boom)
+    import os
+    monkeypatch.setattr(os, "replace", boom)       # the rename that ends every atomic write
     with pytest.raises(InputError, match="No space left"):
         plots.single_run(out, runs["hev"], "hev")
     assert list(tmp_path.iterdir()) == []

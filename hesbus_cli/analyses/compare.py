@@ -45,11 +45,10 @@ def result_row(label: str, graph, result) -> dict:
 
 def improvements(rows: list[dict], reference: str | None) -> str:
     """Fill in each row's fuel economy improvement over the reference bus [%]
-    (equivalent fuel where a bus has one, as Table 5); returns the reference's name."""
+    (equivalent fuel where a bus has one, as Table 5; the first bus by default,
+    and ``compare`` has checked a named one); returns the reference's name."""
     names = [r["vehicle"] for r in rows]
     ref = reference if reference is not None else names[0]
-    if ref not in names:
-        raise InputError(f"--reference {ref!r} is not among the buses compared ({', '.join(names)})")
     base = _fuel_for_improvement(rows[names.index(ref)])
     for r in rows:
         r["fuel_economy_improvement_pct"] = (None if r["vehicle"] == ref else
@@ -72,7 +71,8 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
         raise InputError(f"vehicle {dup[0]!r} is given more than once")
     if reference is not None and reference not in names:
         raise InputError(f"--reference {reference!r} is not among the buses compared ({', '.join(names)})")
-    if cycle_stats(cycle)["distance_km"] <= 0:
+    distance_km = cycle_stats(cycle)["distance_km"]
+    if distance_km <= 0:
         raise InputError(f"cycle {cycle.name!r} covers no distance: fuel per 100 km has no meaning on it")
     from hesbus_cli.analyses.balance import BalanceError
 
@@ -107,7 +107,7 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
                    + ("; not reached for " + ", ".join(r["vehicle"] for r in rows if r["balanced"] is False)
                       if any(r["balanced"] is False for r in rows) else "")),
         "cycle": cycle.name,
-        "cycle_distance_km": cycle_stats(cycle)["distance_km"],
+        "cycle_distance_km": distance_km,
         "reference": ref,
         "vehicles": rows,
     }

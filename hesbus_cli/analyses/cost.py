@@ -72,13 +72,16 @@ class CostLine:
         return d
 
     def equation(self) -> str:
-        terms = []
-        if self.a_x:
-            terms.append(f"{self.a_x:.3g}x")
-        if self.b_y:
-            terms.append(f"{self.b_y:.3g}y")
-        terms.append(f"{self.c:.2f}")
-        return "z = " + " + ".join(terms).replace("+ -", "- ")
+        return "z = " + equation_text(self.a_x, self.b_y, self.c)
+
+
+def equation_text(a: float, b: float, c: float) -> str:
+    """``a·x + b·y + c`` as Eq. (15) prints it, zero terms left out."""
+    terms = [f"{a:.3g}x"] if a else []
+    if b:
+        terms.append(f"{b:.3g}y")
+    terms.append(f"{c:.2f}")
+    return " + ".join(terms).replace("+ -", "- ")
 
 
 def bus_parts(graph) -> BusParts:
@@ -207,32 +210,65 @@ def cheapest_grid(lines: list[CostLine], xs, ys) -> np.ndarray:
     return np.argmin(z, axis=0)
 
 
-def active_boundaries(lines: list[CostLine], xs, ys) -> list[Boundary]:
-    """The boundaries that separate two cheapest regions somewhere on the map
-    (neighbouring grid cells with those two buses cheapest)."""
-    grid = cheapest_grid(lines, xs, ys)
-    pairs = set()
-    for a, b in ((grid[:, :-1], grid[:, 1:]), (grid[:-1, :], grid[1:, :])):
-        diff = a != b
-        pairs |= {tuple(sorted(p)) for p in zip(a[diff].tolist(), b[diff].tolist())}
-    names = [ln.vehicle for ln in lines]
-    return [bd for bd in boundaries(lines)
-            if tuple(sorted((names.index(bd.bus_1), names.index(bd.bus_2)))) in pairs]
-
-
 def map_axes(costs):
     m = costs.map
     return (np.linspace(0.0, m.x_max_thousand_usd_per_100kw, m.points),
             np.linspace(0.0, m.y_max_thousand_usd_per_100kw, m.points))
 
 
-def cost_report(lines: list[CostLine], costs, x: float | None = None, y: float | None = None) -> dict:
-    """Everything ``hesbus cost`` prints: the lines, the boundaries, the share of the
-    map each bus wins, and the totals at (x, y) when given."""
+@dataclass(frozen=True)
+class CostMap:
+    """The map of Fig. 15 over a cost file's axes: the cheapest bus at each (y, x),
+    and the equal-cost lines that bound a cheapest region somewhere on it
+    (neighbouring grid cells with those two buses cheapest)."""
+
+    lines: list
+    xs: np.ndarray
+    ys: np.ndarray
+    cheapest: np.ndarray          # shape len(ys) x len(xs), indices into lines
+    bounding: list                # Boundary
+
+    @property
+    def names(self) -> list:
+        return [ln.vehicle for ln in self.lines]
+
+    def share(self) -> dict:
+        return {ln.vehicle: float(np.mean(self.cheapest == i)) for i, ln in enumerate(self.lines)}
+
+    def boundary_lines(self) -> list:
+        """(bus_1, bus_2, a, b, c) of each bounding line, for the figure."""
+        return [(b.bus_1, b.bus_2, b.a, b.b, b.c) for b in self.bounding]
+
+    def columns(self, unit_kw: float) -> dict:
+        """Long-form CSV columns: x, y, each bus's total, the cheapest."""
+        x, y = np.meshgrid(self.xs, self.ys)
+        unit = f"{unit_kw:g}kw"
+        cols = {f"x_thousand_usd_per_{unit}": x.ravel(), f"y_thousand_usd_per_{unit}": y.ravel()}
+        for ln in self.lines:
+            cols[f"{ln.vehicle}_cost_thousand_usd"] = (ln.a_x * x + ln.b_y * y + ln.c).ravel()
+        cols["cheapest"] = [self.lines[i].vehicle for i in self.cheapest.ravel()]
+        return cols
+
+
+def cost_map(lines: list[CostLine], costs) -> CostMap:
     xs, ys = map_axes(costs)
     grid = cheapest_grid(lines, xs, ys)
-    share = {ln.vehicle: float(np.mean(grid == i)) for i, ln in enumerate(lines)}
-    active = {(b.bus_1, b.bus_2) for b in active_boundaries(lines, xs, ys)}
+    pairs = set()
+    for a, b in ((grid[:, :-1], grid[:, 1:]), (grid[:-1, :], grid[1:, :])):
+        diff = a != b
+        pairs |= {tuple(sorted(p)) for p in zip(a[diff].tolist(), b[diff].tolist())}
+    names = [ln.vehicle for ln in lines]
+    bounding = [bd for bd in boundaries(lines)
+                if tuple(sorted((names.index(bd.bus_1), names.index(bd.bus_2)))) in pairs]
+    return CostMap(lines, xs, ys, grid, bounding)
+
+
+def cost_report(lines: list[CostLine], costs, x: float | None = None, y: float | None = None,
+                cmap: CostMap | None = None) -> dict:
+    """Everything ``hesbus cost`` prints: the lines, the boundaries, the share of the
+    map each bus wins, and the totals at (x, y) when given."""
+    cmap = cmap or cost_map(lines, costs)
+    active = {(b.bus_1, b.bus_2) for b in cmap.bounding}
     rep = {
         "costs": costs.name,
         "period_years": costs.period_years,
@@ -243,22 +279,9 @@ def cost_report(lines: list[CostLine], costs, x: float | None = None, y: float |
                 f"{costs.system_power_unit_kw:g} kW",
         "vehicles": [ln.as_dict() for ln in lines],
         "boundaries": [{**b.as_dict(), "on_map": (b.bus_1, b.bus_2) in active} for b in boundaries(lines)],
-        "map_share_cheapest": share,
+        "map_share_cheapest": cmap.share(),
     }
     if x is not None and y is not None:
         totals = {ln.vehicle: ln.total(x, y) for ln in lines}
         rep["at"] = {"x": x, "y": y, "totals_kusd": totals, "cheapest": min(totals, key=totals.get)}
     return rep
-
-
-def grid_columns(lines: list[CostLine], costs) -> dict:
-    """The Fig. 15 map as long-form CSV columns: x, y, each bus's total, the cheapest."""
-    xs, ys = map_axes(costs)
-    x, y = np.meshgrid(xs, ys)
-    grid = cheapest_grid(lines, xs, ys)
-    unit = f"{costs.system_power_unit_kw:g}kw"
-    cols = {f"x_thousand_usd_per_{unit}": x.ravel(), f"y_thousand_usd_per_{unit}": y.ravel()}
-    for ln in lines:
-        cols[f"{ln.vehicle}_cost_thousand_usd"] = (ln.a_x * x + ln.b_y * y + ln.c).ravel()
-    cols["cheapest"] = [lines[i].vehicle for i in grid.ravel()]
-    return cols

@@ -33,8 +33,8 @@ class Reproduction:
     series: dict = field(default_factory=dict)      # vehicle -> time series columns
     engines: dict = field(default_factory=dict)     # vehicle -> Engine
     bsfc_shares: dict = field(default_factory=dict)
-    cost_lines_paper: list = field(default_factory=list)
-    cost_lines_hesbus: list = field(default_factory=list)
+    cost_map_paper: object = None                   # analyses.cost.CostMap
+    cost_map_hesbus: object = None
     costs: object = None
     compare_doc: dict = field(default_factory=dict)
 
@@ -90,7 +90,8 @@ def reproduce(cycle_name: str = "ccbc", costs_name: str = "paper_2019") -> Repro
     hybrid_parts = [p for p in parts if p.vehicle != "tv"]
     lines_paper = cost_model.cost_lines(hybrid_parts, paper5_spec, costs)
     lines_hesbus = cost_model.cost_lines(hybrid_parts, ResultsSpec.model_validate(doc, strict=False), costs)
-    rep.cost_lines_paper, rep.cost_lines_hesbus = lines_paper, lines_hesbus
+    rep.cost_map_paper = cost_model.cost_map(lines_paper, costs)
+    rep.cost_map_hesbus = cost_model.cost_map(lines_hesbus, costs)
     for lp, lh in zip(lines_paper, lines_hesbus):
         a, b, c = PAPER_EQ15[lp.vehicle]
         rep.eq15.append({"vehicle": lp.vehicle, "paper_a_x": a, "paper_b_y": b, "paper_c": c,
@@ -99,8 +100,8 @@ def reproduce(cycle_name: str = "ccbc", costs_name: str = "paper_2019") -> Repro
                          "hesbus_a_x": lh.a_x, "hesbus_b_y": lh.b_y, "hesbus_c": lh.c,
                          "hesbus_engine_kusd": lh.engine_kusd, "hesbus_battery_kusd": lh.battery_kusd,
                          "hesbus_fuel_kusd": lh.fuel_kusd})
-    rep.cost_paper_inputs = cost_model.cost_report(lines_paper, costs)
-    rep.cost_hesbus = cost_model.cost_report(lines_hesbus, costs)
+    rep.cost_paper_inputs = cost_model.cost_report(lines_paper, costs, cmap=rep.cost_map_paper)
+    rep.cost_hesbus = cost_model.cost_report(lines_hesbus, costs, cmap=rep.cost_map_hesbus)
 
     for name, g in graphs:
         ts = time_series(results[g.name])
@@ -131,8 +132,7 @@ OUTPUT_FILES = TABLES + tuple(FIGURES)
 
 def write_reproduction(rep: Reproduction, out: Path) -> list[Path]:
     """Every table as CSV, every figure as PNG and report.md, in folder ``out``."""
-    from hesbus_cli.analyses import cost as cost_model
-    from hesbus_cli.cli.output import csv_text, rows_to_columns, write_atomic
+    from hesbus_cli.io.output_files import csv_text, rows_to_columns, write_atomic
     from hesbus_cli.figures import plots
 
     out = Path(out)
@@ -145,16 +145,13 @@ def write_reproduction(rep: Reproduction, out: Path) -> list[Path]:
     put("table3.csv", csv_text(rows_to_columns(rep.table3)))
     put("table5.csv", csv_text(rows_to_columns(rep.table5)))
     put("eq15.csv", csv_text(rows_to_columns(rep.eq15)))
-    put("cost_map.csv", csv_text(cost_model.grid_columns(rep.cost_lines_hesbus, rep.costs)))
+    put("cost_map.csv", csv_text(rep.cost_map_hesbus.columns(rep.costs.system_power_unit_kw)))
     plots.soc_history(out / "fig12_soc.png", {k: v for k, v in rep.series.items() if "soc_end" in v})
     plots.engine_operating_points(out / "fig13_engine_points.png", rep.engines, rep.series)
     plots.bsfc_distribution(out / "fig14_bsfc_distribution.png", rep.bsfc_shares)
-    xs, ys = cost_model.map_axes(rep.costs)
-    for name, lines in (("fig15_cost_regions.png", rep.cost_lines_hesbus),
-                        ("fig15_cost_regions_paper_table5.png", rep.cost_lines_paper)):
-        plots.cost_regions(out / name, xs, ys, cost_model.cheapest_grid(lines, xs, ys),
-                           [ln.vehicle for ln in lines],
-                           [(b.bus_1, b.bus_2, b.a, b.b, b.c) for b in cost_model.active_boundaries(lines, xs, ys)])
+    for name, m in (("fig15_cost_regions.png", rep.cost_map_hesbus),
+                    ("fig15_cost_regions_paper_table5.png", rep.cost_map_paper)):
+        plots.cost_regions(out / name, m.xs, m.ys, m.cheapest, m.names, m.boundary_lines())
     plots.speed_trace(out / "speed_trace.png", rep.series, rep.cycle)
     written += [out / f for f in FIGURES]
     put("report.md", report_markdown(rep))
@@ -166,6 +163,8 @@ def _cell(v, fmt=".2f"):
 
 
 def report_markdown(rep: Reproduction) -> str:
+    from hesbus_cli.analyses.cost import equation_text
+
     lines = [f"# The paper reproduced by hesbus ({rep.cycle})", "",
              "Every value of the paper beside hesbus's, from the bundled vehicle, map and cycle files.",
              "Differences are (hesbus − paper) / paper.", "",
@@ -186,9 +185,9 @@ def report_markdown(rep: Reproduction) -> str:
               "| bus | paper | hesbus cost model fed the paper's Table 5 | hesbus cost model on hesbus's results |",
               "|---|---|---|---|"]
     for r in rep.eq15:
-        lines.append(f"| {r['vehicle']} | {_eq(r['paper_a_x'], r['paper_b_y'], r['paper_c'])} | "
-                     f"{_eq(r['from_paper_table5_a_x'], r['from_paper_table5_b_y'], r['from_paper_table5_c'])} | "
-                     f"{_eq(r['hesbus_a_x'], r['hesbus_b_y'], r['hesbus_c'])} |")
+        lines.append(f"| {r['vehicle']} | {equation_text(r['paper_a_x'], r['paper_b_y'], r['paper_c'])} | "
+                     f"{equation_text(r['from_paper_table5_a_x'], r['from_paper_table5_b_y'], r['from_paper_table5_c'])} | "
+                     f"{equation_text(r['hesbus_a_x'], r['hesbus_b_y'], r['hesbus_c'])} |")
     lines += ["", "The constants are the engine, the battery packs worn out over the period and the fuel "
               "relative to the reference bus.  Table 5 prints one decimal, so its HEV (22.0) and HESV "
               "(21.9) are within its rounding and no fuel difference is counted between them, as in the "
@@ -225,13 +224,3 @@ def report_markdown(rep: Reproduction) -> str:
                  + ", ".join(r["vehicle"] for r in rep.compare_doc["vehicles"] if r["balanced"] is False)
                  + " (single passes; equivalent fuel counts the storage's change)."), ""]
     return "\n".join(lines)
-
-
-def _eq(a, b, c):
-    terms = []
-    if a:
-        terms.append(f"{a:.3g}x")
-    if b:
-        terms.append(f"{b:.3g}y")
-    terms.append(f"{c:.2f}")
-    return " + ".join(terms)

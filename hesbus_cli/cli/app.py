@@ -46,7 +46,7 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
              plot: Optional[Path] = typer.Option(None, "--plot", help="write a figure of the run as PNG")):
     """Fuel consumption of a vehicle over a drive cycle, with energy audit."""
     from hesbus_cli.analyses.fuel import summary, time_series
-    from hesbus_cli.cli.output import check_writable, csv_text, json_text, write_atomic
+    from hesbus_cli.io.output_files import check_writable, csv_text, json_text, write_atomic
     from hesbus_cli.io.cycle_files import load_cycle
     from hesbus_cli.io.vehicle_files import load_vehicle
     from hesbus_cli.simulation import run
@@ -117,7 +117,7 @@ def performance(vehicles: list[str] = typer.Argument(..., help=VEHICLE_HELP + ";
                 out: Optional[Path] = typer.Option(None, "--out", help="write the table as CSV")):
     """Table 3 checks: 0-40 km/h time, maximum grade at 15 km/h, top speed."""
     from hesbus_cli.analyses.performance import performance as perf
-    from hesbus_cli.cli.output import check_writable, csv_text, json_text, rows_to_columns, write_atomic
+    from hesbus_cli.io.output_files import check_writable, csv_text, json_text, rows_to_columns, write_atomic
     from hesbus_cli.io.vehicle_files import load_vehicle
 
     check_writable(out, "--out file")
@@ -158,7 +158,7 @@ def compare(vehicles: Optional[list[str]] = typer.Argument(
             out: Optional[Path] = typer.Option(None, "--out", help="write the table as CSV")):
     """The paper's Table 5 for any buses on any cycle: engine and equivalent fuel, battery life, improvement."""
     from hesbus_cli.analyses.compare import compare as run_compare
-    from hesbus_cli.cli.output import check_writable, csv_text, json_text, rows_to_columns, write_atomic
+    from hesbus_cli.io.output_files import check_writable, csv_text, json_text, rows_to_columns, write_atomic
     from hesbus_cli.io.cycle_files import load_cycle
     from hesbus_cli.io.vehicle_files import load_vehicle
 
@@ -204,7 +204,7 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
     """Five-year ownership cost, z = a x + b y + c per bus (Eq. 15), and the map of the cheapest."""
     from hesbus_cli.analyses import cost as cost_model
     from hesbus_cli import bundled
-    from hesbus_cli.cli.output import (check_out_folder, csv_text, json_text, make_folder, rows_to_columns,
+    from hesbus_cli.io.output_files import (check_out_folder, csv_text, json_text, make_folder, rows_to_columns,
                                        write_atomic)
     from hesbus_cli.io.cost_files import load_costs
     from hesbus_cli.io.vehicle_files import load_vehicle
@@ -217,11 +217,12 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
     out_dir = check_out_folder(out, "--out folder", COST_FILES)
     if results is not None and cycle is not None:
         raise InputError("--cycle is for a fresh simulation; a results file names its own cycle")
-    spec = load_costs(costs)
+    costs_file = bundled.resolve("costs", costs, what="cost file")
+    spec = load_costs(str(costs_file))
     if results is not None:
         from hesbus_cli.io.result_files import load_results
-        res = load_results(results)
         results_file = bundled.resolve("results", results, what="results file")
+        res = load_results(str(results_file))
         if vehicles:
             graphs = _load_vehicles(vehicles, load_vehicle)
         else:
@@ -239,9 +240,9 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
         res = ResultsSpec.model_validate(doc, strict=False)
         results_file = None
     lines = cost_model.cost_lines([cost_model.bus_parts(g) for _, g in graphs], res, spec,
-                                  costs_file=bundled.resolve("costs", costs, what="cost file"),
-                                  results_file=results_file)
-    report = cost_model.cost_report(lines, spec, x, y)
+                                  costs_file=costs_file, results_file=results_file)
+    cmap = cost_model.cost_map(lines, spec)
+    report = cost_model.cost_report(lines, spec, x, y, cmap=cmap)
     report["cycle"] = res.cycle
     report["results"] = results or "fresh simulation"
     report["not_balanced"] = [r.vehicle for r in res.vehicles if r.balanced is False]
@@ -250,11 +251,8 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
         make_folder(out_dir)
         write_atomic(out_dir / "cost_lines.csv", csv_text(rows_to_columns(report["vehicles"])))
         write_atomic(out_dir / "cost_boundaries.csv", csv_text(rows_to_columns(report["boundaries"])))
-        write_atomic(out_dir / "cost_map.csv", csv_text(cost_model.grid_columns(lines, spec)))
-        xs, ys = cost_model.map_axes(spec)
-        cost_regions(out_dir / "cost_map.png", xs, ys, cost_model.cheapest_grid(lines, xs, ys),
-                     [ln.vehicle for ln in lines],
-                     [(b.bus_1, b.bus_2, b.a, b.b, b.c) for b in cost_model.active_boundaries(lines, xs, ys)])
+        write_atomic(out_dir / "cost_map.csv", csv_text(cmap.columns(spec.system_power_unit_kw)))
+        cost_regions(out_dir / "cost_map.png", cmap.xs, cmap.ys, cmap.cheapest, cmap.names, cmap.boundary_lines())
     if json_out:
         _print(json_text(report))
     else:
@@ -271,7 +269,7 @@ def reproduce(out: Path = typer.Option(Path("hesbus_reproduction"), "--out",
     """The paper's Table 3, Table 5, Eq. (15) and Figs. 12-15 with hesbus's models, beside the paper's values."""
     from hesbus_cli.analyses.reproduce import reproduce as run_reproduce
     from hesbus_cli.analyses.reproduce import write_reproduction
-    from hesbus_cli.cli.output import check_out_folder, json_text, make_folder
+    from hesbus_cli.io.output_files import check_out_folder, json_text, make_folder
 
     from hesbus_cli.analyses.reproduce import OUTPUT_FILES
 
@@ -294,7 +292,7 @@ def check_vehicle(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
                   json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
                   strict: bool = typer.Option(False, "--strict", help="exit 1 if any mode is infeasible")):
     """Validate a vehicle file and solve each mode: degrees of freedom, source ratios, torque paths."""
-    from hesbus_cli.cli.output import json_text
+    from hesbus_cli.io.output_files import json_text
     from hesbus_cli.graph.kinematics import check
     from hesbus_cli.io.vehicle_files import load_vehicle
 
@@ -321,7 +319,7 @@ def cycles(ctx: typer.Context,
         return
     from hesbus_cli import bundled
     from hesbus_cli.analyses.cycles import cycle_stats
-    from hesbus_cli.cli.output import json_text
+    from hesbus_cli.io.output_files import json_text
     from hesbus_cli.io.cycle_files import load_cycle
 
     rows = []
@@ -349,7 +347,7 @@ def cycles_simplify(reference: Path = typer.Argument(..., help="reference trace 
     import numpy as np
 
     from hesbus_cli.analyses.cycles import cycle_stats, positive_kinetic_energy, simplify
-    from hesbus_cli.cli.output import check_writable, json_text, write_atomic
+    from hesbus_cli.io.output_files import check_writable, json_text, write_atomic
     from hesbus_cli.io.cycle_files import cycle_description_yaml, read_cycle_csv, sample_times
 
     if not (0 < tolerance_kmh <= 5):

@@ -16,8 +16,6 @@ the non-interactive Agg backend.  No function runs a simulation.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -31,6 +29,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from hesbus_cli.errors import InputError
+from hesbus_cli.io.output_files import atomic_target
 
 DPI = 150
 BUS_LABELS = {"tv": "TV (conventional)", "hhv": "HHV (hydraulic hybrid)",
@@ -69,25 +68,13 @@ def _check_folder(path) -> Path:
 
 def _save(fig, path: Path) -> Path:
     """Write ``fig`` to ``path`` as PNG, whole or not at all; always closes it."""
-    tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(suffix=".png", prefix="." + path.name + ".", dir=path.parent)
-        os.close(fd)
-        fig.savefig(tmp, format="png", dpi=DPI)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)          # mkstemp makes it 0600; give it a normal file's mode
-        os.replace(tmp, path)
-        tmp = None
+        with atomic_target(path) as tmp:
+            fig.savefig(tmp, format="png", dpi=DPI)
     except OSError as exc:
         raise InputError(f"cannot write the figure: {exc.strerror or exc}", file=path) from exc
     finally:
         plt.close(fig)
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
     return path
 
 

@@ -81,13 +81,13 @@ def simulate(run: PowertrainRun):
     return run.result(corrected)
 
 
-def powertrain_run(graph, cycle, strategy=None, initial_level=None, **levels) -> PowertrainRun:
+def powertrain_run(graph, cycle, strategy=None, initial_level=None) -> PowertrainRun:
     """The powertrain model of a graph: planetary where it has modes declared over
-    planetary sets, clutches and brakes; a chain of elements otherwise."""
+    planetary sets, clutches and brakes; a chain of elements otherwise.
+    ``initial_level``: the SOC of a battery, or the pressure of a chain hybrid's accumulator."""
     if graph.powertrain == "planetary_hybrid":
         from hesbus_cli.simulation.planetary import PlanetaryRun
-        return PlanetaryRun(graph, cycle, strategy=strategy, initial_soc=initial_level,
-                            initial_pressure=levels.get("initial_pressure"))
+        return PlanetaryRun(graph, cycle, strategy=strategy, initial_soc=initial_level)
     from hesbus_cli.simulation.chain import ChainRun
     return ChainRun(graph, cycle, strategy=strategy, initial_level=initial_level)
 

@@ -203,9 +203,7 @@ class PlanetaryRun:
     candidates = 48
 
     def __init__(self, graph, cycle: Cycle, *, strategy=None, initial_soc=None, initial_pressure=None):
-        self._setup(graph, cycle, strategy or graph.strategy, initial_soc, initial_pressure)
-
-    def _setup(self, graph, cycle, strategy, initial_soc, initial_pressure):
+        strategy = strategy or graph.strategy
         eng, mg, pm, battery, acc, reports, gear_of, fd = _setup(graph)
         st = strategy
         ele = ElectricDrive(mg, battery, graph.chassis.accessory_power_w)

@@ -1,4 +1,7 @@
-"""Writing output files whole or not at all, and checking paths before work starts."""
+"""Writing output files whole or not at all, and checking paths before work starts.
+
+Shared by the command line, the reproduction and the figures: every output goes
+to a temporary file beside its target and is renamed over it once complete."""
 
 from __future__ import annotations
 
@@ -8,6 +11,7 @@ import json
 import math
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 from hesbus_cli.errors import InputError
@@ -64,14 +68,16 @@ def rows_to_columns(rows: list[dict]) -> dict:
     return {k: [r.get(k) for r in rows] for k in keys}
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write to a temporary file beside the target, then rename over it."""
+@contextmanager
+def atomic_target(path):
+    """A temporary path beside ``path`` to write to; renamed over ``path`` (with an
+    ordinary new file's mode, not mkstemp's 0600) when the block ends, removed if it fails."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    os.close(fd)
     try:
-        os.chmod(tmp, 0o666 & ~_umask())     # as an ordinary new file, not mkstemp's 0600
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
+        yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -79,6 +85,12 @@ def write_atomic(path: Path, text: str) -> None:
         except OSError:
             pass
         raise
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write text whole or not at all."""
+    with atomic_target(path) as tmp:
+        tmp.write_text(text, encoding="utf-8", newline="")
 
 
 def _umask() -> int:
