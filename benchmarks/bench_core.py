@@ -10,7 +10,9 @@
 - peak resident memory of those processes;
 - scaling with the length of the day (issue 10): per bus, single pass and
   balanced, the time on one CCBC and on the CCBC repeated 16 times (target:
-  at most 17 times as long) with the forward check's corrections on each,
+  at most 17 times as long) with the forward check's corrections on each
+  and, where the long run has more of them than the short ones would, its
+  extra time per extra correction,
   and, each in a fresh process, the time and the peak resident memory of a
   run on the CCBC repeated 64 times (about 23 hours), also as the growth of
   the peak over the process before the run.  A run that fails on a long
@@ -144,6 +146,11 @@ def scaling(repeats: int, long_repeats: int = 16, memory_repeats: int = 64) -> d
                 row[f"{label}_x{long_repeats}_ms"] = round(t_long * 1e3, 3)
                 row[f"{label}_x{long_repeats}_corrected_steps"] = corrected[long.name]
                 row[f"{label}_ratio"] = round(t_long / t1, 2)
+                extra = corrected[long.name] - long_repeats * corrected[one.name]
+                if extra > 0:
+                    # the long run's time beyond ``long_repeats`` short ones, per forward-check
+                    # correction it has more (a hybrid whose storage reaches a limit on a long day)
+                    row[f"{label}_ms_per_extra_correction"] = round((t_long - long_repeats * t1) * 1e3 / extra, 3)
     for name, label in runs:
         cmd = [sys.executable, __file__, "--one-run", name, label, str(memory_repeats)]
         done = json.loads(subprocess.run(cmd, capture_output=True, check=True, text=True).stdout)

@@ -20,7 +20,10 @@ evaluates the whole cycle on arrays; after a correction of the forward check
 the intervals from it on are evaluated anew in windows ahead of the one being
 run (``FIRST_WINDOW``, doubling to ``WINDOW`` while no other correction
 comes), not over the whole rest of the cycle, so a day-long cycle costs in
-proportion to its length.  The gear schedule (a hysteresis state machine)
+proportion to its length.  A parallel hybrid goes further: the corrected
+interval and the one after it take the forward check's own candidate rows
+(``hybrid.candidate_rows``), and the rest stays as it was where the gear after
+the correction is the same.  The gear schedule (a hysteresis state machine)
 goes on in each window from the gear of the interval before it, so the
 windows give, bit for bit, what the whole cycle at once would.
 """
@@ -31,15 +34,16 @@ import numpy as np
 
 from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.simulation.core import STANDSTILL
-from hesbus_cli.simulation.hybrid import (ChainStarter, HybridResult, candidate_feasible, decide_interval,
-                                          lumped_shafts, make_drive, precompute, start_step)
 from hesbus_cli.simulation.drives import ElectricDrive
+from hesbus_cli.simulation.hybrid import (ChainStarter, HybridResult, candidate_feasible, candidate_rows,
+                                          decide_interval, lumped_shafts, make_drive, precompute, start_step)
 from hesbus_cli.simulation.quasi_static import Intervals, SimulationResult, evaluate
 
 # Intervals evaluated anew at once after a correction: FIRST_WINDOW, doubling up to WINDOW
 # as the run goes on without another (what the next correction discards stays bounded).
 FIRST_WINDOW = 64
 WINDOW = 2048
+ROWS_KEPT = 4           # the forward check's candidate rows kept (its three passes and the next interval's)
 
 
 class ChainRun:
@@ -120,6 +124,7 @@ class ChainRun:
         self.pre = None                 # the precompute (hybrid.precompute) of intervals 0 .. pre_end - 1
         self.pre_end = 0
         self.cols = [[0.0] * self.n for _ in self.COLUMNS]     # its columns the loop reads, as lists
+        self.rows_cache = []            # the forward check's latest candidate rows (``_candidate_rows``)
 
     def _precompute(self, k, size):
         """The precompute of intervals k .. k + size - 1 (fewer at the end), the gears on
@@ -137,12 +142,58 @@ class ChainRun:
             col[k:b] = part.data[key].tolist()
         self.pre_end = b
 
+    def _candidate_rows(self, i, cand):
+        """``hybrid.candidate_rows`` of interval i for end speeds ``cand``, from the current
+        v[i] and the gear of interval i - 1; the latest few are kept, for the forward
+        check's passes and the run after its correction to share."""
+        gb = self.path.gearbox_index
+        gear_before = int(self.pre.states[gb][i - 1]) if gb is not None and i > 0 else 0
+        key = (i, float(self.v[i]), gear_before)
+        for k2, c2, rows in self.rows_cache:
+            if k2 == key and np.array_equal(c2, cand):
+                return rows
+        rows = candidate_rows(self.graph, self.path, self.mp, self.lumped, self.v[i], cand, self.dt[i],
+                              self.grade[i], gear_before)
+        self.rows_cache = self.rows_cache[-(ROWS_KEPT - 1):] + [(key, np.array(cand, copy=True), rows)]
+        return rows
+
+    def _set_row(self, i, rows, j):
+        """Interval i's precompute set to row j of candidate rows."""
+        one = {key: (val[j:j + 1] if key != "states" else [s[j:j + 1] for s in val]) for key, val in rows.items()}
+        self.pre.splice(i, Intervals(one))
+        for col, key in zip(self.cols, self.COLUMNS):
+            col[i] = float(rows[key][j])
+
+    def _rows_after_correction(self, k, old_end) -> int:
+        """After the forward check lowered v[k + 1]: intervals k and k + 1 from the candidate
+        rows (the check's own for k; for k + 1 those of the check's first pass, which the
+        check needs next where k + 1 falls short too).  Returns the first interval whose
+        precompute is still to be made: the earlier one stays good from k + 2 on where
+        interval k + 1 keeps its gear (the gears after it follow from it)."""
+        v = self.v
+        for key, cand, rows in reversed(self.rows_cache):
+            if key[0] == k and key[1] == float(v[k]):
+                hit = np.flatnonzero(cand == v[k + 1])
+                if len(hit):
+                    self._set_row(k, rows, int(hit[-1]))
+                    break
+        else:
+            return k
+        if k + 1 == self.n:
+            return self.n
+        gb = self.path.gearbox_index
+        gear_old = int(self.pre.states[gb][k + 1]) if gb is not None else 0
+        rows = self._candidate_rows(k + 1, np.linspace(0.0, float(v[k + 2]), self.candidates))
+        self._set_row(k + 1, rows, self.candidates - 1)
+        same_gear = gb is None or int(self.pre.states[gb][k + 1]) == gear_old
+        return old_end if same_gear and k + 2 < old_end else k + 2
+
     def _run_hybrid(self, k):
         strategy, drive, rec, state, cols = self.strategy, self.drive, self.rec, self.state, self.cols
         starter, engine_on, electric, acc_power = self.starter, self.engine_on, self.electric, self.acc_power
-        # v[k + 1] may have been corrected: intervals k on (their gears too) follow from it
+        # v[k + 1] may have been corrected: intervals k and k + 1 (and the gears on from them) follow from it
         size = self.n if self.pre is None else FIRST_WINDOW
-        self.pre_end = k
+        self.pre_end = k if self.pre is None else self._rows_after_correction(k, self.pre_end)
         st = state[k]
         # starts of an earlier pass over these intervals are gone
         for j in (k + np.flatnonzero(self.engine_start[k:])).tolist():
@@ -195,11 +246,10 @@ class ChainRun:
         return None
 
     def _feasible_hybrid(self, i, cand):
-        gb = self.path.gearbox_index
-        gear_before = int(self.pre.states[gb][i - 1]) if gb is not None and i > 0 else 0
         return candidate_feasible(self.graph, self.path, self.mp, self.drive, self.lumped, self.strategy,
-                                  self.state[i], self.v[i], cand, self.dt[i], self.grade[i], gear_before,
-                                  self.starter, bool(self.engine_on[i - 1]) if i > 0 else True)
+                                  self.state[i], self.v[i], cand, self.dt[i], self.grade[i],
+                                  starter=self.starter, was_on=bool(self.engine_on[i - 1]) if i > 0 else True,
+                                  rows=self._candidate_rows(i, cand))
 
     # ------------------------------------------------------------------ the engine's protocol
     def run_from(self, k):

@@ -285,12 +285,10 @@ def _applied(drive, w_m, t_m, state, dt):
     return drive.apply(w_m, t_m, state, dt, True)
 
 
-def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, dt, grade, gear_before=0,
-                       starter=None, was_on=True):
-    """Whether the interval could end at each candidate speed, from this storage state;
-    each candidate's gear follows from the gear before it (hysteresis), not from first gear;
-    an engine that was off in the interval before (``was_on`` False) starts at the
-    ``starter``'s cost where it runs."""
+def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0):
+    """``precompute`` of one interval from ``v0`` ending at each candidate speed; each
+    candidate's gear follows from the gear before it (hysteresis), not from first gear.
+    Row j is what the cycle's own precompute gives the interval if it ends at cand[j]."""
     gb = ep.gearbox_index
     m = len(cand)
     states = ep.constant_states(m, 0)
@@ -298,7 +296,16 @@ def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, 
         gearbox = ep.elements[gb]
         states[gb] = np.array([gearbox.next_gear(gear_before, x) for x in (0.5 * (v0 + cand)).tolist()],
                               np.intp)
-    pre = precompute(graph, ep, mp, lumped, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade), states)
+    return precompute(graph, ep, mp, lumped, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade), states)
+
+
+def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, dt, grade, gear_before=0,
+                       starter=None, was_on=True, rows=None):
+    """Whether the interval could end at each candidate speed, from this storage state
+    (``rows``: its ``candidate_rows``, computed here where not given); an engine that
+    was off in the interval before (``was_on`` False) starts at the ``starter``'s cost
+    where it runs."""
+    pre = rows if rows is not None else candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before)
     cols = [pre[c].tolist() for c in ("vm", "t_wheel", "w_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_in")]
 
     def feasible(j):
@@ -308,4 +315,4 @@ def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, 
         return decide_step(strategy, drive, starter, state, vm, dt, dem, ww, cap_e, r_m, eta_m, w_m, w_in,
                            was_on)[4]
 
-    return highest_first(feasible, m)
+    return highest_first(feasible, len(cand))
