@@ -105,3 +105,55 @@ def test_check_cli_json(cli):
     assert cli("check", "hesv", "--strict").returncode == 1
     assert cli("check", "tv", "--strict").returncode == 0
 
+
+
+# ---------------------------------------------------------------- planetary mesh losses
+# By hand, with eta0 = 0.98 for both sets (the HESV file): in parallel mode 1 ring 2 is held,
+# so the engine's torque on ring 1 / sun 2 goes through PG2 alone (sun in, carrier out), whose
+# meshing power T_s (w_s - w_c) is (2.35 - 1) / 2.35 of the engine's power.  The M/G on sun 1
+# (at -2.51) drives through PG1 and then PG2: each carries 3.51 / 2.51 of its power in the
+# carrier's frame.  Locked modes (everything at ratio 1) turn no mesh.
+
+def test_mesh_efficiency_of_parallel_mode_1_by_hand(hesv_modes):
+    r = hesv_modes["parallel_1"]
+    assert r.mesh_efficiency["engine"] == pytest.approx(1 - 0.02 * 1.35 / 2.35, rel=1e-9)
+    assert r.mesh_efficiency["motor_generator"] == pytest.approx(1 - 2 * 0.02 * 3.51 / 2.51, rel=1e-9)
+    assert r.mesh_efficiency["pump_motor"] == 1.0          # on the drive shaft: no set between
+
+
+@pytest.mark.parametrize("mode", ["parallel_2", "regeneration_1"])
+def test_locked_modes_lose_nothing_in_the_meshes(hesv_modes, mode):
+    assert set(hesv_modes[mode].mesh_efficiency.values()) == {1.0}
+
+
+def test_power_split_meshing_power_by_hand(hesv_modes):
+    """The engine on ring 1, the M/G on sun 1, the carrier on the drive shaft: PG1's
+    sun torque is -T_e / 2.6 and its sun turns at 3.6 w_d - 2.6 w_e, so the set carries
+    T_e (w_e - w_d); PG2 turns unloaded (ring 2 free)."""
+    r = hesv_modes["power_split"]
+    loss, c_d, c_e = r.split_mesh_power["pg1"]
+    assert (loss, c_d, c_e) == (pytest.approx(0.02), pytest.approx(-1.0), pytest.approx(1.0))
+    assert r.split_mesh_power["pg2"][1:] == (pytest.approx(0.0, abs=1e-9), pytest.approx(0.0, abs=1e-9))
+    # all the engine's power through the meshes with the bus standing: 2 % of it lost
+    assert r.split_mesh_loss(500.0, 0.0, 150.0) == pytest.approx(0.02 * 500 * 150)
+
+
+def test_lossless_sets_when_declared(tmp_path):
+    src = (Path(__file__).parents[1] / "vehicles" / "hesv.yaml").read_text()
+    lossless = src.replace("mesh_efficiency: 0.98", "mesh_efficiency: 1.0")
+    assert lossless != src
+    p = tmp_path / "hesv_lossless.yaml"
+    p.write_text(lossless)
+    modes = {r.name: r for r in check(read_vehicle(p))}
+    assert set(modes["parallel_1"].mesh_efficiency.values()) == {1.0}
+    assert modes["power_split"].split_mesh_loss(500.0, 0.0, 150.0) == 0.0
+
+
+def test_mesh_efficiency_above_one_refused(tmp_path):
+    src = (Path(__file__).parents[1] / "vehicles" / "hesv.yaml").read_text()
+    p = tmp_path / "hesv_bad.yaml"
+    p.write_text(src.replace("mesh_efficiency: 0.98              # assumption: as pg1",
+                             "mesh_efficiency: 1.2"))
+    with pytest.raises(InputError) as e:
+        read_vehicle(p)
+    assert "mesh_efficiency" in str(e.value)

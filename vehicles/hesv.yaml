@@ -44,12 +44,16 @@ components:
     carrier: carrier
     ring: ring1_sun2
     ring_to_sun_teeth_ratio: 2.6       # Section 3.4, k1; Eq. (14) n_s1 - 3.6 n_j1 + 2.6 n_r1 = 0
+    mesh_efficiency: 0.98              # assumption: the paper gives none; carrier-held efficiency of a
+                                       # sun-planet-ring train, ~0.99 per mesh (Pennestri & Freudenstein,
+                                       # ASME J. Mech. Des. 115, 1993)
   pg2:
     type: planetary_gear_set
     sun: ring1_sun2                    # Eq. (14): n_r1 = n_s2
     carrier: carrier                   # Eq. (14): n_j1 = n_j2, a common carrier
     ring: ring2
     ring_to_sun_teeth_ratio: 1.35      # Section 3.4, k2
+    mesh_efficiency: 0.98              # assumption: as pg1
   clutch_2:
     type: clutch                       # Table 1 Clutch2: locks PG1 (sun 1 to the carrier)
     shafts: [sun1, carrier]

@@ -4,7 +4,10 @@
 ``ω_s − (1 + k) ω_c + k ω_r = 0`` with ``k`` = ring teeth / sun teeth, and the
 torque balance of the lossless set ``T_s : T_c : T_r = 1 : −(1 + k) : k``
 (Eq. 11 without the inertia terms).  Member inertias (Eq. 11's J) are kept
-for the dynamic case.
+for the dynamic case.  The meshes lose ``(1 − η0)`` of the power they carry
+in the carrier's frame, ``|T_s (ω_s − ω_c)|`` (the set's meshing power; η0 its
+basic efficiency with the carrier held, ``mesh_efficiency``): a locked set
+carries none and loses nothing, however much power goes through it.
 
 ``ShaftClutch`` joins two shafts when engaged (ω_a = ω_b) and carries any
 torque; open, it carries none (Eq. 12 gives the slip torque where the
@@ -27,6 +30,7 @@ class PlanetaryGearSet:
     sun_inertia_kg_m2: float = 0.0
     carrier_inertia_kg_m2: float = 0.0
     ring_inertia_kg_m2: float = 0.0
+    mesh_efficiency: float = 1.0     # η0, basic (carrier-held) efficiency of the sun-planet-ring train
 
     def willis(self) -> dict:
         """Coefficients of Σ c ω = 0 on the member shafts."""

@@ -16,6 +16,15 @@ the driveline in steady state are the ones orthogonal to every allowed motion;
 a source that is on but can only carry zero torque there has no torque path
 (nothing reacts its torque).  No ratio is typed in by hand: 2.35 and −2.51 of
 the HESV's parallel mode 1 come out of this solve.
+
+The same solve gives each constraint's internal torque (its Lagrange
+multiplier: the sun torque of a planetary set) for given source torques, and
+with the speeds each set's meshing power ``T_s (ω_s − ω_c)``, of which the set
+loses ``1 − η0`` (``components.planetary``).  A one-degree-of-freedom mode turns
+that into an efficiency per source (``ModeReport.mesh_efficiency``: each
+source's power pays the mesh losses along its own path); a two-degree-of-
+freedom mode into a meshing power per unit engine torque, linear in the two
+speeds (``ModeReport.split_mesh_power``).
 """
 
 from __future__ import annotations
@@ -63,6 +72,17 @@ class ModeReport:
     shaft_ratios: dict = field(default_factory=dict)   # every shaft's ω / ω_output (dof 1; ω / ω_engine
                                                        # in a mode that does not drive the wheels)
     shaft_relations: dict = field(default_factory=dict)  # every shaft's (a, b) as speed_relations (dof 2)
+    # dof 1: source -> its power's efficiency through the planetary meshes (1 where no set turns)
+    mesh_efficiency: dict = field(default_factory=dict)
+    # dof 2: set -> (1 - η0, c_d, c_e): its meshing power per N·m of the free source's torque, with
+    # the split's torque balance, is c_d ω_output + c_e ω_free
+    split_mesh_power: dict = field(default_factory=dict)
+
+    def split_mesh_loss(self, torque, w_output, w_free):
+        """Power the planetary meshes lose in a two-degree-of-freedom mode [W], the free
+        source giving ``torque`` [N·m] (the others by the torque balance)."""
+        return sum(loss * abs(torque * (c_d * w_output + c_e * w_free))
+                   for loss, c_d, c_e in self.split_mesh_power.values())
 
     def as_dict(self) -> dict:
         return {"name": self.name, "dof": self.dof, "ratios": self.ratios,
@@ -81,25 +101,56 @@ def _nullspace(a: np.ndarray) -> np.ndarray:
 
 
 def constraints(graph, mode: Mode) -> list[dict]:
+    return [c for _, c in named_constraints(graph, mode)]
+
+
+def named_constraints(graph, mode: Mode) -> list[tuple]:
+    """(component name, Σ c ω = 0 coefficients) of every constraint the mode has."""
     out = []
     for name, c in graph.components.items():
         if isinstance(c, FixedGear):
-            out.append({c.input: 1.0, c.output: -c.ratio})
+            out.append((name, {c.input: 1.0, c.output: -c.ratio}))
         elif isinstance(c, Gearbox):
             if mode.gear is not None:
-                out.append({c.input: 1.0, c.output: -float(c.ratios[mode.gear])})
+                out.append((name, {c.input: 1.0, c.output: -float(c.ratios[mode.gear])}))
         elif isinstance(c, FrictionClutch):
             if name in mode.engaged:
-                out.append({c.input: 1.0, c.output: -1.0})
+                out.append((name, {c.input: 1.0, c.output: -1.0}))
         elif isinstance(c, ShaftClutch):
             if name in mode.engaged:
                 a, b = c.shafts
-                out.append({a: 1.0, b: -1.0})
+                out.append((name, {a: 1.0, b: -1.0}))
         elif isinstance(c, ShaftBrake):
             if name in mode.engaged:
-                out.append({c.shaft: 1.0})
+                out.append((name, {c.shaft: 1.0}))
         elif isinstance(c, PlanetaryGearSet):
-            out.append(c.willis())
+            out.append((name, c.willis()))
+    return out
+
+
+def _internal_torques(a: np.ndarray, external: np.ndarray, load_index: int | None):
+    """Each constraint's internal torque (Lagrange multiplier) in steady state under the
+    ``external`` torques on the shafts, with the load on shaft ``load_index`` (if any)
+    whatever balances them: Σ_rows a[r, s] λ_r + external[s] (+ load) = 0 for every
+    shaft, least squares (a redundant constraint shares its torque at minimum norm)."""
+    cols = [a.T]
+    if load_index is not None:
+        e = np.zeros((a.shape[1], 1))
+        e[load_index] = 1.0
+        cols.append(e)
+    x = np.linalg.lstsq(np.hstack(cols), -external, rcond=None)[0]
+    return x[:a.shape[0]]
+
+
+def _mesh_coefficients(graph, rows, names, a, sidx, external, load_index, speed):
+    """set name -> (1 - η0, meshing power per unit of the external torques and of the
+    ``speed`` vector's motion) of every planetary set in the rows."""
+    lam = _internal_torques(a, external, load_index)
+    out = {}
+    for r, name in enumerate(names):
+        c = graph.components[name]
+        if isinstance(c, PlanetaryGearSet) and c.sun in sidx and c.carrier in sidx:
+            out[name] = (1.0 - c.mesh_efficiency, float(lam[r] * (speed[sidx[c.sun]] - speed[sidx[c.carrier]])))
     return out
 
 
@@ -125,7 +176,8 @@ def _components(shafts, cons):
 def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeReport:
     output = output_shaft or graph.wheel_shaft
     shafts = sorted(graph.shafts)
-    cons = constraints(graph, mode)
+    named = named_constraints(graph, mode)
+    cons = [c for _, c in named]
     problems = []
     source_shaft = {n: graph.components[n].shaft for n in sorted(mode.sources_on)}
     # the part of the driveline that matters: what the output and the running sources sit in
@@ -135,7 +187,8 @@ def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeRepo
     part = set().union(*[g for g in groups if g & wanted]) if wanted else set()
     sub = sorted(part)
     sidx = {s: i for i, s in enumerate(sub)}
-    rows = [c for c in cons if set(c) <= part]
+    kept = [(name, c) for name, c in named if set(c) <= part]
+    rows = [c for _, c in kept]
     a = np.zeros((len(rows), len(sub)))
     for r, c in enumerate(rows):
         for s, v in c.items():
@@ -210,9 +263,35 @@ def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeRepo
                 if abs(v[ref_k]) > 1e-7:
                     balance = {src: _clean((-v[k] if src == "output" else v[k]) / v[ref_k])
                                for k, src in enumerate(sub_names)}
+    # the planetary meshes' losses
+    row_names = [name for name, _ in kept]
+    mesh_eff, split_mesh = {}, {}
+    has_sets = any(isinstance(graph.components[name], PlanetaryGearSet) for name in row_names)
+    if has_sets and dof == 1 and shaft_ratios:
+        speed = np.array([shaft_ratios.get(sh, 0.0) for sh in sub])
+        load = sidx[output] if mode.drives_wheels and output in sidx else None
+        for src, sh in source_shaft.items():
+            if sh not in sidx or abs(speed[sidx[sh]]) < TOL:
+                continue
+            ext = np.zeros(len(sub))
+            ext[sidx[sh]] = 1.0
+            terms = _mesh_coefficients(graph, rows, row_names, a, sidx, ext, load, speed)
+            lost = sum(loss * abs(p) for loss, p in terms.values())
+            mesh_eff[src] = _clean(1.0 - lost / abs(speed[sidx[sh]]))
+    if has_sets and dof == 2 and balance and free_name is not None:
+        ext = np.zeros(len(sub))
+        for src, t in balance.items():
+            if src != "output":
+                ext[sidx[source_shaft[src]]] += t
+        load = sidx[output]
+        along_d = np.array([shaft_relations.get(sh, (0.0, 0.0))[0] for sh in sub])
+        along_e = np.array([shaft_relations.get(sh, (0.0, 0.0))[1] for sh in sub])
+        t_d = _mesh_coefficients(graph, rows, row_names, a, sidx, ext, load, along_d)
+        t_e = _mesh_coefficients(graph, rows, row_names, a, sidx, ext, load, along_e)
+        split_mesh = {name: (t_d[name][0], t_d[name][1], t_e[name][1]) for name in t_d}
     feasible = not problems
     return ModeReport(mode.name, dof, ratios, relations, free_name, balance, feasible, problems, shaft_ratios,
-                      shaft_relations)
+                      shaft_relations, mesh_eff, split_mesh)
 
 
 def _clean(x: float) -> float:

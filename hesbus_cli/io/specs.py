@@ -412,6 +412,10 @@ class PlanetaryGearSetSpec(Spec):
     sun_inertia_kg_m2: Annotated[float, Field(ge=0, le=100)] = 0.0
     carrier_inertia_kg_m2: Annotated[float, Field(ge=0, le=100)] = 0.0
     ring_inertia_kg_m2: Annotated[float, Field(ge=0, le=100)] = 0.0
+    mesh_efficiency: Efficiency = Field(
+        default=0.98, description="basic efficiency with the carrier held (sun-planet and planet-ring meshes "
+                                  "at about 0.99 each: Pennestri and Freudenstein, ASME J. Mech. Des. 115, "
+                                  "1993); the set loses 1 - it of its meshing power |T_s (w_s - w_c)|")
     notes: Notes = None
 
     @model_validator(mode="after")

@@ -231,7 +231,8 @@ def _component(cname: str, raw, doc: YamlDocument):
                          spec.storage, spec.reservoir_pressure_bar * 1e5, spec.inertia_kg_m2)
     if isinstance(spec, specs.PlanetaryGearSetSpec):
         return PlanetaryGearSet(cname, spec.sun, spec.carrier, spec.ring, spec.ring_to_sun_teeth_ratio,
-                                spec.sun_inertia_kg_m2, spec.carrier_inertia_kg_m2, spec.ring_inertia_kg_m2)
+                                spec.sun_inertia_kg_m2, spec.carrier_inertia_kg_m2, spec.ring_inertia_kg_m2,
+                                spec.mesh_efficiency)
     if isinstance(spec, specs.ShaftClutchSpec):
         slip = None
         if spec.slip is not None:
