@@ -193,3 +193,26 @@ def test_hev_ccbc_fuel_against_the_reference_map(stored, reference, tmp_path):
         assert want["model"] == pytest.approx([a["fuel_kg"], a["equivalent_fuel_kg"]], abs=6e-5)
         assert want["reference_map"] == pytest.approx([b["fuel_kg"], b["equivalent_fuel_kg"]], abs=6e-5)
 
+
+
+@pytest.mark.parametrize("machine", ["fitted_model", "reference_map"])
+def test_bev_regeneration_within_the_charge_current(machine, reference, tmp_path):
+    """A battery-electric bus whose battery takes less charge current than the machine
+    could return (0.15 C here, about 75 A): regeneration stops at the battery's limit,
+    with the fitted loss model and with a measured map given by path alike, and the
+    friction brake takes the rest."""
+    text = (ROOT / "vehicles" / "bev.yaml").read_text()
+    text = re.sub(r"max_c_rate: \S+", "max_c_rate: 0.15", text, count=1)
+    if machine == "reference_map":
+        text = re.sub(r"model: machine_ac187_losses.*",
+                      f"model: {reference['eff']}\n    max_torque_csv: {reference['env']}", text, count=1)
+    path = tmp_path / f"bev_{machine}.yaml"
+    path.write_text(text)
+    g = read_vehicle(path)
+    r = run(g, load_cycle("ccbc"))
+    bat = g.storages[g.primary.source.storage]
+    current = r.rec["i"]
+    assert current.min() >= -bat.max_current * (1 + 1e-6)
+    # the limit binds: the machine returns all the battery can take in some intervals
+    assert current.min() <= -bat.max_current * (1 - 1e-6)
+    assert (r.rec["t_brake"] < 0).any()

@@ -190,13 +190,15 @@ class MachineMap:
             lo, hi = -self.best_regen_torque(w), 0.0
             if self._p_el(w, lo) >= p_el:
                 return 0.0
+        # the electric power rises with the torque on both sides: keep p(lo) < p_el <= p(hi)
         for _ in range(40):
             mid = 0.5 * (lo + hi)
-            if (self._p_el(w, mid) < p_el) == (p_el >= 0):
+            if self._p_el(w, mid) < p_el:
                 lo = mid
             else:
                 hi = mid
-        return hi if p_el >= 0 else lo if self._p_el(w, lo) <= p_el else hi
+        # motoring: at least the power asked; generating: at most the power returned that was asked
+        return hi
 
     def best_regen_torque(self, w: float) -> float:
         env = self.envelope(w)

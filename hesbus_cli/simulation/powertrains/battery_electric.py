@@ -170,9 +170,14 @@ class ElectricRun:
         cap = np.minimum(env, self.best_regen(w_m))
         # the braking torque whose electric power returns p_chg (the efficient root)
         model = pt.machine.model if isinstance(pt.machine.model, MachineLossModel) else None
+        too_much = -(-cap * w_m + self.loss(w_m, -cap)) > p_chg
         if model is not None:
-            t_chg = model.regen_torque_for_power_array(w_m, p_chg)
-            cap = np.where(-(-cap * w_m + self.loss(w_m, -cap)) > p_chg, t_chg, cap)
+            cap = np.where(too_much, model.regen_torque_for_power_array(w_m, p_chg), cap)
+        elif too_much.any():
+            # a measured map: the same root by the map's own search, where the cap returns too much
+            cap = cap.copy()
+            for j in np.flatnonzero(too_much).tolist():
+                cap[j] = -pt.machine.model.torque_for_power(float(w_m[j]), -p_chg)
         t_m = np.where(t_need > 0, t_need, np.where(regen_ok, np.maximum(t_need, -cap), 0.0))
         p_el = np.where(t_m != 0.0, t_m * w_m + self.loss(w_m, t_m), 0.0)
         # only worth regenerating where it returns energy
