@@ -5,7 +5,11 @@ Each time step the strategy picks a mode (Table 1); the model graph's
 kinematics of that mode (``graph.kinematics.analyse_mode``) give every
 source's speed and torque relation to the drive shaft; the strategy shares
 the drive-shaft torque among the running sources within what each can give,
-and the storages move.  The planetary sets are lossless (Eq. 11 without
+and the storages move.  The wheel torque each interval asks for is Eq. (13)
+as every bus computes it (``quasi_static.wheel_demand``), on arrays: for the
+whole cycle on the first pass, for windows ahead of the loop after a
+correction of the forward check (as ``chain``), and for the forward check's
+candidate end speeds at once.  The planetary sets are lossless (Eq. 11 without
 losses); the gear pairs, the final drive, the machines and the storages keep
 their losses, and an energy audit closes over all of them.
 """
@@ -26,15 +30,19 @@ from hesbus_cli.errors import SimulationError
 from hesbus_cli.graph.kinematics import analyse_mode
 from hesbus_cli.io.cycle_files import Cycle
 from hesbus_cli.simulation.audit import EnergyAudit, planetary_audit
+from hesbus_cli.simulation.chain import FIRST_WINDOW, WINDOW
+from hesbus_cli.simulation.core import STANDSTILL
 from hesbus_cli.simulation.drives import ElectricDrive, HydraulicDrive
 from hesbus_cli.simulation.forward_check import highest_first
-from hesbus_cli.simulation.core import STANDSTILL
+from hesbus_cli.simulation.quasi_static import wheel_demand
 from hesbus_cli.simulation.result import RunResult, accumulator_trace, battery_trace
 from hesbus_cli.simulation.starts import crank_energy, electric_crank_energy, fuel_crank_kg
 
 MODE_NONE = STANDSTILL
 # an engine start's record (``simulation.starts``), written where one happens
 START_KEYS = ("engine_start", "start_energy", "start_power", "start_fuel")
+# the columns of ``quasi_static.wheel_demand`` an interval's step reads, in its order
+DEMAND_KEYS = ("vm", "accel", "t_wheel", "f_road", "f_grade")
 
 
 @dataclass
@@ -285,8 +293,9 @@ class PlanetaryRun:
         ch = graph.chassis
         r = graph.wheels.radius_m
         i_fd, eta_fd = fd.ratio, fd.efficiency
-        j = graph.shaft_inertia
-        j_wheel = j.get(graph.wheel_shaft, 0.0) + j.get(fd.input, 0.0) * i_fd ** 2
+        # the final drive's input shaft turns with the wheels in every mode: its inertia, seen at
+        # the wheels, is lumped with the wheel shaft's in Eq. (13) (``quasi_static.wheel_demand``)
+        self.j_extra = graph.shaft_inertia.get(fd.input, 0.0) * i_fd ** 2
         by_name = {m.name: m for m in reports.values()}
         # rotating inertia turning with the drive shaft in each one-degree-of-freedom mode
         skip = {graph.wheel_shaft, graph.ratio_reference_shaft}
@@ -322,24 +331,6 @@ class PlanetaryRun:
         rec = {k: np.zeros(n) for k in keys + START_KEYS}
         mode_of = [MODE_NONE] * n
 
-        rl = ch.road_load
-        psi = getattr(rl, "b0", None) is not None
-        mg_ = ch.mass_kg * ch.gravity_m_per_s2
-
-        def demand(v0, v1, dt, grade):
-            vm = 0.5 * (v0 + v1)
-            a = (v1 - v0) / dt
-            moving = vm > 0
-            if moving and psi and grade == 0.0:
-                u = vm * 3.6
-                f_road = mg_ * (rl.b0 + rl.b1_per_kmh * u + rl.b2_per_kmh2 * u * u)
-            else:
-                f_road = float(ch.road_force(vm, grade)) if moving else 0.0
-            f_grade = float(ch.grade_force(grade)) if moving and grade != 0.0 else 0.0
-            f_acc = (ch.rotating_mass_factor or 1.0) * ch.mass_kg * a
-            jw = 0.0 if ch.rotating_mass_factor is not None else j_wheel
-            return vm, a, (f_road + f_grade + f_acc) * r + jw * a / r, f_road, f_grade
-
         # engine starts (``simulation.starts``): the M/G cranks the engine shaft's inertia from
         # the battery, or the engine's own fuel where the battery cannot within its limits
         j_crank = graph.shaft_inertia.get(eng.shaft, 0.0)
@@ -347,26 +338,27 @@ class PlanetaryRun:
         lhv = eng.model.lhv_j_per_kg
         fuel_eff = st.equivalent_fuel_conversion_efficiency
 
-        def step(k, v0, v1, s_soc, s_vgas, band_state):
-            """One interval; where the engine starts and the battery cannot also crank it,
+        def step(k, dem, s_soc, s_vgas, band_state):
+            """One interval, its wheel demand ``dem`` = (vm, a, t_wheel, f_road, f_grade)
+            (``wheel_demand``); where the engine starts and the battery cannot also crank it,
             again with the cranking power kept back from the M/G's traction, and where it
             cannot even so, cranked from fuel."""
-            res = step_with(k, v0, v1, s_soc, s_vgas, band_state, 0.0, False)
+            res = step_with(k, dem, s_soc, s_vgas, band_state, 0.0, False)
             short = res[6]
             if short is None:
                 return res[:6]
             ele.reserve = short
             try:
-                res = step_with(k, v0, v1, s_soc, s_vgas, band_state, short, False)
+                res = step_with(k, dem, s_soc, s_vgas, band_state, short, False)
             finally:
                 ele.reserve = 0.0
             if res[6] is None:
                 return res[:6]
-            return step_with(k, v0, v1, s_soc, s_vgas, band_state, 0.0, True)[:6]
+            return step_with(k, dem, s_soc, s_vgas, band_state, 0.0, True)[:6]
 
-        def step_with(k, v0, v1, s_soc, s_vgas, band_state, reserve, crank_fuel):
+        def step_with(k, dem, s_soc, s_vgas, band_state, reserve, crank_fuel):
             dt = t[k + 1] - t[k]
-            vm, a, t_w, f_road, f_grade = demand(v0, v1, dt, grade_all[k])
+            vm, a, t_w, f_road, f_grade = dem
             w_w = vm / r
             w_d = w_w * i_fd
             al_d = a / r * i_fd
@@ -551,15 +543,40 @@ class PlanetaryRun:
         self.acc, self.eng, self.battery, self.pm = acc, eng, battery, pm
         self.band_state = (None, 0.0)
         self._step = step
+        self.dt = np.diff(t)
+        self.demand = [[0.0] * n for _ in DEMAND_KEYS]     # ``wheel_demand`` of each interval, as lists
+        self.demand_end = None
+
+    def _wheel_demand(self, v0, v1, dt, grade) -> list:
+        """Eq. (13) (``quasi_static.wheel_demand``) of these intervals: its columns
+        ``DEMAND_KEYS``, as lists of floats for the interval loop."""
+        d = wheel_demand(self.graph, v0, v1, dt, grade, self.j_extra)
+        return [d[key].tolist() for key in DEMAND_KEYS]
+
+    def _precompute(self, k, size):
+        """The wheel demand of intervals k .. k + size - 1 (fewer at the end) from the speeds
+        as they are now."""
+        v, b = self.v, min(self.n, k + size)
+        for col, part in zip(self.demand, self._wheel_demand(v[k:b], v[k + 1:b + 1], self.dt[k:b], self.grade[k:b])):
+            col[k:b] = part
+        self.demand_end = b
 
     def run_from(self, k):
-        v, soc, vgas, rec = self.v, self.soc, self.vgas, self.rec
+        soc, vgas, rec, demand = self.soc, self.vgas, self.rec, self.demand
         # starts of an earlier pass over these intervals are gone
         for j in (k + np.flatnonzero(rec["engine_start"][k:])).tolist():
             for key in START_KEYS:
                 rec[key][j] = 0.0
+        # v[k + 1] may have been corrected: the demand from interval k on follows from it, window by
+        # window ahead of the loop (the whole cycle on the first pass)
+        size = self.n if self.demand_end is None else FIRST_WINDOW
+        self.demand_end = k
         while k < self.n:
-            out, mode, s1, g1, bs, ok = self._step(k, v[k], v[k + 1], soc[k], vgas[k], self.band_state)
+            if k == self.demand_end:
+                self._precompute(k, size)
+                size = min(2 * size, WINDOW)
+            dem = tuple(col[k] for col in demand)
+            out, mode, s1, g1, bs, ok = self._step(k, dem, soc[k], vgas[k], self.band_state)
             if not ok:
                 return k
             for key in self.keys:
@@ -574,8 +591,10 @@ class PlanetaryRun:
         return None
 
     def feasible_at(self, k, cand):
-        v, soc, vgas = self.v, self.soc, self.vgas
-        return highest_first(lambda j: self._step(k, v[k], cand[j], soc[k], vgas[k], self.band_state)[5], len(cand))
+        soc, vgas, m = self.soc, self.vgas, len(cand)
+        dem = list(zip(*self._wheel_demand(np.full(m, self.v[k]), cand, np.full(m, self.dt[k]),
+                                           np.full(m, self.grade[k]))))
+        return highest_first(lambda j: self._step(k, dem[j], soc[k], vgas[k], self.band_state)[5], m)
 
     def cannot_follow(self, k):
         return f"{self.graph.name}: at t = {self.t[k]:g} s no mode can follow the cycle"

@@ -154,10 +154,13 @@ def evaluate(graph: ModelGraph, path: SourcePath, v0, v1, dt, grade, states, *,
     })
 
 
-def wheel_demand(graph: ModelGraph, v0, v1, dt, grade) -> dict:
+def wheel_demand(graph: ModelGraph, v0, v1, dt, grade, j_extra=0.0) -> dict:
     """The wheels' side of the intervals (v0 → v1 over dt): mean speed, acceleration,
     road and grade forces, wheel speed and acceleration, and the wheel torque of
-    Eq. (13) [N·m], whatever drives them."""
+    Eq. (13) [N·m], whatever drives them: the one implementation of Eq. (13) for
+    every bus.  ``j_extra`` [kg m²] is inertia a powertrain lumps with the wheel
+    shaft's own (the HESV's final-drive input shaft, seen at the wheels); a declared
+    δ stands for it as for every other."""
     ch = graph.chassis
     r = graph.wheels.radius_m
     vm = 0.5 * (v0 + v1)
@@ -174,7 +177,7 @@ def wheel_demand(graph: ModelGraph, v0, v1, dt, grade) -> dict:
         j_wheel = 0.0
     else:
         f_acc = ch.mass_kg * a
-        j_wheel = graph.shaft_inertia.get(graph.wheel_shaft, 0.0)
+        j_wheel = graph.shaft_inertia.get(graph.wheel_shaft, 0.0) + j_extra
     t_wheel = (f_road + f_grade + f_acc) * r + j_wheel * al_wheel
     return {"vm": vm, "accel": a, "f_road": f_road, "f_grade": f_grade, "w_wheel": w_wheel,
             "al_wheel": al_wheel, "t_wheel": t_wheel}
