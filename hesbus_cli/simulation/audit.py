@@ -1,15 +1,25 @@
-"""The energy audit of a simulation run, the same balance for every powertrain: where every joule of fuel went.
+"""The energy audit of a simulation run, one balance for every powertrain: where every joule of fuel went.
 
     fuel energy (+ energy the storage released) = engine losses + accessories
                 + driveline losses (each element) + machine and storage losses
                 + energy into rotating inertias + engine starts + friction brake
                 + road load work + potential energy gain + kinetic energy gain
 
-The vehicle-side terms are computed from the achieved speed trace alone
-(kinetic energy from its end points, potential energy from the grade along
-the distance, road load from the mean speeds); the powertrain-side terms
-from the component models.  The residual, as a fraction of the fuel energy,
-shows any energy the simulation created or lost without accounting for it.
+Every result type gives its powertrain's side as a ``Ledger`` (its ``ledger``):
+the start fuel and engine shaft work, each element's and machine's loss, the
+storages' losses and the energy they released, the accessories and the
+driveline inertias.  ``energy_audit`` does the rest the same way for every
+bus, from the result's standard ``series`` (``simulation.result``): the fuel
+energy, the engine's loss, the engine starts and the friction brake, and the
+vehicle side from the achieved speed trace alone (road load and potential
+energy from the mean speeds, kinetic energy of the vehicle and its wheels from
+the trace's end points; every other rotor is in ``driveline_inertia``).  The
+residual, as a fraction of the energy that went in, shows any energy the
+simulation created or lost without accounting for it.
+
+The ledgers of the chain buses (``chain_ledger``: TV, HEV, HHV) and of the
+planetary hybrid (``planetary_ledger``) are here; the battery-electric bus's
+is its result's (``powertrains.battery_electric``).
 """
 
 from __future__ import annotations
@@ -19,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hesbus_cli.components.electric import ElectricMachine
+from hesbus_cli.components.hydraulic import PumpMotor
 from hesbus_cli.simulation.drives import ElectricDrive
 from hesbus_cli.units import J_PER_KWH
 
@@ -43,19 +54,71 @@ class EnergyAudit:
                 "residual_kwh": self.residual_kwh, "residual_fraction": self.residual_fraction}
 
 
-def chain_audit(result) -> EnergyAudit:
-    """The audit of a run along chains of elements (TV, HEV, HHV)."""
+@dataclass
+class Ledger:
+    """A powertrain's side of its run's energy audit [J].
+
+    ``terms``: its sinks, by the names the audit reports (``accessories``, each
+    element's and machine's ``<name>_loss``, the storages' losses,
+    ``driveline_inertia``: the energy into every rotor but the wheels').  The
+    engine's loss, the engine starts and the friction brake are not in it:
+    ``energy_audit`` computes them from the result's series for every bus."""
+
+    terms: dict
+    released_j: float = 0.0       # net energy the storages gave up
+    start_fuel_kg: float = 0.0    # fuel burned by engine starts (in their cost, not the engine's loss)
+
+
+def energy_audit(result) -> EnergyAudit:
+    """The audit of any run (``simulation.result.RunResult``) from its ``ledger`` and ``series``."""
+    led = result.ledger
+    g = result.graph
+    ch = g.chassis
+    s = result.series
+    dt = s["dt"]
+    fuel = result.fuel_properties          # None: no engine
+    lhv = fuel[0] if fuel is not None else 0.0
+    fuel_j = float(np.sum(s["fuel_rate"] * dt)) * lhv
+    terms = {}
+    if fuel is not None:
+        engine_work = float(np.sum(s["engine_torque"] * s["engine_speed"] * dt))
+        terms["engine_loss"] = fuel_j - led.start_fuel_kg * lhv - engine_work
+    terms.update(led.terms)
+    if fuel is not None:
+        # engine starts (``simulation.starts``): the cranking energy drawn from its source and the
+        # start fuel, lost (the inertia's energy goes when the engine stops)
+        terms["engine_start"] = float(np.sum(s["engine_start_energy"]))
+    terms["friction_brake"] = float(np.sum(-s["brake_torque"] * s["w_wheel"] * dt))
+    # Vehicle side, from the achieved trace only: the vehicle and its wheels
+    v = result.achieved_speed
+    j_wheel = 0.0 if ch.rotating_mass_factor is not None else g.shaft_inertia.get(g.wheel_shaft, 0.0)
+    m_kin = ch.mass_kg * (ch.rotating_mass_factor or 1.0) + j_wheel / g.wheels.radius_m ** 2
+    terms["road_load"] = float(np.sum(s["f_road"] * s["vm"] * dt))
+    terms["potential_energy"] = float(np.sum(s["f_grade"] * s["vm"] * dt))
+    terms["kinetic_energy"] = 0.5 * m_kin * float(v[-1] ** 2 - v[0] ** 2)
+    residual = fuel_j + led.released_j - sum(terms.values())
+    return EnergyAudit({k: val / J_PER_KWH for k, val in terms.items()}, fuel_j / J_PER_KWH,
+                       residual / J_PER_KWH, led.released_j / J_PER_KWH)
+
+
+def kinetic_energy_change_j(result, j_at_wheels: float) -> float:
+    """½ (J / r²) (v_end² − v_start²) [J] of rotors of inertia ``j_at_wheels`` [kg m²] (seen at
+    the wheels) that turn with the wheels throughout; none where a declared δ stands for them."""
+    if result.graph.chassis.rotating_mass_factor is not None:
+        return 0.0
+    v = result.achieved_speed
+    return j_at_wheels / result.graph.wheels.radius_m ** 2 * 0.5 * float(v[-1] ** 2 - v[0] ** 2)
+
+
+def chain_ledger(result) -> Ledger:
+    """The ledger of a run along chains of elements (TV, HEV, HHV)."""
     s = result.steps
     g = result.graph
     ch = g.chassis
-    eng = result.path.source
     dt = s.dt
-    fuel_j = float(np.sum(s.fuel_rate * dt)) * eng.model.lhv_j_per_kg
-    start_fuel_j = float(np.sum(s.start_fuel)) * eng.model.lhv_j_per_kg if "start_fuel" in s.data else 0.0
+    start_fuel = float(np.sum(s.start_fuel)) if "start_fuel" in s.data else 0.0
     w_e = s.engine_speed
-    brake_work = float(np.sum(s.engine_torque * w_e * dt))
-    terms = {"engine_loss": fuel_j - start_fuel_j - brake_work,
-             "accessories": float(np.sum(s.accessory_torque * w_e * dt))}
+    terms = {"accessories": float(np.sum(s.accessory_torque * w_e * dt))}
     for e, loss in zip(result.path.elements, s.element_loss):
         terms[f"{e.name}_loss"] = float(np.sum(loss * dt))
     inertia = 0.0
@@ -72,25 +135,8 @@ def chain_audit(result) -> EnergyAudit:
         more, released, acc_battery = storage_audit_terms(result)
         terms.update(more)
         terms["accessories"] += acc_battery
-    # engine starts (``simulation.starts``): the cranking energy drawn from its source and the
-    # start fuel, lost (the inertia's energy goes when the engine stops)
-    m = getattr(result, "machine", None) or {}
-    terms["engine_start"] = float(np.sum(m["start_energy"])) if "start_energy" in m else 0.0
     terms["driveline_inertia"] = inertia
-    terms["friction_brake"] = float(np.sum(-s.brake_torque * s.w_wheel * dt))
-    # Vehicle side, from the achieved trace only.
-    v = result.achieved_speed
-    m_trans = ch.mass_kg * (ch.rotating_mass_factor or 1.0)
-    j_wheel = 0.0 if ch.rotating_mass_factor is not None else g.shaft_inertia.get(g.wheel_shaft, 0.0)
-    m_kin = m_trans + j_wheel / g.wheels.radius_m ** 2
-    terms["road_load"] = float(np.sum(s.f_road * s.vm * dt))
-    moving = s.vm > 0
-    rise = np.where(moving, s.vm * dt * s.grade / np.sqrt(1 + s.grade ** 2), 0.0)
-    terms["potential_energy"] = ch.mass_kg * ch.gravity_m_per_s2 * float(np.sum(rise))
-    terms["kinetic_energy"] = 0.5 * m_kin * float(v[-1] ** 2 - v[0] ** 2)
-    residual = fuel_j + released - sum(terms.values())
-    return EnergyAudit({k: val / J_PER_KWH for k, val in terms.items()}, fuel_j / J_PER_KWH,
-                       residual / J_PER_KWH, released / J_PER_KWH)
+    return Ledger(terms, released, start_fuel)
 
 
 def storage_energy_change_j(result) -> float:
@@ -152,42 +198,26 @@ def machine_path_losses(result) -> dict:
     return out
 
 
-def planetary_audit(graph, eng, battery, acc, pm, rec, soc, vgas, v, dt) -> EnergyAudit:
-    ch = graph.chassis
-    fuel_j = float(np.sum(rec["fuel_rate"] * dt)) * eng.model.lhv_j_per_kg
-    engine_work = float(np.sum(rec["w_e"] * (rec["t_e"] + rec["t_acc"]) * dt))
-    mg = next(c for c in graph.components.values() if isinstance(c, ElectricMachine))
+def planetary_ledger(result) -> Ledger:
+    """The ledger of a planetary hybrid's run (``simulation.planetary.PlanetaryResult``)."""
+    g, rec, dt, vgas = result.graph, result.rec, result.dt, result.gas_volume
+    ch = g.chassis
+    mg = next(c for c in g.components.values() if isinstance(c, ElectricMachine))
+    pm = next(c for c in g.components.values() if isinstance(c, PumpMotor))
+    battery, acc = g.storages[mg.storage], g.storages[pm.storage]
     e_terms, batt_released = electric_terms(mg.name, battery, rec["i_batt"], rec["p_mg_el"],
                                             rec["w_mg"] * rec["t_mg"], dt)
     h_terms = hydraulic_terms(pm, rec["q_pm"], rec["p_gas"], rec["p_port"], rec["w_pm"] * rec["t_pm"], dt)
     acc_released = acc.stored_energy(vgas[0]) - acc.stored_energy(vgas[-1])
-    r = graph.wheels.radius_m
-    jw = 0.0 if ch.rotating_mass_factor is not None else graph.shaft_inertia.get(graph.wheel_shaft, 0.0)
-    m_kin = ch.mass_kg * (ch.rotating_mass_factor or 1.0) + jw / r ** 2
-    vm = rec["vm"]
-    accessories = ch.accessory_power_w * float(np.sum(dt))
-    start_fuel_j = float(np.sum(rec["start_fuel"])) * eng.model.lhv_j_per_kg
+    # the final drive's input shaft turns with the wheels, lumped with them (``quasi_static.wheel_demand``)
+    jfd = sum(g.shaft_inertia.get(c.input, 0.0) * c.ratio ** 2 for c in g.components.values()
+              if getattr(c, "output", None) == g.wheel_shaft)
     terms = {
-        "engine_loss": fuel_j - start_fuel_j - engine_work,
-        "accessories": accessories,
+        "accessories": ch.accessory_power_w * float(np.sum(dt)),
         **e_terms, **h_terms,
         "gear_pair_loss": float(np.sum(rec["gear_loss"] * dt)),
         "clutch_loss": float(np.sum(rec["clutch_loss"] * dt)),
         "final_drive_loss": float(np.sum(rec["fd_loss"] * dt)),
-        "friction_brake": float(np.sum(-rec["t_brake"] * rec["w_wheel"] * dt)),
-        # engine starts: cranking energy at the battery terminals and start fuel (``simulation.starts``)
-        "engine_start": float(np.sum(rec["start_energy"])),
-        "road_load": float(np.sum(rec["f_road"] * vm * dt)),
-        "potential_energy": float(np.sum(rec["f_grade"] * vm * dt)),
-        "kinetic_energy": 0.5 * m_kin * float(v[-1] ** 2 - v[0] ** 2),
+        "driveline_inertia": kinetic_energy_change_j(result, jfd) + float(np.sum(rec["inertia_power"] * dt)),
     }
-    # final-drive-side inertia is lumped with the wheels
-    jfd = 0.0 if ch.rotating_mass_factor is not None else sum(
-        graph.shaft_inertia.get(c.input, 0.0) * c.ratio ** 2 for c in graph.components.values()
-        if getattr(c, "output", None) == graph.wheel_shaft)
-    terms["driveline_inertia"] = (jfd / r ** 2 * 0.5 * float(v[-1] ** 2 - v[0] ** 2)
-                                  + float(np.sum(rec["inertia_power"] * dt)))
-    released = batt_released + acc_released
-    residual = fuel_j + released - sum(terms.values())
-    return EnergyAudit({k: val / J_PER_KWH for k, val in terms.items()}, fuel_j / J_PER_KWH,
-                       residual / J_PER_KWH, released / J_PER_KWH)
+    return Ledger(terms, batt_released + acc_released, float(np.sum(rec["start_fuel"])))

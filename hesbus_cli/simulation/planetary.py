@@ -29,7 +29,7 @@ from hesbus_cli.components.planetary import ShaftBrake, ShaftClutch
 from hesbus_cli.errors import SimulationError
 from hesbus_cli.graph.kinematics import analyse_mode
 from hesbus_cli.io.cycle_files import Cycle
-from hesbus_cli.simulation.audit import EnergyAudit, planetary_audit
+from hesbus_cli.simulation.audit import Ledger, planetary_ledger
 from hesbus_cli.simulation.chain import FIRST_WINDOW, WINDOW
 from hesbus_cli.simulation.core import STANDSTILL
 from hesbus_cli.simulation.drives import ElectricDrive, HydraulicDrive
@@ -60,9 +60,14 @@ class PlanetaryResult(RunResult):
     strategy: object
     soc: np.ndarray
     pressure: np.ndarray
-    audit: EnergyAudit
+    gas_volume: np.ndarray              # the accumulator's, at every sample [m³]
     corrected_steps: int = 0
     balance: dict = None
+
+    @cached_property
+    def ledger(self) -> Ledger:
+        """The powertrain's side of the energy audit (``simulation.audit``)."""
+        return planetary_ledger(self)
 
     @property
     def level(self):
@@ -540,7 +545,7 @@ class PlanetaryRun:
         self.grade = grade_all
         self.soc, self.vgas, self.rec, self.keys = soc, vgas, rec, keys
         self.mode_of = mode_of
-        self.acc, self.eng, self.battery, self.pm = acc, eng, battery, pm
+        self.acc = acc
         self.band_state = (None, 0.0)
         self._step = step
         self.dt = np.diff(t)
@@ -603,7 +608,5 @@ class PlanetaryRun:
         acc, t, v = self.acc, self.t, self.v
         pressure = np.array([acc.pressure(x) for x in self.vgas])
         self.rec["grade"] = self.grade
-        audit = planetary_audit(self.graph, self.eng, self.battery, acc, self.pm, self.rec, self.soc, self.vgas, v,
-                       np.diff(t))
         return PlanetaryResult(self.graph.name, self.cycle.name, t, self.cycle.speed_mps, v, self.rec,
-                               self.mode_of, self.graph, self.strategy, self.soc, pressure, audit, corrected)
+                               self.mode_of, self.graph, self.strategy, self.soc, pressure, self.vgas, corrected)

@@ -23,7 +23,7 @@ import numpy as np
 
 from hesbus_cli.components.driveline import FrictionClutch, Gearbox
 from hesbus_cli.graph.model_graph import ModelGraph, SourcePath
-from hesbus_cli.simulation.audit import EnergyAudit, chain_audit
+from hesbus_cli.simulation.audit import Ledger, chain_ledger
 from hesbus_cli.simulation.result import RunResult
 
 CLUTCH_OPEN, CLUTCH_SLIP, CLUTCH_ENGAGED = 0, 1, 2
@@ -253,6 +253,6 @@ class SimulationResult(RunResult):
         return {"gear": gear, "clutch": [CLUTCH_NAMES[int(c)] for c in s.clutch_state]}
 
     @cached_property
-    def audit(self) -> EnergyAudit:
-        """Where every joule went (``simulation.audit``); computed when first asked."""
-        return chain_audit(self)
+    def ledger(self) -> Ledger:
+        """The powertrain's side of the energy audit (``simulation.audit``)."""
+        return chain_ledger(self)

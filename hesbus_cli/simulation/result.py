@@ -13,7 +13,8 @@ summary, the one time-series writer and the analyses read
 - ``machines``: each machine's shaft speed and torque per interval;
 - ``fuel_properties``: the engine's fuel (lower heating value, density), or
   None for a bus without an engine;
-- ``audit``: the energy audit (``simulation.audit``);
+- ``ledger``: the powertrain's side of the energy audit (``simulation.audit.Ledger``),
+  and ``audit``, the audit itself, the same for every bus (``audit.energy_audit``);
 - ``extra_columns()``: the time-series columns only this powertrain has
   (gear and clutch, the planetary modes' clutches and shaft speeds).
 """
@@ -21,9 +22,11 @@ summary, the one time-series writer and the analyses read
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
+from hesbus_cli.simulation.audit import EnergyAudit, energy_audit
 from hesbus_cli.simulation.core import mode_switches, mode_time_s
 
 # name -> meaning (SI): what every result's ``series`` holds, one value per interval
@@ -80,7 +83,12 @@ class RunResult:
     A subclass holds ``vehicle``, ``cycle``, ``graph``, ``strategy``, ``time_s``,
     ``target_speed``, ``achieved_speed`` (per sample, m/s), ``corrected_steps``,
     ``modes`` (per interval) and ``balance``, and implements ``series``,
-    ``storages``, ``machines``, ``fuel_properties``, ``audit`` and ``extra_columns``."""
+    ``storages``, ``machines``, ``fuel_properties``, ``ledger`` and ``extra_columns``."""
+
+    @cached_property
+    def audit(self) -> EnergyAudit:
+        """Where every joule went (``simulation.audit.energy_audit``); computed when first asked."""
+        return energy_audit(self)
 
     @property
     def powertrain(self) -> str:

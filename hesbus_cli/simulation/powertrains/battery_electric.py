@@ -25,12 +25,11 @@ import numpy as np
 
 from hesbus_cli.components.electric import ElectricMachine, MachineLossModel
 from hesbus_cli.errors import SimulationError
-from hesbus_cli.simulation.audit import EnergyAudit
+from hesbus_cli.simulation.audit import Ledger, electric_terms, kinetic_energy_change_j
 from hesbus_cli.simulation.core import STANDSTILL, DriveForce, LaunchStep
 from hesbus_cli.simulation.drives import ElectricDrive
 from hesbus_cli.simulation.quasi_static import wheel_demand
 from hesbus_cli.simulation.result import RunResult, battery_trace
-from hesbus_cli.units import J_PER_KWH
 
 TORQUE_TOL = 1e-6
 
@@ -254,7 +253,7 @@ class ElectricRun:
                                                                             "coasting")))).tolist()
         return ElectricResult(self.graph.name, self.cycle.name, self.graph, self.t, self.cycle.speed_mps,
                               self.v.copy(), rec, self.soc.copy(), modes, corrected, self.strategy,
-                              self.pt.mass_kg)
+                              self.pt.j_driveline)
 
 
 @dataclass
@@ -272,7 +271,7 @@ class ElectricResult(RunResult):
     modes: list
     corrected_steps: int
     strategy: object
-    kinetic_mass_kg: float              # the vehicle with every rotor it turns
+    j_driveline: float                  # the machine's and the reduction's rotors, seen at the wheels [kg m²]
     balance: dict = None
 
     @cached_property
@@ -303,18 +302,17 @@ class ElectricResult(RunResult):
         return None
 
     @cached_property
-    def audit(self) -> EnergyAudit:
-        """Battery energy released = machine, reduction and battery losses + accessories
-        + friction brake + road load + potential and kinetic energy."""
+    def ledger(self) -> Ledger:
+        """The powertrain's side of the energy audit (``simulation.audit``): the battery's
+        energy released, the machine's, the reduction's and the battery's losses, the
+        accessories, and the rotors (the machine's and the reduction's shafts), which all
+        turn with the wheels."""
         g, rec, dt = self.graph, self.rec, self.dt
-        ch = g.chassis
         bat = g.storages[g.primary.source.storage]
         pt_path = g.primary
-        released = float(np.sum(bat.open_circuit_voltage * rec["i"] * dt))
         w_m, t_m = rec["w_m"], rec["t_m"]
-        terms = {f"{pt_path.source.name}_loss": float(np.sum((rec["p_el"] - t_m * w_m) * dt)),
-                 "battery_loss": float(np.sum(bat.internal_resistance * rec["i"] ** 2 * dt)),
-                 "accessories": ch.accessory_power_w * float(np.sum(dt))}
+        terms, released = electric_terms(pt_path.source.name, bat, rec["i"], rec["p_el"], t_m * w_m, dt)
+        terms["accessories"] = g.chassis.accessory_power_w * float(np.sum(dt))
         # each gear of the reduction: power in minus power out
         states = pt_path.constant_states(len(dt), 0)
         ratios = pt_path.ratio_to_wheel(states)
@@ -323,12 +321,5 @@ class ElectricResult(RunResult):
             t_out = e.forward(t, s)
             terms[f"{e.name}_loss"] = float(np.sum((t * ratios[k] - t_out * ratios[k + 1]) * rec["w_wheel"] * dt))
             t = t_out
-        terms["friction_brake"] = float(np.sum(-rec["t_brake"] * rec["w_wheel"] * dt))
-        terms["road_load"] = float(np.sum(rec["f_road"] * rec["vm"] * dt))
-        terms["potential_energy"] = float(np.sum(rec["f_grade"] * rec["vm"] * dt))
-        v = self.achieved_speed
-        terms["kinetic_energy"] = 0.5 * self.kinetic_mass_kg * float(v[-1] ** 2 - v[0] ** 2)
-        residual = released - sum(terms.values())
-        return EnergyAudit({k: x / J_PER_KWH for k, x in terms.items()}, 0.0, residual / J_PER_KWH,
-                           released / J_PER_KWH)
-
+        terms["driveline_inertia"] = kinetic_energy_change_j(self, self.j_driveline)
+        return Ledger(terms, released)
