@@ -2,7 +2,8 @@
 
 Over each interval of the cycle's own time steps the vehicle's speed goes
 linearly from ``v0`` to ``v1``; the mean speed and the constant acceleration
-give the wheel torque needed (Eq. 13).  The torque is carried backwards along
+give the wheel torque needed (Eq. 13: ``wheel_demand``, which every bus uses,
+the parallel hybrids, the HESV and the battery-electric bus too).  The torque is carried backwards along
 the source's path of elements (ratios, efficiencies, shaft inertias) to the
 engine, which supplies it between its closed-throttle and full-load torque;
 what the engine cannot absorb goes to the friction brake.
