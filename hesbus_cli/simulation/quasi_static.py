@@ -2,7 +2,8 @@
 
 Over each interval of the cycle's own time steps the vehicle's speed goes
 linearly from ``v0`` to ``v1``; the mean speed and the constant acceleration
-give the wheel torque needed (Eq. 13).  The torque is carried backwards along
+give the wheel torque needed (Eq. 13: ``wheel_demand``, which every bus uses,
+the parallel hybrids, the HESV and the battery-electric bus too).  The torque is carried backwards along
 the source's path of elements (ratios, efficiencies, shaft inertias) to the
 engine, which supplies it between its closed-throttle and full-load torque;
 what the engine cannot absorb goes to the friction brake.
@@ -23,7 +24,7 @@ import numpy as np
 
 from hesbus_cli.components.driveline import FrictionClutch, Gearbox
 from hesbus_cli.graph.model_graph import ModelGraph, SourcePath
-from hesbus_cli.simulation.audit import EnergyAudit, chain_audit
+from hesbus_cli.simulation.audit import Ledger, chain_ledger
 from hesbus_cli.simulation.result import RunResult
 
 CLUTCH_OPEN, CLUTCH_SLIP, CLUTCH_ENGAGED = 0, 1, 2
@@ -154,10 +155,13 @@ def evaluate(graph: ModelGraph, path: SourcePath, v0, v1, dt, grade, states, *,
     })
 
 
-def wheel_demand(graph: ModelGraph, v0, v1, dt, grade) -> dict:
+def wheel_demand(graph: ModelGraph, v0, v1, dt, grade, j_extra=0.0) -> dict:
     """The wheels' side of the intervals (v0 → v1 over dt): mean speed, acceleration,
     road and grade forces, wheel speed and acceleration, and the wheel torque of
-    Eq. (13) [N·m], whatever drives them."""
+    Eq. (13) [N·m], whatever drives them: the one implementation of Eq. (13) for
+    every bus.  ``j_extra`` [kg m²] is inertia a powertrain lumps with the wheel
+    shaft's own (the HESV's final-drive input shaft, seen at the wheels); a declared
+    δ stands for it as for every other."""
     ch = graph.chassis
     r = graph.wheels.radius_m
     vm = 0.5 * (v0 + v1)
@@ -174,7 +178,7 @@ def wheel_demand(graph: ModelGraph, v0, v1, dt, grade) -> dict:
         j_wheel = 0.0
     else:
         f_acc = ch.mass_kg * a
-        j_wheel = graph.shaft_inertia.get(graph.wheel_shaft, 0.0)
+        j_wheel = graph.shaft_inertia.get(graph.wheel_shaft, 0.0) + j_extra
     t_wheel = (f_road + f_grade + f_acc) * r + j_wheel * al_wheel
     return {"vm": vm, "accel": a, "f_road": f_road, "f_grade": f_grade, "w_wheel": w_wheel,
             "al_wheel": al_wheel, "t_wheel": t_wheel}
@@ -250,6 +254,6 @@ class SimulationResult(RunResult):
         return {"gear": gear, "clutch": [CLUTCH_NAMES[int(c)] for c in s.clutch_state]}
 
     @cached_property
-    def audit(self) -> EnergyAudit:
-        """Where every joule went (``simulation.audit``); computed when first asked."""
-        return chain_audit(self)
+    def ledger(self) -> Ledger:
+        """The powertrain's side of the energy audit (``simulation.audit``)."""
+        return chain_ledger(self)
