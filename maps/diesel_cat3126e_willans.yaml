@@ -50,3 +50,20 @@ fit:
   model_min_bsfc_g_per_kwh: 209.2
   model_min_bsfc_at_rpm_nm: [1520, 821]
   zero_load_fuel_g_per_s_at_lowest_mid_highest_speed: [0.564, 0.765, 1.412]
+  # -- begin: written by tools/measure_cycle_region.py from ../shared/data; re-run it, do not edit --
+  # Issue 11's standard where the buses run: BSFC (= relative fuel-flow) error of this model vs its
+  # reference map scaled alike (speed / s_n, torque / s_t, fuel x s_n*s_t), over the CCBC steps with the
+  # engine on and positive brake power of the tv, hhv, hev and hesv fitted with this engine; mean
+  # weighted by the reference fuel x step length; cycle_fuel_error_pct = model / reference fuel summed
+  # over the points, signed; off_map = points outside the reference grid, left out;
+  # pooled_load_15pct_and_above: the pooled points at 15 % of the model's full load and above (the fit's floor).
+  ccbc_operating_points:
+    buses: [tv, hhv, hev, hesv]
+    weighting: reference fuel x step length
+    tv: {points: 621, off_map: 0, mean_abs_pct: 3.25, max_abs_pct: 272.05, cycle_fuel_error_pct: 1.21}
+    hhv: {points: 516, off_map: 1, mean_abs_pct: 4.0, max_abs_pct: 281.84, cycle_fuel_error_pct: 1.78}
+    hev: {points: 416, off_map: 0, mean_abs_pct: 2.55, max_abs_pct: 280.56, cycle_fuel_error_pct: 0.58}
+    hesv: {points: 311, off_map: 0, mean_abs_pct: 1.12, max_abs_pct: 54.73, cycle_fuel_error_pct: 0.11}
+    pooled: {points: 1864, off_map: 1, mean_abs_pct: 2.85, max_abs_pct: 281.84, cycle_fuel_error_pct: 0.99}
+    pooled_load_15pct_and_above: {points: 1507, off_map: 0, mean_abs_pct: 1.55, max_abs_pct: 6.96, cycle_fuel_error_pct: -0.37}
+  # -- end of tools/measure_cycle_region.py's block --

@@ -50,3 +50,20 @@ fit:
   model_min_bsfc_g_per_kwh: 186.7
   model_min_bsfc_at_rpm_nm: [1025, 1425]
   zero_load_fuel_g_per_s_at_lowest_mid_highest_speed: [0.183, 0.994, 3.242]
+  # -- begin: written by tools/measure_cycle_region.py from ../shared/data; re-run it, do not edit --
+  # Issue 11's standard where the buses run: BSFC (= relative fuel-flow) error of this model vs its
+  # reference map scaled alike (speed / s_n, torque / s_t, fuel x s_n*s_t), over the CCBC steps with the
+  # engine on and positive brake power of the tv, hhv, hev and hesv fitted with this engine; mean
+  # weighted by the reference fuel x step length; cycle_fuel_error_pct = model / reference fuel summed
+  # over the points, signed; off_map = points outside the reference grid, left out;
+  # pooled_load_15pct_and_above: the pooled points at 15 % of the model's full load and above (the fit's floor).
+  ccbc_operating_points:
+    buses: [tv, hhv, hev, hesv]
+    weighting: reference fuel x step length
+    tv: {points: 618, off_map: 3, mean_abs_pct: 0.53, max_abs_pct: 17.96, cycle_fuel_error_pct: -0.11}
+    hhv: {points: 510, off_map: 6, mean_abs_pct: 0.52, max_abs_pct: 14.74, cycle_fuel_error_pct: -0.05}
+    hev: {points: 414, off_map: 2, mean_abs_pct: 0.4, max_abs_pct: 17.5, cycle_fuel_error_pct: -0.23}
+    hesv: {points: 381, off_map: 0, mean_abs_pct: 0.35, max_abs_pct: 17.13, cycle_fuel_error_pct: -0.09}
+    pooled: {points: 1923, off_map: 11, mean_abs_pct: 0.46, max_abs_pct: 17.96, cycle_fuel_error_pct: -0.12}
+    pooled_load_15pct_and_above: {points: 1640, off_map: 0, mean_abs_pct: 0.39, max_abs_pct: 3.58, cycle_fuel_error_pct: -0.11}
+  # -- end of tools/measure_cycle_region.py's block --

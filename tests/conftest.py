@@ -64,3 +64,18 @@ def run_cli(*args, cwd=None, timeout=120):
 @pytest.fixture
 def cli():
     return run_cli
+
+
+@pytest.fixture(scope="session")
+def measure_tool():
+    """tools/measure_cycle_region.py as a module (it recomputes the figures the map files hold)."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    import measure_cycle_region
+    return measure_cycle_region
+
+
+def stored_fit(name: str) -> dict:
+    """The ``fit:`` section of a bundled map model file."""
+    from hesbus_cli import bundled
+    from hesbus_cli.io.yaml_source import load_yaml
+    return load_yaml(bundled.folder("maps") / f"{name}.yaml", "map model").data["fit"]

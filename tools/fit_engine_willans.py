@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Fit the bundled diesel engine models to public reference maps.
 
-``diesel_cat3126e_willans`` (the bundled vehicles' engine) from the
+``diesel_cat3126e_willans`` (the alternative engine) from the
 Caterpillar 3126E map, ADVISOR ``FC_CI205cat3126_emis``, the best-supported
 ~200 kW map in ``../shared/data`` (PROVENANCE.md §2.1); and
 ``diesel_euro6_lotus_willans`` from TU Munich's LOTUS Euro VI truck map
-(PROVENANCE.md §2.2), a current-technology engine for comparison.  Each is
+(PROVENANCE.md §2.2), a current-technology engine: the bundled vehicles'.  Each is
 written to ``maps/NAME.yaml`` with its coefficients and its error:
 
 1. closed-throttle (motoring) torque: a quadratic in speed, least squares
@@ -20,6 +20,10 @@ written to ``maps/NAME.yaml`` with its coefficients and its error:
    points inside full load at 15 % load and above.  Below that the Cat map is
    a fill, not data: its 1 N·m row is 0.149 g/s at every speed and its
    21–81 N·m rows a constant 421 g/kWh, so those rows are reported but not fitted.
+
+The file is written whole; the error over the buses' CCBC operating points
+(``fit.ccbc_operating_points``) is measured by ``tools/measure_cycle_region.py``:
+re-run that after this.
 
 Usage:  python tools/fit_engine_willans.py [--data ../shared/data] [--engine NAME] [--out-dir maps]
 """

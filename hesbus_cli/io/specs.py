@@ -183,6 +183,7 @@ class PumpMotorModelFile(Spec):
     displacement_cm3_per_rev: Positive
     coefficients: PumpMotorCoefficients
     fluid: HydraulicFluid
+    fit: dict = Field(default_factory=dict)   # the check against the published set (tools/measure_cycle_region.py)
 
 
 # --------------------------------------------------------------------------- vehicles
