@@ -180,4 +180,19 @@ def test_maps_lists_every_bundled_model_with_its_fit(cli):
     m = rows["machine_ac187_losses"]
     # issue 11's standard for the machine: at most 2 points mean and 5 points max
     assert m["efficiency_error_points_mean"] <= 2.0 and m["efficiency_error_points_max"] <= 5.0
-    assert cli("maps").returncode == 0
+    # the engines where the buses run them (issue 11): every engine has its CCBC figures and their region
+    for e in (r for r in rows.values() if r["kind"] == "engine"):
+        assert 0 < e["bsfc_error_pct_mean_ccbc"] <= e["bsfc_error_pct_max_ccbc"], e["name"]
+        assert 0 < e["bsfc_error_pct_mean_ccbc_load_15pct_and_above"] <= e["bsfc_error_pct_max_ccbc_load_15pct_and_above"]
+        assert abs(e["cycle_fuel_error_pct_ccbc"]) <= 2.0
+        assert "CCBC" in e["ccbc_region"] and "tv, hhv, hev, hesv" in e["ccbc_region"]
+    p = rows["pump_motor_pourmovahed_107cc"]
+    assert 0 < p["efficiency_error_points_mean"] <= p["efficiency_error_points_max"] <= 1.0
+    assert p["efficiency_error_points_mean_grid"] <= p["efficiency_error_points_max_grid"]
+    assert p["formula_check_points_max"] < 1e-9
+    assert "CCBC" in p["fit_region"] and "rpm" in p["grid_region"]
+    assert p["alternative_set"] == "uw_madison_107cc"
+    assert 0 < p["alternative_set_efficiency_difference_points_mean"] <= p["alternative_set_efficiency_difference_points_max"]
+    assert p["alternative_set_hhv_ccbc_fuel_change_pct"] is not None
+    text = cli("maps")
+    assert text.returncode == 0 and "uw_madison_107cc" in text.stdout and "CCBC" in text.stdout

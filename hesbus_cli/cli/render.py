@@ -98,21 +98,41 @@ def cycles_table(rows) -> None:
 
 def maps_table(rows) -> None:
     t = Table(title="bundled map models and their fit to the reference maps", header_style="bold")
-    for col in ("model", "kind", "error mean", "error max"):
+    for col in ("model", "kind", "error mean", "error max", "CCBC mean", "CCBC max"):
         t.add_column(col, no_wrap=True)
+
+    def fmt(v, unit):
+        return "-" if v is None else f"{v:.2f}{unit}"
+
     for r in rows:
         if r["kind"] == "engine":
-            mean, mx, unit = r["bsfc_error_pct_mean"], r["bsfc_error_pct_max"], " % BSFC"
+            cells = (r["bsfc_error_pct_mean"], r["bsfc_error_pct_max"], r.get("bsfc_error_pct_mean_ccbc"),
+                     r.get("bsfc_error_pct_max_ccbc"))
+            unit = " % BSFC"
         elif r["kind"] == "machine":
-            mean, mx, unit = r["efficiency_error_points_mean"], r["efficiency_error_points_max"], " points"
-        else:
-            mean = mx = None
-            unit = ""
-        t.add_row(r["name"], r["kind"], "-" if mean is None else f"{mean:.2f}{unit}",
-                  "-" if mx is None else f"{mx:.2f}{unit}")
+            cells = (r["efficiency_error_points_mean"], r["efficiency_error_points_max"], None, None)
+            unit = " points"
+        else:   # a pump/motor: the stated grid, and its headline figures over the CCBC points
+            cells = (r.get("efficiency_error_points_mean_grid"), r.get("efficiency_error_points_max_grid"),
+                     r.get("efficiency_error_points_mean"), r.get("efficiency_error_points_max"))
+            unit = " points"
+        t.add_row(r["name"], r["kind"], *(fmt(v, unit) for v in cells))
     console.print(t)
     for r in rows:
         console.print(f"{r['name']}: over {escape(r['fit_region'])}; reference {escape(r['reference'])}")
+        if r.get("ccbc_region"):
+            console.print(f"  CCBC: {escape(r['ccbc_region'])}; cycle fuel error {r['cycle_fuel_error_pct_ccbc']:+.2f} %; "
+                          f"at 15 % load and above {fmt(r['bsfc_error_pct_mean_ccbc_load_15pct_and_above'], ' %')} "
+                          f"mean, {fmt(r['bsfc_error_pct_max_ccbc_load_15pct_and_above'], ' %')} max")
+        if r.get("grid_region"):
+            console.print(f"  grid: {fmt(r['efficiency_error_points_mean_grid'], ' points')} mean, "
+                          f"{fmt(r['efficiency_error_points_max_grid'], ' points')} max over {escape(r['grid_region'])}; "
+                          f"the same formulas at the unit's own displacement: {r['formula_check_points_max']:.2g} points max")
+        if r.get("alternative_set"):
+            console.print(f"  model uncertainty: the {r['alternative_set']} set moves the efficiency at the CCBC points by "
+                          f"{fmt(r['alternative_set_efficiency_difference_points_mean'], ' points')} mean, "
+                          f"{fmt(r['alternative_set_efficiency_difference_points_max'], ' points')} max; HHV CCBC fuel "
+                          f"{fmt(r['alternative_set_hhv_ccbc_fuel_change_pct'], ' %')}")
 
 
 def check_table(d: dict) -> None:
