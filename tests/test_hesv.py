@@ -9,7 +9,6 @@ from hesbus_cli.analyses.performance import performance
 from hesbus_cli.io.cycle_files import Cycle
 from hesbus_cli.loader.vehicle_files import load_vehicle
 from hesbus_cli.simulation import run
-from hesbus_cli.simulation import run
 
 KMH = 1 / 3.6
 
@@ -86,12 +85,18 @@ def test_power_split_balance_and_generation(hesv_ccbc, hesv):
     p_out = rec["t_drive_src"] * w_d
     p_mg_shaft = rec["w_mg"] * rec["t_mg"]
     # engine + M/G (its shaft power through the 98 % gear pair) = output + what the
-    # rotors take (Lagrange: their kinetic energy changes with the engine and drive speeds),
-    # at every step
+    # rotors take (Lagrange: their kinetic energy changes with the engine and drive speeds)
+    # + what the planetary meshes lose, at every step
     member = np.where(p_mg_shaft < 0, p_mg_shaft / 0.98, p_mg_shaft * 0.98)
     p_rotors = rec["inertia_power"]
-    np.testing.assert_allclose((p_engine + member - p_out - p_rotors)[split], 0.0,
+    mesh = rec["mesh_loss"]
+    np.testing.assert_allclose((p_engine + member - p_out - p_rotors - mesh)[split], 0.0,
                                atol=1e-6 * np.max(np.abs(p_engine)))
+    # the meshes: PG1 carries T_e (w_e - w_d) in the carrier's frame (tests/test_kinematics.py)
+    # and loses 2 % of it, which the engine makes up on top of its lossless torque
+    assert np.all(mesh[split] > 0)
+    t_lossless = rec["t_e"] - mesh / np.where(rec["w_e"] > 0, rec["w_e"], 1.0)
+    np.testing.assert_allclose(mesh[split], 0.02 * np.abs(t_lossless * (rec["w_e"] - w_d))[split], rtol=1e-6)
     assert np.count_nonzero(np.abs(p_rotors[split]) > 100) > 10
     # the rotors' power is ω·J·α summed over the engine (1.2 kg m², ω_e) and M/G (0.2 kg m²,
     # 3.6 ω_d − 2.6 ω_e) sides and the P/M (0.03 kg m², ω_d): check one interval by hand
@@ -133,10 +138,9 @@ def test_table5_hesv(hesv_ccbc):
     assert s["accumulator_steady_state"]["converged"]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 11's band missed: 19.2 and 19.0 L/100 km engine and equivalent fuel "
-                   "against the paper's 21.7 and 21.9 (-13 %; 18.8 while engine starts were free); its "
-                   "planetary sets are still lossless, which flatters it (issue 11's remaining defect)")
 def test_table5_hesv_fuel_within_twelve_percent(hesv_ccbc):
+    """Issue 11's band, met once the planetary sets lose what their meshes lose (it was
+    -13 % with lossless sets: 19.2 and 19.0 L/100 km)."""
     s = summary(hesv_ccbc)
     assert s["engine_fuel_l_per_100km"] == pytest.approx(21.7, rel=0.12)
     assert s["equivalent_fuel_l_per_100km"] == pytest.approx(21.9, rel=0.12)
@@ -277,3 +281,19 @@ def test_parking_charge_acts_at_a_stop(hesv):
     assert r.pressure[-1] >= 180e5 - 1e3 and r.fuel_kg > 0       # charged up to the threshold, then stops
     assert r.modes[-1] == "standstill"
     assert abs(r.audit.residual_fraction) < 0.005
+
+
+def test_mesh_losses_cost_fuel_and_close_the_audit(hesv_ccbc, ccbc):
+    """The planetary meshes' loss is in the audit (which still closes), and the same bus
+    with lossless sets (mesh_efficiency 1) burns less on the same cycle, its accumulator
+    and battery started alike, and loses nothing in them."""
+    audit = hesv_ccbc.audit
+    assert audit.terms_kwh["planetary_mesh_loss"] > 0.05
+    assert abs(audit.residual_fraction) < 1e-9
+    levels = {"battery": float(hesv_ccbc.level[0]),
+              "accumulator": float(hesv_ccbc.storages["accumulator"].level[0])}
+    overrides = {"components.pg1.mesh_efficiency": 1.0, "components.pg2.mesh_efficiency": 1.0}
+    lossless = run(load_vehicle("hesv", overrides), ccbc, balance=False, initial_levels=levels)
+    lossy = run(load_vehicle("hesv"), ccbc, balance=False, initial_levels=levels)
+    assert lossless.audit.terms_kwh["planetary_mesh_loss"] == pytest.approx(0.0, abs=1e-12)
+    assert summary(lossless)["equivalent_fuel_kg"] < summary(lossy)["equivalent_fuel_kg"]

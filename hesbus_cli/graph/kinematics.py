@@ -72,7 +72,8 @@ class ModeReport:
     shaft_ratios: dict = field(default_factory=dict)   # every shaft's ω / ω_output (dof 1; ω / ω_engine
                                                        # in a mode that does not drive the wheels)
     shaft_relations: dict = field(default_factory=dict)  # every shaft's (a, b) as speed_relations (dof 2)
-    # dof 1: source -> its power's efficiency through the planetary meshes (1 where no set turns)
+    # dof 1: source -> its power's efficiency through the planetary meshes (1 where no set turns); in
+    # a mode that drives no wheels, the driving source's transfer to the other
     mesh_efficiency: dict = field(default_factory=dict)
     # dof 2: set -> (1 - η0, c_d, c_e): its meshing power per N·m of the free source's torque, with
     # the split's torque balance, is c_d ω_output + c_e ω_free
@@ -88,6 +89,8 @@ class ModeReport:
         return {"name": self.name, "dof": self.dof, "ratios": self.ratios,
                 "speed_relations": {k: list(v) for k, v in self.speed_relations.items()},
                 "free_speed": self.free_speed, "torque_balance": self.torque_balance,
+                "mesh_efficiency": self.mesh_efficiency,
+                "split_mesh_power": {k: list(v) for k, v in self.split_mesh_power.items()},
                 "feasible": self.feasible, "problems": self.problems}
 
 
@@ -267,17 +270,28 @@ def analyse_mode(graph, mode: Mode, output_shaft: str | None = None) -> ModeRepo
     row_names = [name for name, _ in kept]
     mesh_eff, split_mesh = {}, {}
     has_sets = any(isinstance(graph.components[name], PlanetaryGearSet) for name in row_names)
-    if has_sets and dof == 1 and shaft_ratios:
+    if has_sets and dof == 1 and shaft_ratios and mode.drives_wheels:
         speed = np.array([shaft_ratios.get(sh, 0.0) for sh in sub])
-        load = sidx[output] if mode.drives_wheels and output in sidx else None
         for src, sh in source_shaft.items():
             if sh not in sidx or abs(speed[sidx[sh]]) < TOL:
                 continue
             ext = np.zeros(len(sub))
             ext[sidx[sh]] = 1.0
-            terms = _mesh_coefficients(graph, rows, row_names, a, sidx, ext, load, speed)
+            terms = _mesh_coefficients(graph, rows, row_names, a, sidx, ext, sidx[output], speed)
             lost = sum(loss * abs(p) for loss, p in terms.values())
             mesh_eff[src] = _clean(1.0 - lost / abs(speed[sidx[sh]]))
+    elif has_sets and dof == 1 and ratios and len(ratios) == 2:
+        # no output (a parking charge): one source drives the other; the efficiency of that
+        # transfer, under the driving source's name (``ratios`` are relative to it)
+        drive, other = sorted(ratios, key=lambda src: ratios[src] != 1.0)
+        speed = np.array([shaft_ratios.get(sh, 0.0) for sh in sub])
+        if abs(ratios[other]) > TOL:
+            ext = np.zeros(len(sub))
+            ext[sidx[source_shaft[drive]]] = 1.0
+            ext[sidx[source_shaft[other]]] = -1.0 / ratios[other]
+            terms = _mesh_coefficients(graph, rows, row_names, a, sidx, ext, None, speed)
+            lost = sum(loss * abs(p) for loss, p in terms.values())
+            mesh_eff = {drive: _clean(1.0 - lost), other: 1.0}
     if has_sets and dof == 2 and balance and free_name is not None:
         ext = np.zeros(len(sub))
         for src, t in balance.items():

@@ -403,8 +403,10 @@ def report_markdown(rep: Reproduction) -> str:
               "published.  With the Euro VI model the TV lands near the paper and the hybrids save less than "
               "it says; with the Cat 3126E the savings match and the absolute fuel is some 25 % high.  "
               "Equivalent fuel counts the battery's SOC change only, as Table 5 defines it; the accumulators "
-              "run in cyclic steady state (they end within 1 bar of where they began).  The HESV still burns "
-              "less than the paper says: its planetary sets are lossless in this version, which flatters it.  "
+              "run in cyclic steady state (they end within 1 bar of where they began).  The HESV's planetary "
+              "sets lose 2 % of the power their meshes carry (a declared basic efficiency of 0.98 per set); "
+              "with that it lands within Table 5's ±12 %, still below the paper, as every hybrid does with "
+              "the efficient Euro VI engine.  "
               "Every engine start costs its cranking energy (from the battery or the accumulator) in every "
               "hybrid, which the paper does not say it counts.",
               "- 0–40 km/h: hesbus's defaults count the 0.6 s AMT shifts, the Eq. (2)/(3) torque lags and "

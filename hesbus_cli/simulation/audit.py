@@ -216,6 +216,7 @@ def planetary_ledger(result) -> Ledger:
         "accessories": ch.accessory_power_w * float(np.sum(dt)),
         **e_terms, **h_terms,
         "gear_pair_loss": float(np.sum(rec["gear_loss"] * dt)),
+        "planetary_mesh_loss": float(np.sum(rec["mesh_loss"] * dt)),
         "clutch_loss": float(np.sum(rec["clutch_loss"] * dt)),
         "final_drive_loss": float(np.sum(rec["fd_loss"] * dt)),
         "driveline_inertia": kinetic_energy_change_j(result, jfd) + float(np.sum(rec["inertia_power"] * dt)),

@@ -9,9 +9,11 @@ and the storages move.  The wheel torque each interval asks for is Eq. (13)
 as every bus computes it (``quasi_static.wheel_demand``), on arrays: for the
 whole cycle on the first pass, for windows ahead of the loop after a
 correction of the forward check (as ``chain``), and for the forward check's
-candidate end speeds at once.  The planetary sets are lossless (Eq. 11 without
-losses); the gear pairs, the final drive, the machines and the storages keep
-their losses, and an energy audit closes over all of them.
+candidate end speeds at once.  The planetary sets lose what their meshes lose
+(``graph.kinematics``: each source's mesh efficiency in a one-degree-of-freedom
+mode, applied in the direction its power flows; in the power split the engine
+makes up the meshes' loss), as the gear pairs, the final drive, the machines
+and the storages lose theirs; an energy audit closes over all of them.
 """
 
 from __future__ import annotations
@@ -201,12 +203,13 @@ def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc
         if not ratio:
             continue
         w_s = ratio * w_d
+        mesh = rep.mesh_efficiency.get(names[src], 1.0)
         if src == "pump_motor":
             cap = hyd.traction_cap(abs(w_s), s_vgas, dt) if st.may_drive(src, pressure) else 0.0
-            cap_d = cap * abs(ratio) * eta_pm
+            cap_d = cap * abs(ratio) * eta_pm * mesh
         elif src == "motor_generator":
             cap = ele.traction_cap(abs(w_s), s_soc, dt) if st.may_drive(src, s_soc) else 0.0
-            cap_d = cap * abs(ratio) * eta_mg
+            cap_d = cap * abs(ratio) * eta_mg * mesh
         else:
             if w_s > eng.speed_max:
                 continue
@@ -215,7 +218,7 @@ def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc
             t_max = float(eng.max_torque(float(max(w_s, eng.idle_speed))))
             if w_s < eng.idle_speed and engine_clutch_slip is not None:
                 t_max = min(t_max, engine_clutch_slip)
-            cap_d = t_max * ratio
+            cap_d = t_max * ratio * mesh
         c = min(remaining, cap_d)
         if c > 0:
             contrib[src] = c
@@ -258,18 +261,20 @@ def _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc
         # the machine's electric power for its shaft power t_mg·w_sun, whichever way it turns
         # (as ``ElectricDrive.apply`` computes it: speed magnitude, torque signed by the power)
         p_el = mg.electric_power(abs(w_sun), t_mg if w_sun >= 0 else -t_mg)
-        return t_e, t_sun, w_sun, p_el, q_d * w_d + q_e * w_e
+        # the meshes' loss at the lossless torques, made up by the engine
+        mesh_loss = rep.split_mesh_loss(t_e, w_d, w_e)
+        return t_e + mesh_loss / w_e, t_sun, w_sun, p_el, q_d * w_d + q_e * w_e, mesh_loss
 
-    t_e, t_sun, w_sun, p_el, p_rotors = operating_point(w_e)
+    t_e, t_sun, w_sun, p_el, p_rotors, mesh_loss = operating_point(w_e)
     p_dis, p_chg = battery.power_limits(s_soc, dt)
     p_dis -= reserve          # an engine start's cranking, kept back
     if (p_el < 0 and (p_el < -p_chg or s_soc >= st.soc_full)) or (p_el > 0 and (p_el > p_dis or s_soc <= st.soc_off)):
         w_e = w_zero
-        t_e, t_sun, w_sun, p_el, p_rotors = operating_point(w_e)
+        t_e, t_sun, w_sun, p_el, p_rotors, mesh_loss = operating_point(w_e)
     t_max = float(eng.max_torque(float(w_e)))
     feasible = (t_e <= t_max * (1 + 1e-9) and abs(t_sun) <= mg.max_torque(w_sun) * (1 + 1e-9)
                 and lo <= w_e <= hi and (p_el <= p_dis + 1e-6) and (p_el >= -p_chg - 1e-6))
-    return {"engine_split": t_d}, rep.name, feasible, (w_e, t_e, w_sun, t_sun, p_rotors)
+    return {"engine_split": t_d}, rep.name, feasible, (w_e, t_e, w_sun, t_sun, p_rotors, mesh_loss)
 
 
 def _machine_power(member_power, eta):
@@ -332,7 +337,7 @@ class PlanetaryRun:
         vgas[0] = acc.gas_volume(graph.initial_levels[pm.storage] if initial_pressure is None else initial_pressure)
         keys = ("fuel_rate", "w_e", "t_e", "w_mg", "t_mg", "p_mg_el", "i_batt", "w_pm", "t_pm", "q_pm",
                 "p_gas", "p_port", "t_brake", "t_wheel", "w_wheel", "t_drive_src", "f_road", "f_grade", "vm",
-                "gear_loss", "fd_loss", "engine_on", "clutch_loss", "t_acc", "inertia_power")
+                "gear_loss", "fd_loss", "engine_on", "clutch_loss", "t_acc", "inertia_power", "mesh_loss")
         rec = {k: np.zeros(n) for k in keys + START_KEYS}
         mode_of = [MODE_NONE] * n
 
@@ -370,7 +375,8 @@ class PlanetaryRun:
             out = dict(fuel_rate=0.0, w_e=0.0, t_e=0.0, w_mg=0.0, t_mg=0.0, p_mg_el=0.0, i_batt=0.0,
                        w_pm=0.0, t_pm=0.0, q_pm=0.0, p_gas=acc.pressure(s_vgas), p_port=0.0, t_brake=0.0,
                        t_wheel=t_w, w_wheel=w_w, t_drive_src=0.0, f_road=f_road, f_grade=f_grade, vm=vm,
-                       gear_loss=0.0, fd_loss=0.0, engine_on=0.0, clutch_loss=0.0, t_acc=0.0, inertia_power=0.0)
+                       gear_loss=0.0, fd_loss=0.0, engine_on=0.0, clutch_loss=0.0, t_acc=0.0, inertia_power=0.0,
+                       mesh_loss=0.0)
             mode = MODE_NONE
             band, dwell = band_state
             pressure = acc.pressure(s_vgas)
@@ -385,10 +391,13 @@ class PlanetaryRun:
                     ratio_pm = r_park.ratios.get(names["pump_motor"], 0.0)
                     w_pm = abs(ratio_pm) * w_e
                     cap = hyd.regen_cap(w_pm, s_vgas, dt)
-                    t_e_member = min(cap * abs(ratio_pm) / eta_pm, float(eng.max_torque(float(w_e))))
-                    # lossless gear set: the P/M's member takes the engine's power; its gear pair loses the rest
-                    contrib["pump_motor_park"] = (w_pm, -t_e_member / abs(ratio_pm) if ratio_pm else 0.0)
-                    out.update(w_e=w_e, t_e=t_e_member, engine_on=1.0)
+                    park_mesh = r_park.mesh_efficiency.get(names["engine"], 1.0)
+                    t_e_member = min(cap * abs(ratio_pm) / (eta_pm * park_mesh), float(eng.max_torque(float(w_e))))
+                    # the P/M's member takes the engine's power less the meshes' loss; its gear pair
+                    # loses its share of the rest
+                    contrib["pump_motor_park"] = (w_pm, -t_e_member * park_mesh / abs(ratio_pm) if ratio_pm else 0.0)
+                    out.update(w_e=w_e, t_e=t_e_member, engine_on=1.0,
+                               mesh_loss=t_e_member * w_e * (1.0 - park_mesh))
             else:
                 t_d = t_w / (i_fd * eta_fd) if t_w >= 0 else t_w * eta_fd / i_fd
                 if t_d > 0:
@@ -426,12 +435,13 @@ class PlanetaryRun:
                             if ratio is None or remaining >= -1e-9:
                                 continue
                             w_s = abs(ratio) * w_d
+                            mesh = rep.mesh_efficiency.get(names[src], 1.0)
                             if src == "pump_motor":
                                 cap = hyd.regen_cap(w_s, s_vgas, dt) if st.may_regenerate(src, pressure) else 0.0
-                                cap_d = cap * abs(ratio) / eta_pm
+                                cap_d = cap * abs(ratio) / (eta_pm * mesh)
                             else:
                                 cap = ele.regen_cap(w_s, s_soc, dt) if st.may_regenerate(src, s_soc) else 0.0
-                                cap_d = cap * abs(ratio) / eta_mg
+                                cap_d = cap * abs(ratio) / (eta_mg * mesh)
                             c = max(remaining, -cap_d)
                             contrib[src] = c
                             remaining -= c
@@ -441,40 +451,51 @@ class PlanetaryRun:
                         # engine (fuel cut) is dragged, and brakes after the P/M and the M/G, with
                         # what they leave (Section 2.4's order), before the friction brake
                         w_e = e_ratio * w_d
-                        drag = float(eng.closed_throttle_torque(float(w_e))) * e_ratio
+                        mesh = rep.mesh_efficiency.get(names["engine"], 1.0)
+                        drag = float(eng.closed_throttle_torque(float(w_e))) * e_ratio / mesh
                         contrib["engine_drag"] = max(drag, remaining) if remaining < 0 else 0.0
                         remaining -= contrib["engine_drag"]
-                        out.update(w_e=w_e, t_e=contrib["engine_drag"] / e_ratio)
+                        out.update(w_e=w_e, t_e=contrib["engine_drag"] * mesh / e_ratio,
+                                   mesh_loss=-contrib["engine_drag"] * w_d * (1.0 - mesh))
             # --- the sources' operating points from their drive-shaft shares
             new_soc, new_vgas = s_soc, s_vgas
             p_mg_member = 0.0
             p_pm_member = 0.0
             if split is not None:
-                w_e, t_e, w_sun, t_sun, p_rotors = split
-                out.update(w_e=w_e, t_e=t_e, engine_on=1.0)
+                w_e, t_e, w_sun, t_sun, p_rotors, mesh_loss = split
+                out.update(w_e=w_e, t_e=t_e, engine_on=1.0, mesh_loss=mesh_loss)
                 p_mg_member = t_sun * w_sun
                 w_mg_shaft = w_sun
             else:
                 w_mg_shaft = 0.0
             if "engine" in contrib:
-                ratio = (r_elec_e if mode == r_elec_e.name else r_direct).ratios[names["engine"]]
+                rep = r_elec_e if mode == r_elec_e.name else r_direct
+                ratio = rep.ratios[names["engine"]]
+                mesh = rep.mesh_efficiency.get(names["engine"], 1.0)
                 w_in = ratio * w_d
                 w_e = max(w_in, eng.idle_speed)       # below idle the engine clutch slips
-                t_e = contrib["engine"] / ratio
-                out.update(w_e=w_e, t_e=t_e, engine_on=1.0, clutch_loss=t_e * (w_e - w_in))
+                t_e = contrib["engine"] / (ratio * mesh)
+                out.update(w_e=w_e, t_e=t_e, engine_on=1.0, clutch_loss=t_e * (w_e - w_in),
+                           mesh_loss=out["mesh_loss"] + t_e * w_in - contrib["engine"] * w_d)
             if "motor_generator" in contrib:
                 rep = by_name[mode]
                 ratio = rep.ratios[names["motor_generator"]]
                 w_mg_shaft = ratio * w_d
-                p_mg_member = contrib["motor_generator"] * w_d
+                p_drive = contrib["motor_generator"] * w_d
+                p_mg_member = _machine_power(p_drive, rep.mesh_efficiency.get(names["motor_generator"], 1.0))
+                out["mesh_loss"] += abs(p_mg_member - p_drive)
             if "pump_motor" in contrib or "pump_motor_park" in contrib:
                 if "pump_motor_park" in contrib:
                     w_pm_shaft, t_member = contrib["pump_motor_park"]
                     p_pm_member = t_member * w_pm_shaft
+                    pm_mesh, pm_mesh_loss = park_mesh, 0.0
                 else:
                     rep = by_name[mode]
                     w_pm_shaft = rep.ratios[names["pump_motor"]] * w_d
-                    p_pm_member = contrib["pump_motor"] * w_d
+                    pm_mesh = rep.mesh_efficiency.get(names["pump_motor"], 1.0)
+                    p_pm_member = _machine_power(contrib["pump_motor"] * w_d, pm_mesh)
+                    pm_mesh_loss = abs(p_pm_member - contrib["pump_motor"] * w_d)
+                    out["mesh_loss"] += pm_mesh_loss
                 p_pm_shaft = _machine_power(p_pm_member, eta_pm)
                 t_pm = p_pm_shaft / abs(w_pm_shaft) if abs(w_pm_shaft) > 1e-9 else 0.0
                 new_vgas, q, x, p_gas, port, t_done = hyd.apply(abs(w_pm_shaft), t_pm, s_vgas, dt, True)
@@ -484,9 +505,12 @@ class PlanetaryRun:
                     p_pm_member = p_pm_shaft * eta_pm if p_pm_shaft > 0 else p_pm_shaft / eta_pm
                     t_pm = t_done
                     if "pump_motor_park" in contrib:
-                        out["t_e"] = -p_pm_member / out["w_e"] if out["w_e"] > 0 else 0.0
+                        out["t_e"] = -p_pm_member / (pm_mesh * out["w_e"]) if out["w_e"] > 0 else 0.0
+                        out["mesh_loss"] = out["t_e"] * out["w_e"] * (1.0 - pm_mesh)
                     else:
-                        contrib["pump_motor"] = p_pm_member / w_d
+                        p_drive = _machine_power(p_pm_member, 1.0 / pm_mesh)
+                        out["mesh_loss"] += abs(p_pm_member - p_drive) - pm_mesh_loss
+                        contrib["pump_motor"] = p_drive / w_d
                         if p_pm_member > 0:
                             feasible = False          # traction fell short: the forward check lowers the speed
                 out.update(w_pm=abs(w_pm_shaft), t_pm=t_pm, q_pm=q, p_gas=p_gas, p_port=port,

@@ -69,29 +69,33 @@ class PlanetaryHybrid:
         for name, ratio in rep.ratios.items():
             kind = self.kinds.get(name)
             w_s = ratio * w_d
+            mesh = rep.mesh_efficiency.get(name, 1.0)      # the planetary meshes on its path
             if kind == "engine":
                 if w_s > eng.speed_max:
                     continue
                 t = float(eng.max_torque(np.array([max(w_s, eng.idle_speed)]))[0])
                 if w_s < eng.idle_speed and self.clutch_slip is not None:
                     t = min(t, self.clutch_slip)         # Eq. (12): what the slipping clutch carries
-                out[kind] = (t, ratio, 1.0)
+                out[kind] = (t, ratio, mesh)
             elif kind == "motor_generator":
-                out[kind] = (self.ele.traction_cap(abs(w_s), self.soc, 1.0), abs(ratio), self.eta_mg)
+                out[kind] = (self.ele.traction_cap(abs(w_s), self.soc, 1.0), abs(ratio), self.eta_mg * mesh)
             elif kind == "pump_motor":
-                out[kind] = (self.hyd.traction_cap(abs(w_s), self.vgas, 1.0), abs(ratio), self.eta_pm)
+                out[kind] = (self.hyd.traction_cap(abs(w_s), self.vgas, 1.0), abs(ratio), self.eta_pm * mesh)
         return out
 
     def split_engine(self, w_d: float) -> tuple[float, float]:
-        """The power split at full load: (engine torque, engine speed) that give the most
-        output torque with the M/G holding the reaction within its envelope."""
+        """The power split at full load: (engine torque that drives the split, engine speed)
+        giving the most output torque with the M/G holding the reaction within its envelope;
+        the torque is the engine's full load less what makes up the meshes' loss."""
         rep = self.reports["power_split"]
         eng, mg = self.eng, self.mg
         a, b = rep.speed_relations[mg.name]
         tb = rep.torque_balance
         w = np.linspace(eng.idle_speed, eng.speed_max, 60)
         w_sun = a * w_d + b * w
-        t_e = np.minimum(eng.max_torque(w), np.array([mg.max_torque(x) for x in w_sun]) / abs(tb[mg.name]))
+        t_full = eng.max_torque(w)
+        t_net = t_full - np.array([rep.split_mesh_loss(t, w_d, x) for t, x in zip(t_full.tolist(), w.tolist())]) / w
+        t_e = np.minimum(t_net, np.array([mg.max_torque(x) for x in w_sun]) / abs(tb[mg.name]))
         i = int(np.argmax(t_e))
         return float(t_e[i]), float(w[i])
 
