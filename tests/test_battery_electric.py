@@ -12,6 +12,7 @@ from hesbus_cli import bundled
 from hesbus_cli.analyses.fuel import summary
 from hesbus_cli.analyses.performance import performance
 from hesbus_cli.components.electric import battery_life_cycles, severity_factor
+from hesbus_cli.errors import InputError
 from hesbus_cli.io.cycle_files import Cycle, load_cycle
 from hesbus_cli.loader.vehicle_files import load_vehicle, read_vehicle
 from hesbus_cli.simulation import run
@@ -139,9 +140,6 @@ class FrictionOnly:
     def regeneration_allowed(self, speed_mps):
         return np.zeros(np.shape(speed_mps), bool)
 
-    def decide(self, step, levels):
-        return False
-
 
 def test_a_strategy_is_one_module(tmp_path):
     register(FrictionOnly)
@@ -207,3 +205,34 @@ def test_initial_soc_is_the_batterys(bev, cli):
     assert r.soc[0] == 0.5
     out = cli("simulate", "bev", "--cycle", "ccbc", "--initial-soc", "0.4", "--json")
     assert out.returncode == 0 and json.loads(out.stdout)["soc_initial"] == 0.4
+
+
+@dataclasses.dataclass(frozen=True)
+class Incomplete:
+    """A strategy that says it drives a battery-electric bus but lacks the call its runs make."""
+    type = "incomplete_test"
+    powertrains = ("battery_electric",)
+
+    class Spec(RegenerativeBrakingSpec):
+        type: str
+
+    balance = None
+
+    @classmethod
+    def build(cls, spec, graph, doc):
+        return cls()
+
+    def prepare(self, cycle):
+        return self
+
+
+def test_a_strategy_lacking_a_call_is_refused_at_load(tmp_path):
+    register(Incomplete)
+    try:
+        text = (bundled.folder("vehicles") / "bev.yaml").read_text()
+        path = tmp_path / "bev_incomplete.yaml"
+        path.write_text(text.replace("type: regenerative_braking", "type: incomplete_test"))
+        with pytest.raises(InputError, match="lacks what its runs ask at each step: regeneration_allowed"):
+            read_vehicle(path)
+    finally:
+        STRATEGIES.pop(Incomplete.type)

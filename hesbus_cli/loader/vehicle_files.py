@@ -108,6 +108,10 @@ def _strategy(header, graph: ModelGraph, doc: YamlDocument):
     if header.powertrain not in cls.powertrains:
         raise doc.error(["strategy", "type"], f"{kind} drives a {' or '.join(cls.powertrains)}, "
                         f"not a {header.powertrain}")
+    missing = [m for m in powertrain.strategy_calls if not callable(getattr(cls, m, None))]
+    if missing:
+        raise doc.error(["strategy", "type"], f"{kind} claims to drive a {header.powertrain} but lacks what "
+                        f"its runs ask at each step: {', '.join(missing)}")
     return cls.build(validate(cls.Spec, raw, doc, prefix=["strategy"]), graph, doc)
 
 

@@ -15,10 +15,14 @@ registered by its file's ``strategy.type``.
 - ``PowertrainRun``: one run over one cycle, stepped interval by interval by
   the time loop, with the forward check where an interval cannot be
   delivered.
-- ``Strategy``: ``prepare`` once before the loop (a strategy that looks at the
-  whole cycle, such as dynamic programming, plans there; a rule-based one
-  returns itself), ``decide`` at each step from the step's inputs and the
-  storage levels.
+- ``Strategy``: ``prepare`` once before each run (``simulation.run``: a
+  strategy that looks at the whole cycle, such as dynamic programming, plans
+  there; a rule-based one returns itself), then at each step the decisions
+  its powertrain's runs ask for, from the step's inputs and the storage
+  levels: each powertrain names those calls (``Powertrain.strategy_calls``;
+  the parallel hybrid's ``split_traction``, ``machine_may_drive``, ...), and
+  the loader refuses a strategy that lacks one.  Named calls with plain
+  arguments, not one ``decide(dict)``: the per-step loop is the hot path.
 """
 
 from __future__ import annotations
@@ -84,6 +88,7 @@ class Powertrain(Protocol):
     """A powertrain built once from a model graph."""
 
     type: ClassVar[str]           # the vehicle file's ``powertrain`` value
+    strategy_calls: ClassVar[tuple]   # the strategy methods its runs call at each step
 
     def start(self, cycle, strategy=None, initial_levels: dict | None = None) -> PowertrainRun:
         """A run over ``cycle`` with ``strategy`` (the file's when None) and the
@@ -108,8 +113,7 @@ class Strategy(Protocol):
     def prepare(self, cycle) -> "Strategy":
         """Before the loop: the strategy to run on this cycle (itself for rules)."""
 
-    def decide(self, step, levels):
-        """At each step: the decision from the step's inputs and the storage levels."""
+    # and each method its powertrains' ``strategy_calls`` name, called at each step
 
 
 def mode_time_s(modes, dt) -> dict:

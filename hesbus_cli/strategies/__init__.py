@@ -1,9 +1,9 @@
 """Energy-management strategies, registered in this one place by the file's ``strategy.type``.
 
 Each is one module whose class owns its file schema (``Spec``), its checks
-against the vehicle (``build``) and its rules (``prepare``, ``decide``, and the
-rule methods its powertrain asks); ``powertrains`` names the powertrain types
-it can drive.  A new strategy is one module: add it here, or ``register`` it.
+against the vehicle (``build``) and its rules (``prepare``, and the rule
+methods its powertrains call at each step: ``Powertrain.strategy_calls``);
+``powertrains`` names the powertrain types it can drive.  A new strategy is one module: add it here, or ``register`` it.
 """
 
 from __future__ import annotations

@@ -141,16 +141,6 @@ class ParallelRuleBased:
     def prepare(self, cycle) -> "ParallelRuleBased":
         return self
 
-    def decide(self, step: dict, levels: dict):
-        """Traction: (engine share, machine share) of the wheel torque; braking: whether
-        the machine regenerates.  ``step``: speed_mps, wheel_torque_nm, wheel_speed,
-        engine_cap, machine_cap; ``levels``: the machine's storage level."""
-        level = next(iter(levels.values()))
-        if step["wheel_torque_nm"] > 0:
-            return self.split_traction(step["speed_mps"], step["wheel_torque_nm"], step["wheel_speed"],
-                                       step["engine_cap"], step["machine_cap"], self.machine_may_drive(level))
-        return self.regeneration_allowed(step["speed_mps"], level)
-
     def machine_may_drive(self, level) -> bool:
         """The machine drives while its storage is above ``machine_off_below``."""
         return level > self.machine_off_below

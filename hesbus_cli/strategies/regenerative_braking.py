@@ -46,8 +46,3 @@ class RegenerativeBraking:
     def regeneration_allowed(self, speed_mps):
         """Where the machine may brake (speed in m/s, scalar or array)."""
         return np.asarray(speed_mps) >= self.regeneration_min_speed
-
-    def decide(self, step, levels):
-        """The step's decision: whether the machine regenerates at the step's mean speed."""
-        return bool(self.regeneration_allowed(step["mean_speed_mps"]))
-

@@ -166,11 +166,6 @@ class SynergyRuleBased:
     def prepare(self, cycle) -> "SynergyRuleBased":
         return self
 
-    def decide(self, step: dict, levels: dict):
-        """Traction: the mode roles to try in order and the new (band, dwell) state, from
-        ``step`` (speed_mps, dt_s, band_state); see ``traction_roles``."""
-        return self.traction_roles(step["speed_mps"], step["dt_s"], step["band_state"])
-
     # where a band's mode cannot deliver: parallel mode 1 with the engine (all three
     # sources), then parallel mode 2
     FALLBACKS: ClassVar[dict] = {"electric": ("electric", "electric_with_engine", "direct"),

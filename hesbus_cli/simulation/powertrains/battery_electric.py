@@ -37,6 +37,7 @@ TORQUE_TOL = 1e-6
 class BatteryElectric:
     type = "battery_electric"
     needs_strategy = True
+    strategy_calls = ("regeneration_allowed",)      # what its runs ask the strategy (``ElectricRun``)
 
     def __init__(self, graph):
         self.graph = graph
@@ -63,7 +64,7 @@ class BatteryElectric:
 
     # ------------------------------------------------------------------ runs
     def start(self, cycle, strategy=None, initial_levels=None):
-        strategy = (strategy or self.graph.strategy).prepare(cycle)
+        strategy = strategy or self.graph.strategy
         soc0 = (initial_levels or {}).get(self.machine.storage, self.graph.initial_levels[self.machine.storage])
         return ElectricRun(self, cycle, strategy, soc0)
 

@@ -23,6 +23,7 @@ from hesbus_cli.simulation.hybrid import make_drive
 class Conventional:
     type = "conventional"
     needs_strategy = False
+    strategy_calls = ()                # no strategy: the gear schedule is the driveline's
     balanced_storage = None            # no storage
     cyclic_storage = None              # no accumulator to run in cyclic steady state
 

@@ -19,6 +19,8 @@ from hesbus_cli.simulation.powertrains.conventional import Conventional, full_dr
 class ParallelHybrid(Conventional):
     type = "parallel_hybrid"
     needs_strategy = True
+    # what its runs ask the strategy at each step (``hybrid.decide_interval``, ``chain.ChainRun``)
+    strategy_calls = ("machine_may_drive", "split_traction", "regeneration_allowed", "engine_runs")
 
     def __init__(self, graph):
         super().__init__(graph)

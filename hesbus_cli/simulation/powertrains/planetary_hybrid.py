@@ -30,6 +30,9 @@ TRACTION_ROLES = ("electric_with_engine", "direct", "power_split")
 class PlanetaryHybrid:
     type = "planetary_hybrid"
     needs_strategy = True
+    # what its runs ask the strategy at each step (``planetary.PlanetaryRun``)
+    strategy_calls = ("traction_roles", "source_order", "may_drive", "regeneration_role", "regeneration_allowed",
+                      "may_regenerate", "parking_charge_wanted")
 
     def __init__(self, graph):
         self.graph = graph
