@@ -237,3 +237,175 @@ def test_figures_are_closed(ccbc, tmp_path):
     with pytest.raises(InputError):
         plots.soc_history(tmp_path / "b.png", {"tv": runs["tv"]})
     assert len(plt.get_fignums()) == before
+
+
+# --- what the figures say (issue 15: figures that read) -------------------------
+
+@pytest.fixture
+def close_figures():
+    import matplotlib.pyplot as plt
+
+    made = []
+    yield made.append
+    for fig in made:
+        plt.close(fig)
+
+
+def _titles(fig) -> str:
+    parts = [fig._suptitle.get_text()] if fig._suptitle is not None else []
+    parts += [ax.get_title() for ax in fig.axes]
+    return " | ".join(parts)
+
+
+def _cost_case():
+    x = np.linspace(0, 30, 31)
+    y = np.linspace(0, 30, 41)
+    xx, yy = np.meshgrid(x, y)
+    costs = np.stack([np.full_like(xx, 100.0), 60 + 2 * xx, 50 + 2.5 * yy, 30 + 1.5 * xx + 1.5 * yy])
+    return x, y, np.argmin(costs, axis=0), ["tv", "hhv", "hev", "hesv"]
+
+
+def test_every_figure_names_its_cycle(ccbc, shares, close_figures):
+    runs, engines = ccbc
+    x, y, cheapest, names = _cost_case()
+    figs = [plots.soc_history_figure(runs, cycle="ccbc"),
+            plots.engine_operating_points_figure(engines, runs, cycle="ccbc"),
+            plots.bsfc_distribution_figure(shares, cycle="ccbc"),
+            plots.cost_regions_figure(x, y, cheapest, names, source="hesbus's results", cycle="ccbc"),
+            plots.speed_trace_figure(runs, "ccbc")]
+    for fig in figs:
+        close_figures(fig)
+        assert "ccbc" in _titles(fig)
+
+
+def test_speed_trace_target_once_and_each_bus_deviation(ccbc, close_figures):
+    runs, _ = ccbc
+    shifted = {k: dict(v) for k, v in runs.items()}
+    shifted["hev"]["achieved_speed_kmh"] = np.asarray(runs["hev"]["achieved_speed_kmh"]) - 3.0
+    fig = plots.speed_trace_figure(shifted, "ccbc")
+    close_figures(fig)
+    top, *devs = fig.axes
+    assert [ln.get_gid() for ln in top.get_lines()] == ["target"]        # the target, once
+    assert len(devs) == len(BUSES)
+    for ax, name in zip(devs, BUSES):
+        (line,) = [ln for ln in ax.get_lines() if ln.get_gid() == f"deviation:{name}"]
+        dev = np.asarray(line.get_ydata())
+        expected = np.asarray(shifted[name]["achieved_speed_kmh"]) - np.asarray(shifted[name]["target_speed_kmh"])
+        assert np.allclose(dev, expected)
+        assert name.upper() in ax.get_ylabel()
+        # one scale for every bus: the 3 km/h deviation fits in every panel
+        assert ax.get_ylim()[1] >= 3.0 and ax.get_ylim() == devs[0].get_ylim()
+    notes = {name: " ".join(t.get_text() for t in ax.texts) for ax, name in zip(devs, BUSES)}
+    assert "follows the target" in notes["tv"]
+    assert "largest deviation 3.00 km/h" in notes["hev"]
+
+
+def test_engine_points_one_colour_bar_labels_inside(ccbc, close_figures):
+    runs, engines = ccbc
+    fig = plots.engine_operating_points_figure(engines, runs, cycle="ccbc")
+    close_figures(fig)
+    bars = [ax for ax in fig.axes if ax.get_label() == "<colorbar>"]
+    panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    assert len(bars) == 1 and len(panels) == len(BUSES)
+    assert bars[0].get_ylabel() == "BSFC [g/kWh]"
+    # the bands are spaced by value: tick positions proportional to the BSFC levels
+    ticks = np.asarray(bars[0].get_yticks(), dtype=float)
+    assert list(ticks) == [float(v) for v in plots.BSFC_LEVELS]
+    cbar = bars[0]._colorbar
+    assert cbar.spacing == "proportional"
+    for ax in panels:
+        labels = [t for t in ax.texts if t.get_text().replace(".", "").isdigit()]
+        assert len(labels) >= 5, ax.get_title()
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        for t in labels:
+            x, y = t.get_position()
+            assert x0 < x < x1 and y0 < y < y1, (ax.get_title(), t.get_text(), x, y)
+
+
+def test_cost_regions_says_whose_results_and_marks_the_point(close_figures):
+    x, y, cheapest, names = _cost_case()
+    fig = plots.cost_regions_figure(x, y, cheapest, names, source="the paper's Table 5", cycle="ccbc",
+                                    point=(5, 12), point_cheapest="hesv")
+    close_figures(fig)
+    ax = fig.axes[0]
+    assert "the paper's Table 5" in ax.get_title() and "ccbc" in ax.get_title()
+    (star,) = [ln for ln in ax.get_lines() if ln.get_gid() == "asked_point"]
+    assert (float(star.get_xdata()[0]), float(star.get_ydata()[0])) == (5.0, 12.0)
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any("(5, 12)" in t and "HESV cheapest" in t for t in legend)
+    assert not any(t.get_gid() == "one_winner" for t in ax.texts)
+    # a point off the map widens the view to it
+    fig2 = plots.cost_regions_figure(x, y, cheapest, names, source="hesbus's results", point=(50, 3))
+    close_figures(fig2)
+    ax2 = fig2.axes[0]
+    assert ax2.get_xlim()[1] > 50 and "hesbus's results" in ax2.get_title()
+    assert any("outside the map" in t.get_text() for t in ax2.get_legend().get_texts())
+    # no point asked: none marked
+    fig3 = plots.cost_regions_figure(x, y, cheapest, names)
+    close_figures(fig3)
+    assert not [ln for ln in fig3.axes[0].get_lines() if ln.get_gid() == "asked_point"]
+
+
+def test_cost_regions_one_winner_says_so(close_figures):
+    x, y, _, names = _cost_case()
+    fig = plots.cost_regions_figure(x, y, np.full((len(y), len(x)), 3), names, source="hesbus's results")
+    close_figures(fig)
+    ax = fig.axes[0]
+    (note,) = [t for t in ax.texts if t.get_gid() == "one_winner"]
+    assert "HESV" in note.get_text() and "everywhere" in note.get_text()
+    legend = " ".join(t.get_text() for t in ax.get_legend().get_texts())
+    assert "never cheapest here: TV, HHV, HEV" in legend
+
+
+def test_builders_close_their_figure_on_bad_input(ccbc):
+    import matplotlib.pyplot as plt
+
+    runs, engines = ccbc
+    before = len(plt.get_fignums())
+    broken = {"tv": runs["tv"], "hev": {"engine_speed_rpm": [1.0]}}
+    with pytest.raises(InputError, match="lacks"):
+        plots.engine_operating_points_figure(engines, broken)
+    with pytest.raises(InputError, match="lacks"):
+        plots.speed_trace_figure(broken, "ccbc")
+    assert len(plt.get_fignums()) == before
+
+
+def test_callers_pass_cycle_source_and_point(monkeypatch, tmp_path):
+    """The cost command marks its (x, y) and names its results; the reproduction
+    names hesbus's results and the paper's Table 5, and the cycle of each figure."""
+    from typer.testing import CliRunner
+
+    from hesbus_cli.cli.app import app
+
+    calls = []
+
+    def record(name):
+        def fake(path, *args, **kwargs):
+            calls.append((name, path.name, kwargs))
+            return path
+        return fake
+
+    monkeypatch.setattr(plots, "cost_regions", record("cost_regions"))
+    r = CliRunner().invoke(app, ["cost", "--results", "paper_table5", "--x", "2", "--y", "3", "--json",
+                                 "--out", str(tmp_path / "cost")])
+    assert r.exit_code == 0, r.output
+    ((_, file, kw),) = calls
+    assert file == "cost_map.png"
+    assert kw["point"] == (2.0, 3.0) and kw["point_cheapest"] in ("hhv", "hev", "hesv")
+    assert "paper_table5" in kw["source"] and kw["cycle"] == "ccbc"
+
+    from hesbus_cli.reports import reproduce as repro
+
+    calls.clear()
+    for name in ("soc_history", "engine_operating_points", "bsfc_distribution", "speed_trace"):
+        monkeypatch.setattr(plots, name, record(name))
+    rep = repro.reproduce("ccbc", "paper_2019", None)
+    out = tmp_path / "repro"
+    out.mkdir()
+    repro.write_reproduction(rep, out)
+    by_file = {file: kw for _, file, kw in calls}
+    for file in ("fig12_soc.png", "fig13_engine_points.png", "fig14_bsfc_distribution.png"):
+        assert by_file[file]["cycle"] == "ccbc", file
+    assert by_file["fig15_cost_regions.png"]["source"] == "hesbus's results"
+    assert by_file["fig15_cost_regions_paper_table5.png"]["source"] == "the paper's Table 5"
+    assert by_file["fig15_cost_regions_paper_table5.png"]["cycle"] == "ccbc"

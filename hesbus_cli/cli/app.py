@@ -269,7 +269,12 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
         write_atomic(out_dir / "cost_lines.csv", csv_text(rows_to_columns(report["vehicles"])))
         write_atomic(out_dir / "cost_boundaries.csv", csv_text(rows_to_columns(report["boundaries"])))
         write_atomic(out_dir / "cost_map.csv", csv_text(cmap.columns(spec.system_power_unit_kw)))
-        cost_regions(out_dir / "cost_map.png", cmap.xs, cmap.ys, cmap.cheapest, cmap.names, cmap.boundary_lines())
+        at = report.get("at")
+        cost_regions(out_dir / "cost_map.png", cmap.xs, cmap.ys, cmap.cheapest, cmap.names, cmap.boundary_lines(),
+                     source=(f"the results file {results}" if results is not None
+                             else "hesbus's results (a fresh simulation)"),
+                     cycle=res.cycle, point=(at["x"], at["y"]) if at else None,
+                     point_cheapest=at["cheapest"] if at else None)
     if json_out:
         _print(json_text(report))
     else:

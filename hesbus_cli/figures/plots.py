@@ -7,6 +7,10 @@
 - ``speed_trace``: target and achieved speeds of several buses;
 - ``single_run``: one run's speed, engine and storage (``hesbus simulate --plot``).
 
+Each has a ``*_figure`` twin that returns the matplotlib ``Figure`` unsaved
+(the caller closes it), for a look at what is drawn.  Every figure names its
+cycle; where several buses share a figure each has its colour and label.
+
 Every function writes its PNG whole or not at all (a temporary file in the
 same folder, then an atomic rename) and raises ``InputError`` when the folder
 does not exist or cannot be written.  matplotlib is imported here only, with
@@ -25,6 +29,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import BoundaryNorm, ListedColormap
+from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
@@ -36,13 +41,34 @@ BUS_LABELS = {"tv": "TV (conventional)", "hhv": "HHV (hydraulic hybrid)",
               "hev": "HEV (electric hybrid)", "hesv": "HESV (hydraulic-electric)"}
 BUS_COLORS = {"tv": "tab:gray", "hhv": "tab:blue", "hev": "tab:green", "hesv": "tab:red"}
 _OTHER_COLORS = ["tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
-BSFC_LEVELS = (210, 215, 220, 230, 240, 250, 275, 300, 350, 400)
+# the BSFC contours of Fig. 13 [g/kWh]: Fig. 14's band edges, with one below and one above
+BSFC_LEVELS = (190, 200, 210, 220, 230, 250, 300, 350, 400)
 
 
 # --- helpers ---------------------------------------------------------------
 
 def _label(name: str) -> str:
     return BUS_LABELS.get(name.lower(), name)
+
+
+def _short(name) -> str:
+    """A bus's short name: TV, HHV, HEV, HESV for the bundled ones, else as given."""
+    return str(name).upper() if str(name).lower() in BUS_LABELS else str(name)
+
+
+def _cycle_words(cycle) -> str:
+    return f"cycle {cycle}" if cycle else "the cycle"
+
+
+def _built(build, *args, **kwargs):
+    """``build(*args, **kwargs)``; the figures it opened are closed if it raises."""
+    before = set(plt.get_fignums())
+    try:
+        return build(*args, **kwargs)
+    except BaseException:
+        for num in set(plt.get_fignums()) - before:
+            plt.close(num)
+        raise
 
 
 def _colors(names) -> dict[str, str]:
@@ -115,18 +141,17 @@ def _headroom(ax, bottom=0.0, frac=0.22):
 
 # --- Fig. 12 ---------------------------------------------------------------
 
-def soc_history(path, runs: dict[str, dict]) -> Path:
-    """Battery SOC [%] over time [s], one subplot per run that has ``soc_end``
-    (the paper's Fig. 12: (a) HEV, (b) HESV)."""
-    p = _check_folder(path)
+def soc_history_figure(runs: dict[str, dict], cycle: str | None = None) -> Figure:
+    """The figure of ``soc_history``, not saved (the caller closes it)."""
     with_soc = {n: s for n, s in runs.items() if "soc_end" in s}
     if not with_soc:
         raise InputError("SOC history: none of the runs has a battery (no 'soc_end' column)")
+    for s in with_soc.values():
+        _need(s, ["time_end_s"], "SOC history")
     colors = _colors(with_soc)
     fig, axes = _subplots(len(with_soc), panel=(6.5, 4.0), sharey=True)
     letters = "abcdefghijklmnopqrstuvwxyz"
     for i, (ax, (name, s)) in enumerate(zip(axes, with_soc.items())):
-        _need(s, ["time_end_s"], "SOC history")
         t, soc = _arr(s, "time_end_s"), 100 * _arr(s, "soc_end")
         t0 = float(s["time_start_s"][0]) if "time_start_s" in s and len(s["time_start_s"]) else None
         soc0 = float(s["soc_start"][0]) * 100 if "soc_start" in s and len(s["soc_start"]) else None
@@ -139,9 +164,16 @@ def soc_history(path, runs: dict[str, dict]) -> Path:
         ax.set_ylabel("battery SOC [%]")
         ax.grid(True, alpha=0.4)
         ax.legend(loc="best", fontsize=8)
-    fig.suptitle("Battery state of charge over the cycle")
+    fig.suptitle(f"Battery state of charge over {_cycle_words(cycle)}")
     fig.tight_layout()
-    return _save(fig, p)
+    return fig
+
+
+def soc_history(path, runs: dict[str, dict], cycle: str | None = None) -> Path:
+    """Battery SOC [%] over time [s], one subplot per run that has ``soc_end``
+    (the paper's Fig. 12: (a) HEV, (b) HESV), on the cycle named ``cycle``."""
+    p = _check_folder(path)
+    return _save(_built(soc_history_figure, runs, cycle), p)
 
 
 # --- Fig. 13 ---------------------------------------------------------------
@@ -155,64 +187,97 @@ def _engine_for(engine, name):
 
 
 def _bsfc_map(ax, eng, levels):
+    """The BSFC map [g/kWh] under the full-load torque; every panel with the same
+    ``levels``, so that one colour bar reads for all."""
     w = np.linspace(eng.idle_speed, eng.speed_max, 160)
     t_full = np.asarray(eng.max_torque(w), dtype=float)
-    t = np.linspace(0.05, 1.0, 140) * float(np.max(t_full))
+    t = np.linspace(0.02, 1.0, 160) * float(np.max(t_full))
     ww, tt = np.meshgrid(w, t)
     b = np.asarray(eng.bsfc_g_per_kwh(ww, tt), dtype=float)
     b = np.ma.masked_where((tt > t_full[None, :]) | ~np.isfinite(b), b)
     rpm = w * 30 / np.pi
-    lv = [x for x in levels if np.ma.min(b) <= x <= np.ma.max(b)] or None
-    cf = ax.contourf(rpm, t, b, levels=lv, cmap="viridis_r", alpha=0.55, extend="both")
-    cs = ax.contour(rpm, t, b, levels=lv, colors="k", linewidths=0.6, alpha=0.7)
-    ax.clabel(cs, fmt="%g", fontsize=7)
+    cf = ax.contourf(rpm, t, b, levels=list(levels), cmap="viridis_r", alpha=0.6, extend="both")
+    cs = ax.contour(rpm, t, b, levels=list(levels), colors="k", linewidths=0.6, alpha=0.7)
     ax.plot(rpm, t_full, "k-", lw=1.8, label="full-load torque")
-    return cf, rpm, t_full
+    return cf, cs, rpm, t_full
 
 
-def engine_operating_points(path, engine, runs: dict[str, dict], levels=BSFC_LEVELS) -> Path:
-    """Each run's engine working points (speed [rpm], torque [N·m], where the engine
-    runs with positive torque) on the engine's BSFC map [g/kWh] with its full-load
-    curve (the paper's Fig. 13).  ``engine`` is one ``Engine`` for all runs or a
-    dict run name -> ``Engine``."""
-    p = _check_folder(path)
+def _label_positions(ax, cs, margin=0.07):
+    """One point per contour level, on its line and well inside the axes (in data
+    units), the levels' labels spread across the width; levels with no line inside
+    get none."""
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    out = []
+    for i, path in enumerate(cs.get_paths()):
+        v = path.vertices
+        if not len(v):
+            continue
+        fx, fy = (v[:, 0] - x0) / (x1 - x0), (v[:, 1] - y0) / (y1 - y0)
+        inside = (fx > margin) & (fx < 1 - margin) & (fy > margin) & (fy < 1 - margin)
+        if not inside.any():
+            continue
+        target = 0.3 + 0.14 * (i % 4)            # stagger neighbouring levels' labels
+        j = np.flatnonzero(inside)[np.argmin(np.abs(fx[inside] - target))]
+        out.append((float(v[j, 0]), float(v[j, 1])))
+    return out
+
+
+def engine_operating_points_figure(engine, runs: dict[str, dict], levels=BSFC_LEVELS,
+                                   cycle: str | None = None) -> Figure:
+    """The figure of ``engine_operating_points``, not saved (the caller closes it)."""
     if not runs:
         raise InputError("engine operating points: no runs given")
-    colors = _colors(runs)
-    fig, axes = _subplots(len(runs), panel=(6.5, 4.6))
-    tmax = 0.0
-    for ax, (name, s) in zip(axes, runs.items()):
+    levels = sorted(float(v) for v in levels)
+    if len(levels) < 2:
+        raise InputError("engine operating points: give at least two BSFC levels")
+    points, tmax = {}, 0.0
+    for name, s in runs.items():
         _need(s, ["engine_speed_rpm", "engine_torque_nm"], "engine operating points")
         eng = _engine_for(engine, name)
-        cf, rpm, t_full = _bsfc_map(ax, eng, levels)
         n, tq = _arr(s, "engine_speed_rpm"), _arr(s, "engine_torque_nm")
         on = (n > 0) & (tq > 0)
         if "engine_on" in s:
             on &= np.asarray(s["engine_on"]).astype(bool)
-        ax.scatter(n[on], tq[on], s=7, color=colors[name], edgecolors="k", linewidths=0.2,
-                   label=f"working points ({int(on.sum())})", zorder=3)
+        points[name] = (eng, n[on], tq[on])
+        w = np.linspace(eng.idle_speed, eng.speed_max, 160)
+        tmax = max(tmax, float(np.max(eng.max_torque(w))), float(np.max(tq[on])) if on.any() else 0.0)
+    colors = _colors(runs)
+    fig, axes = _subplots(len(runs), panel=(6.0, 4.6), layout="constrained")
+    cf = None
+    for ax, (name, (eng, n, tq)) in zip(axes, points.items()):
+        cf, cs, rpm, t_full = _bsfc_map(ax, eng, levels)
+        ax.scatter(n, tq, s=7, color=colors[name], edgecolors="k", linewidths=0.2,
+                   label=f"working points ({len(n)})", zorder=3)
         ax.set_xlim(rpm[0] - 50, rpm[-1] + 50)
-        tmax = max(tmax, float(np.max(t_full)), float(np.max(tq[on])) if on.any() else 0.0)
+        ax.set_ylim(0, tmax * 1.08)
+        ax.clabel(cs, fmt="%g", fontsize=7, inline=True, manual=_label_positions(ax, cs))
         ax.set_title(_label(name))
         ax.set_xlabel("engine speed [rpm]")
         ax.set_ylabel("engine torque [N·m]")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="lower right", fontsize=8)
-        fig.colorbar(cf, ax=ax, label="BSFC [g/kWh]", shrink=0.9)
-    for ax in axes:
-        ax.set_ylim(0, tmax * 1.08)
-    fig.suptitle("Engine working points on the BSFC map")
-    fig.tight_layout()
-    return _save(fig, p)
+        ax.legend(loc="upper right", fontsize=8)
+    # the same levels in every panel: one bar, its bands as wide as their BSFC span
+    fig.colorbar(cf, ax=axes, label="BSFC [g/kWh]", spacing="proportional", shrink=0.9,
+                 ticks=levels)
+    fig.suptitle(f"Engine working points on the BSFC map, {_cycle_words(cycle)}")
+    return fig
+
+
+def engine_operating_points(path, engine, runs: dict[str, dict], levels=BSFC_LEVELS,
+                            cycle: str | None = None) -> Path:
+    """Each run's engine working points (speed [rpm], torque [N·m], where the engine
+    runs with positive torque) on the engine's BSFC map [g/kWh] with its full-load
+    curve (the paper's Fig. 13), over the cycle named ``cycle``.  ``engine`` is one
+    ``Engine`` for all runs or a dict run name -> ``Engine``.  One colour bar for
+    every panel, its bands spaced by value; the contour labels inside the axes."""
+    p = _check_folder(path)
+    return _save(_built(engine_operating_points_figure, engine, runs, levels, cycle), p)
 
 
 # --- Fig. 14 ---------------------------------------------------------------
 
-def bsfc_distribution(path, shares: dict[str, dict[str, float]]) -> Path:
-    """Grouped bars: share of cycle time [%] per class (engine off, no load, BSFC
-    bands [g/kWh]), one bar per bus (the paper's Fig. 14).  ``shares`` is bus name
-    -> ordered label -> share 0..1 (as from ``analyses.engine_operation``)."""
-    p = _check_folder(path)
+def bsfc_distribution_figure(shares: dict[str, dict[str, float]], cycle: str | None = None) -> Figure:
+    """The figure of ``bsfc_distribution``, not saved (the caller closes it)."""
     if not shares:
         raise InputError("BSFC distribution: no shares given")
     labels: list[str] = []
@@ -229,12 +294,20 @@ def bsfc_distribution(path, shares: dict[str, dict[str, float]]) -> Path:
     ax.set_xticks(x, labels)
     ax.set_xlabel("engine state / BSFC band [g/kWh]")
     ax.set_ylabel("share of cycle time [%]")
-    ax.set_title("Distribution of engine working points over the cycle")
+    ax.set_title(f"Distribution of engine working points over {_cycle_words(cycle)}")
     ax.grid(True, axis="y", alpha=0.4)
     ax.set_axisbelow(True)
     ax.legend()
     fig.tight_layout()
-    return _save(fig, p)
+    return fig
+
+
+def bsfc_distribution(path, shares: dict[str, dict[str, float]], cycle: str | None = None) -> Path:
+    """Grouped bars: share of cycle time [%] per class (engine off, no load, BSFC
+    bands [g/kWh]), one bar per bus (the paper's Fig. 14).  ``shares`` is bus name
+    -> ordered label -> share 0..1 (as from ``analyses.engine_operation``)."""
+    p = _check_folder(path)
+    return _save(_built(bsfc_distribution_figure, shares, cycle), p)
 
 
 # --- Fig. 15 ---------------------------------------------------------------
@@ -258,13 +331,16 @@ def _line_in_box(a, b, c, xlim, ylim):
     return pts[0], pts[-1]
 
 
-def cost_regions(path, x_values, y_values, cheapest, names: list[str], boundaries=()) -> Path:
-    """Which bus is cheapest over the hydraulic (x) and motor (y) system costs
-    [thousand USD per 100 kW] (the paper's Fig. 15).  ``cheapest[j, i]`` is the
-    index into ``names`` of the cheapest bus at ``(x_values[i], y_values[j])``;
-    ``boundaries`` are ``(name_i, name_j, a, b, c)``: the line ``a*x + b*y + c = 0``
-    where buses i and j cost the same, drawn where it falls inside the plot."""
-    p = _check_folder(path)
+def _span(v: np.ndarray) -> tuple[float, float]:
+    if len(v) > 1:
+        return float(v.min() - (v[1] - v[0]) / 2), float(v.max() + (v[-1] - v[-2]) / 2)
+    return float(v.min() - 0.5), float(v.max() + 0.5)
+
+
+def cost_regions_figure(x_values, y_values, cheapest, names: list[str], boundaries=(), *,
+                        source: str | None = None, cycle: str | None = None, point=None,
+                        point_cheapest: str | None = None) -> Figure:
+    """The figure of ``cost_regions``, not saved (the caller closes it)."""
     x = np.asarray(x_values, dtype=float)
     y = np.asarray(y_values, dtype=float)
     k = np.asarray(cheapest)
@@ -275,17 +351,24 @@ def cost_regions(path, x_values, y_values, cheapest, names: list[str], boundarie
         raise InputError("cost regions: no bus names given")
     if k.size and (np.min(k) < 0 or np.max(k) >= len(names)):
         raise InputError(f"cost regions: 'cheapest' holds indices outside 0..{len(names) - 1}")
+    if point is not None:
+        point = (float(point[0]), float(point[1]))
+        if not all(math.isfinite(v) for v in point):
+            raise InputError(f"cost regions: the asked point {point} is not finite")
     colors = [_colors(names)[n] for n in names]
     cmap = ListedColormap(colors)
     norm = BoundaryNorm(np.arange(len(names) + 1) - 0.5, len(names))
-    fig, ax = plt.subplots(figsize=(9, 6))
+    fig, ax = plt.subplots(figsize=(9, 6.3))
     ax.pcolormesh(x, y, k, cmap=cmap, norm=norm, shading="nearest", alpha=0.55)
-    xlim = (float(x.min() - (x[1] - x[0]) / 2 if len(x) > 1 else x.min() - 0.5),
-            float(x.max() + (x[-1] - x[-2]) / 2 if len(x) > 1 else x.max() + 0.5))
-    ylim = (float(y.min() - (y[1] - y[0]) / 2 if len(y) > 1 else y.min() - 0.5),
-            float(y.max() + (y[-1] - y[-2]) / 2 if len(y) > 1 else y.max() + 0.5))
-    handles = [Patch(facecolor=colors[i], alpha=0.55, edgecolor="k", label=f"{_label(n)} cheapest")
-               for i, n in enumerate(names) if np.any(k == i)]
+    xlim, ylim = _span(x), _span(y)
+    outside = point is not None and not (xlim[0] <= point[0] <= xlim[1] and ylim[0] <= point[1] <= ylim[1])
+    if outside:                                  # widen the view to the asked point; the map stays where it was computed
+        pad_x, pad_y = 0.1 * (xlim[1] - xlim[0]), 0.1 * (ylim[1] - ylim[0])
+        xlim = (min(xlim[0], point[0] - pad_x), max(xlim[1], point[0] + pad_x))
+        ylim = (min(ylim[0], point[1] - pad_y), max(ylim[1], point[1] + pad_y))
+    winners = [i for i, _ in enumerate(names) if np.any(k == i)]
+    handles = [Patch(facecolor=colors[i], alpha=0.55, edgecolor="k", label=f"{_label(names[i])} cheapest")
+               for i in winners]
     styles = [("-", "k"), ("--", "k"), ("-.", "k"), (":", "k"), ("-", "tab:brown"), ("--", "tab:brown"),
               ("-.", "tab:brown"), (":", "tab:brown")]
     for m, (ni, nj, a, b, c) in enumerate(boundaries):
@@ -295,50 +378,107 @@ def cost_regions(path, x_values, y_values, cheapest, names: list[str], boundarie
         (x0, y0), (x1, y1) = seg
         ls, lc = styles[m % len(styles)]
         ax.plot([x0, x1], [y0, y1], color=lc, lw=1.4, ls=ls)
-        handles.append(Line2D([], [], color=lc, lw=1.4, ls=ls, label=f"{ni} = {nj}"))
+        handles.append(Line2D([], [], color=lc, lw=1.4, ls=ls, label=f"{_short(ni)} = {_short(nj)} (equal cost)"))
+    if point is not None:
+        what = f"{_short(point_cheapest)} cheapest" if point_cheapest else "asked"
+        where = ", outside the map" if outside else ""
+        label = f"(x, y) = ({point[0]:g}, {point[1]:g}): {what}{where}"
+        ax.plot(*point, marker="*", ms=16, color="gold", mec="k", mew=1.0, ls="none", zorder=5,
+                gid="asked_point", label=label)
+        ax.annotate(f"({point[0]:g}, {point[1]:g})", point, xytext=(8, 8), textcoords="offset points",
+                    fontsize=9, zorder=5, bbox=dict(boxstyle="round,pad=0.2", fc="white", alpha=0.8))
+        handles.append(Line2D([], [], marker="*", ms=12, color="gold", mec="k", ls="none", label=label))
+    if len(winners) == 1:
+        only = _label(names[winners[0]])
+        ax.text(0.5, 0.5, f"{only} is the cheapest\neverywhere on this map", transform=ax.transAxes,
+                ha="center", va="center", fontsize=13, gid="one_winner",
+                bbox=dict(boxstyle="round,pad=0.4", fc="white", alpha=0.85))
+    never = [_short(n) for i, n in enumerate(names) if i not in winners]
+    if never:
+        handles.append(Patch(facecolor="none", edgecolor="none",
+                             label=f"never cheapest here: {', '.join(never)}"))
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
     ax.set_xlabel("hydraulic system cost x [thousand USD per 100 kW]")
     ax.set_ylabel("motor system cost y [thousand USD per 100 kW]")
-    ax.set_title("Cheapest bus by hydraulic and motor system cost")
+    whose = f"from {source}" if source else "from the results given"
+    ax.set_title(f"Cheapest bus by hydraulic and motor system cost\n{whose}, {_cycle_words(cycle)}")
     ax.grid(True, alpha=0.3)
     ax.legend(handles=handles, loc="best", fontsize=8, framealpha=0.9)
     fig.tight_layout()
-    return _save(fig, p)
+    return fig
+
+
+def cost_regions(path, x_values, y_values, cheapest, names: list[str], boundaries=(), *,
+                 source: str | None = None, cycle: str | None = None, point=None,
+                 point_cheapest: str | None = None) -> Path:
+    """Which bus is cheapest over the hydraulic (x) and motor (y) system costs
+    [thousand USD per 100 kW] (the paper's Fig. 15).  ``cheapest[j, i]`` is the
+    index into ``names`` of the cheapest bus at ``(x_values[i], y_values[j])``;
+    ``boundaries`` are ``(name_i, name_j, a, b, c)``: the line ``a*x + b*y + c = 0``
+    where buses i and j cost the same, drawn where it falls inside the plot.
+    The title says whose results the costs come from (``source``, e.g. "the paper's
+    Table 5") and on which ``cycle``; ``point`` = (x, y) is marked (with
+    ``point_cheapest``, the bus cheapest there) and the view widened to it if it lies
+    off the map; a map that one bus wins everywhere says so."""
+    p = _check_folder(path)
+    return _save(_built(cost_regions_figure, x_values, y_values, cheapest, names, boundaries,
+                        source=source, cycle=cycle, point=point, point_cheapest=point_cheapest), p)
 
 
 # --- speed traces ----------------------------------------------------------
 
-def speed_trace(path, runs: dict[str, dict], cycle_name: str) -> Path:
-    """The cycle's target speed and each bus's achieved speed [km/h] over time [s],
-    with the speed error (achieved - target) [km/h] below (the traces overlap
-    where the buses follow the cycle)."""
-    p = _check_folder(path)
+SPEED_ERROR_SPAN_KMH = 1.0          # the deviation panels show at least +- this
+
+
+def speed_trace_figure(runs: dict[str, dict], cycle_name: str) -> Figure:
+    """The figure of ``speed_trace``, not saved (the caller closes it)."""
     if not runs:
         raise InputError("speed trace: no runs given")
-    colors = _colors(runs)
-    fig, (ax, ae) = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 1.2]})
-    first = next(iter(runs.values()))
-    _need(first, ["time_end_s", "target_speed_kmh"], "speed trace")
-    ax.plot(_arr(first, "time_end_s"), _arr(first, "target_speed_kmh"), color="k", lw=2.2, alpha=0.35,
-            label=f"target ({cycle_name})")
-    for name, s in runs.items():
+    for s in runs.values():
         _need(s, ["time_end_s", "target_speed_kmh", "achieved_speed_kmh"], "speed trace")
-        t, v = _arr(s, "time_end_s"), _arr(s, "achieved_speed_kmh")
-        ax.plot(t, v, color=colors[name], lw=0.9, label=_label(name))
-        ae.plot(t, v - _arr(s, "target_speed_kmh"), color=colors[name], lw=0.9)
-    ax.set_ylabel("speed [km/h]")
-    ax.set_title(f"Target and achieved speed, cycle {cycle_name}")
-    _headroom(ax)
-    ax.legend(loc="upper left", fontsize=8, ncol=len(runs) + 1)
-    ae.axhline(0, color="k", lw=0.6)
-    ae.set_ylabel("speed error [km/h]")
-    ae.set_xlabel("time [s]")
-    for a in (ax, ae):
+    colors = _colors(runs)
+    n = len(runs)
+    fig, axes = plt.subplots(1 + n, 1, figsize=(11, 3.6 + 0.95 * n), sharex=True,
+                             gridspec_kw={"height_ratios": [3.2] + [1.0] * n}, layout="constrained")
+    ax, devs = axes[0], list(axes[1:])
+    first = next(iter(runs.values()))
+    ax.plot(_arr(first, "time_end_s"), _arr(first, "target_speed_kmh"), color="k", lw=1.3,
+            label=f"target ({cycle_name})", gid="target")
+    ax.set_ylabel("target speed [km/h]")
+    ax.set_title(f"Cycle {cycle_name}: the target speed, and below each bus's deviation from it "
+                 "(achieved - target)")
+    ax.legend(loc="upper left", fontsize=8)
+    span = SPEED_ERROR_SPAN_KMH
+    worst = {}
+    for name, s in runs.items():
+        e = _arr(s, "achieved_speed_kmh") - _arr(s, "target_speed_kmh")
+        worst[name] = float(np.max(np.abs(e))) if len(e) else 0.0
+        span = max(span, 1.15 * worst[name])
+    for a, (name, s) in zip(devs, runs.items()):
+        t = _arr(s, "time_end_s")
+        e = _arr(s, "achieved_speed_kmh") - _arr(s, "target_speed_kmh")
+        a.axhline(0, color="k", lw=0.6)
+        a.plot(t, e, color=colors[name], lw=1.0, label=f"{_label(name)} deviation", gid=f"deviation:{name}")
+        a.set_ylim(-span, span)
+        a.set_ylabel(f"{_short(name)}\n[km/h]")
+        note = ("follows the target (within 0.05 km/h)" if worst[name] < 0.05
+                else f"largest deviation {worst[name]:.2f} km/h")
+        a.text(0.005, 0.92, f"{_label(name)}: {note}", transform=a.transAxes, ha="left", va="top",
+               fontsize=8, color=colors[name], bbox=dict(boxstyle="round,pad=0.15", fc="white", alpha=0.8))
+    devs[-1].set_xlabel("time [s]")
+    for a in axes:
         a.grid(True, alpha=0.4)
-    fig.align_ylabels((ax, ae))
-    fig.tight_layout()
-    return _save(fig, p)
+    fig.align_ylabels(axes)
+    return fig
+
+
+def speed_trace(path, runs: dict[str, dict], cycle_name: str) -> Path:
+    """The cycle's target speed [km/h] over time [s] once, and below it one panel per
+    bus with its deviation (achieved - target) [km/h], all on one scale, each saying
+    whether the bus follows the target."""
+    p = _check_folder(path)
+    return _save(_built(speed_trace_figure, runs, cycle_name), p)
 
 
 # --- hesbus simulate --plot -------------------------------------------------
@@ -348,6 +488,11 @@ def single_run(path, series: dict, title: str) -> Path:
     [g/s]; the storage level (SOC [%] and/or pressure [bar]) where there is one,
     else the engine torque [N·m]; all over time [s]."""
     p = _check_folder(path)
+    return _save(_built(single_run_figure, series, title), p)
+
+
+def single_run_figure(series: dict, title: str) -> Figure:
+    """The figure of ``single_run``, not saved (the caller closes it)."""
     _need(series, ["time_end_s", "target_speed_kmh", "achieved_speed_kmh", "engine_speed_rpm",
                    "fuel_rate_g_per_s"], "single-run plot")
     t = _arr(series, "time_end_s")
@@ -397,4 +542,4 @@ def single_run(path, series: dict, title: str) -> Path:
         ax.grid(True, alpha=0.4)
     fig.align_ylabels((a1, a2, a3))
     fig.tight_layout()
-    return _save(fig, p)
+    return fig

@@ -39,6 +39,7 @@ class Reproduction:
     bsfc_shares: dict = field(default_factory=dict)
     cost_map_paper: object = None                   # analyses.cost.CostMap
     cost_map_hesbus: object = None
+    paper_cycle: str = ""                           # the cycle of the paper's Table 5
     costs: object = None
     compare_doc: dict = field(default_factory=dict)
     engine_sensitivity: list = field(default_factory=list)   # rows: engine_model, vehicle, quantity, paper, hesbus
@@ -70,7 +71,7 @@ def reproduce(cycle_name: str = "ccbc", costs_name: str = "paper_2019", profile=
     paper3 = {v.vehicle: v for v in load_performance_results("paper_table3").vehicles}
     paper5_spec = load_results("paper_table5")
     paper5 = {v.vehicle: v for v in paper5_spec.vehicles}
-    rep = Reproduction(cycle=cyc.name, costs=costs)
+    rep = Reproduction(cycle=cyc.name, costs=costs, paper_cycle=paper5_spec.cycle)
 
     for name, g in graphs:
         p = performance(g)
@@ -266,11 +267,11 @@ TABLES = ("table3.csv", "table3_profile.csv", "table5.csv", "engine_sensitivity.
 
 FIGURES = {
     "fig12_soc.png": "Fig. 12: battery SOC over the cycle (HEV, HESV)",
-    "fig13_engine_points.png": "Fig. 13: engine operating points on the BSFC map",
+    "fig13_engine_points.png": "Fig. 13: engine operating points on the BSFC map (one colour bar for all)",
     "fig14_bsfc_distribution.png": "Fig. 14: share of cycle time by BSFC band",
     "fig15_cost_regions.png": "Fig. 15: cheapest bus over x and y, from hesbus's results",
     "fig15_cost_regions_paper_table5.png": "Fig. 15 from the paper's own Table 5",
-    "speed_trace.png": "speed trace followed by each bus",
+    "speed_trace.png": "the cycle's target speed, and each bus's deviation from it",
 }
 
 
@@ -296,12 +297,15 @@ def write_reproduction(rep: Reproduction, out: Path) -> list[Path]:
     put("engine_sensitivity.csv", csv_text(rows_to_columns(rep.engine_sensitivity)))
     put("eq15.csv", csv_text(rows_to_columns(rep.eq15)))
     put("cost_map.csv", csv_text(rep.cost_map_hesbus.columns(rep.costs.system_power_unit_kw)))
-    plots.soc_history(out / "fig12_soc.png", {k: v for k, v in rep.series.items() if "soc_end" in v})
-    plots.engine_operating_points(out / "fig13_engine_points.png", rep.engines, rep.series)
-    plots.bsfc_distribution(out / "fig14_bsfc_distribution.png", rep.bsfc_shares)
-    for name, m in (("fig15_cost_regions.png", rep.cost_map_hesbus),
-                    ("fig15_cost_regions_paper_table5.png", rep.cost_map_paper)):
-        plots.cost_regions(out / name, m.xs, m.ys, m.cheapest, m.names, m.boundary_lines())
+    plots.soc_history(out / "fig12_soc.png", {k: v for k, v in rep.series.items() if "soc_end" in v},
+                      cycle=rep.cycle)
+    plots.engine_operating_points(out / "fig13_engine_points.png", rep.engines, rep.series, cycle=rep.cycle)
+    plots.bsfc_distribution(out / "fig14_bsfc_distribution.png", rep.bsfc_shares, cycle=rep.cycle)
+    for name, m, source, cyc in (
+            ("fig15_cost_regions.png", rep.cost_map_hesbus, "hesbus's results", rep.cycle),
+            ("fig15_cost_regions_paper_table5.png", rep.cost_map_paper, "the paper's Table 5", rep.paper_cycle)):
+        plots.cost_regions(out / name, m.xs, m.ys, m.cheapest, m.names, m.boundary_lines(),
+                           source=source, cycle=cyc)
     plots.speed_trace(out / "speed_trace.png", rep.series, rep.cycle)
     written += [out / f for f in FIGURES]
     put("report.md", report_markdown(rep))
