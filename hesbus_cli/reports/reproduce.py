@@ -171,7 +171,65 @@ def reproduce(cycle_name: str = "ccbc", costs_name: str = "paper_2019", profile=
         if profile is not None else None
     if cat_ideal is not None:
         rep.explanations["tv_cat_engine_with_profile_accel_0_40_s"] = cat_ideal.accel_0_40_s
+    rep.explanations.update(measured_causes(rep, cyc, {g.name: results[g.name] for _, g in graphs},
+                                            paper3, paper5, profile))
     return rep
+
+
+def measured_causes(rep: Reproduction, cyc, results: dict, paper3: dict, paper5: dict, profile) -> dict:
+    """Sensitivity runs for the gaps the engine model and the machines' sizes do not explain
+    (``reports.causes``): the hybrids' launch against their grade, the HESV's and the HHV's
+    fuel, the batteries' throughput."""
+    from hesbus_cli.reports import causes
+
+    out = {}
+    if profile is not None:
+        for bus in ("hev", "hhv"):
+            if bus in paper3:
+                out[f"{bus}_launch_against_grade"] = causes.launch_against_grade(
+                    bus, paper3[bus].accel_0_40_s, paper3[bus].max_grade_15kmh_pct, profile)
+    tv_fuel = next(r["engine_fuel_l_per_100km"] for r in rep.compare_doc["vehicles"] if r["vehicle"] == "tv")
+    cat = {"components.engine.model": ENGINE_MODELS[1]}
+    hesv_acc = {"initial_levels": {"accumulator": causes._initial("hesv", "accumulator")}}
+    out["hesv_fuel"] = causes.fuel_sensitivity("hesv", cyc, results["hesv"], tv_fuel, "equivalent_fuel_l_per_100km", {
+        "cat_engine": (cat, {}, None),
+        "accumulator_from_file_initial_pressure": (None, hesv_acc, None),
+        "full_size_machines": (FULL_SIZE_HESV, {}, None),
+        "battery_10_kwh": ({"components.battery.capacity_kwh": 10}, {}, None),
+        "single_pass": (None, {"balance": False}, None)})
+    hhv_full = causes._file_value("hhv", "strategy.regeneration_off_above.pressure_bar") * 1e5
+    hhv_cases = {"cat_engine": (cat, {}, None),
+                 "accumulator_from_file_initial_pressure":
+                     (None, {"initial_levels": {"accumulator": causes._initial("hhv", "accumulator")}}, None),
+                 "accumulator_full_at_p_h": (None, {"initial_levels": {"accumulator": hhv_full}}, None)}
+    if profile is not None:
+        hhv_cases["profile"] = (None, {}, profile)
+    out["hhv_fuel"] = causes.fuel_sensitivity("hhv", cyc, results["hhv"], tv_fuel, "engine_fuel_l_per_100km", hhv_cases)
+    if profile is not None:
+        out["hhv_fuel"]["tv_engine_fuel_with_profile_l_per_100km"] = causes._run("tv", cyc, profile=profile)[
+            "engine_fuel_l_per_100km"]
+    r_half = causes._file_value("hev", "components.battery.internal_resistance_ohm") / 2
+    out["hev_battery"] = causes.fuel_sensitivity("hev", cyc, results["hev"], tv_fuel, "equivalent_fuel_l_per_100km", {
+        "internal_resistance_half": ({"components.battery.internal_resistance_ohm": r_half}, {}, None),
+        "regeneration_to_standstill": ({"strategy.regeneration_min_speed_kmh": 0}, {}, None),
+        "both": ({"components.battery.internal_resistance_ohm": r_half,
+                  "strategy.regeneration_min_speed_kmh": 0}, {}, None)})
+    for bus in ("hev", "hesv"):
+        ref = paper5.get(bus)
+        out[f"{bus}_battery_throughput"] = causes.battery_throughput(
+            results[bus], getattr(ref, "battery_life_cycles", None))
+    for key, bus in (("hesv_fuel", "hesv"), ("hhv_fuel", "hhv"), ("hev_battery", "hev")):
+        ref = paper5.get(bus)
+        out[key]["paper"] = {k: getattr(ref, k, None) for k in (
+            "engine_fuel_l_per_100km", "equivalent_fuel_l_per_100km", "fuel_economy_improvement_pct",
+            "battery_life_cycles")}
+    out["hhv_fuel"]["paper_tv_engine_fuel_l_per_100km"] = getattr(paper5.get("tv"), "engine_fuel_l_per_100km", None)
+    ref = paper5.get("hesv")
+    if ref is not None and ref.engine_fuel_l_per_100km is not None and ref.equivalent_fuel_l_per_100km is not None:
+        out["hesv_fuel"]["paper_soc_change"] = causes.paper_soc_change(
+            ref.engine_fuel_l_per_100km, ref.equivalent_fuel_l_per_100km, results["hesv"].distance_m / 1000,
+            results["hesv"])
+    return out
 
 
 # the HESV with the machines and battery Section 3.4 halves, at the HEV's and the HHV's sizes
@@ -416,8 +474,8 @@ def report_markdown(rep: Reproduction) -> str:
               + (f" ({ex['tv_cat_engine_with_profile_accel_0_40_s']:.2f} s with the Cat 3126E, whose "
                  "full-load torque at low speed is about twice the scaled Euro VI model's at 1000 rpm)"
                  if "tv_cat_engine_with_profile_accel_0_40_s" in ex else "")
-              + ".  The hybrids stay slower than Table 3 even so: the HHV's 4.78 s would need more "
-              "P/M force than the one its own 31.13 % grade implies (MODEL.md).",
+              + ".  The hybrids stay slower than Table 3 even so: the HEV's and the HHV's launch times "
+              "need larger machines than their own grades imply (measured below).",
               "- HESV grade and launch: with Section 3.4's halved machines and 5 kWh battery the HESV climbs "
               f"{next((r['hesbus'] for r in rep.table3 if r['vehicle'] == 'hesv' and 'grade' in r['quantity']), 0):.2f} % at "
               "15 km/h; the same bus with the HEV's full-size M/G (111 kW, 642 N·m), the HHV's full-size P/M "
@@ -428,9 +486,119 @@ def report_markdown(rep: Reproduction) -> str:
               "the power split goes on to "
               f"{next((r['hesbus'] for r in rep.table3 if r['vehicle'] == 'hesv' and 'top' in r['quantity']), 0):.1f} km/h, "
               "limited by the engine's power, inside the M/G's speed limit (the paper: 96.69 km/h).",
-              "- Battery life follows from the strategies' battery throughput over the cycle (Eqs. 5–8)"
-              + ("." if not any(r["balanced"] is False for r in rep.compare_doc.get("vehicles", [])) else
-                 "; not charge balanced on this cycle: "
-                 + ", ".join(r["vehicle"] for r in rep.compare_doc["vehicles"] if r["balanced"] is False)
-                 + " (single passes; equivalent fuel counts the battery's change)."), ""]
+              ]
+    if any(r["balanced"] is False for r in rep.compare_doc.get("vehicles", [])):
+        lines.append("- Not charge balanced on this cycle: "
+                     + ", ".join(r["vehicle"] for r in rep.compare_doc["vehicles"] if r["balanced"] is False)
+                     + " (single passes; equivalent fuel counts the battery's change).")
+    lines += causes_markdown(ex, rep.profile_name) + [""]
     return "\n".join(lines)
+
+
+def causes_markdown(ex: dict, profile_name: str | None) -> list[str]:
+    """One bullet per gap ``measured_causes`` measured, with its numbers."""
+    out = []
+    launch_names = {"hev": ("HEV", "M/G", " with its battery's current limit"), "hhv": ("HHV", "P/M", "")}
+    for bus, (label, machine, extra) in launch_names.items():
+        la = ex.get(f"{bus}_launch_against_grade")
+        if not la:
+            continue
+        text = (f"- {label} 0–40 km/h against its own grade (`{profile_name}`): with the rated {machine} "
+                f"({la['rated_max_torque_nm']:.0f} N·m, {la['rated_max_power_kw']:.0f} kW) the {label} takes "
+                f"{la['accel_0_40_s']:.2f} s (paper {la['paper_accel_0_40_s']:.2f} s) and climbs "
+                f"{la['max_grade_15kmh_pct']:.2f} % at 15 km/h (paper {la['paper_max_grade_15kmh_pct']:.2f} %): "
+                "the grade is met. ")
+        if la["scale_for_paper_accel"] is not None:
+            text += (f"To launch in {la['paper_accel_0_40_s']:.2f} s the {machine}{extra} must be "
+                     f"{la['scale_for_paper_accel']:.2f} times as large ({la['max_torque_nm_for_paper_accel']:.0f} N·m, "
+                     f"{la['max_power_kw_for_paper_accel']:.0f} kW: {la['accel_0_40_s_at_scale']:.2f} s), and that bus "
+                     f"climbs {la['max_grade_15kmh_pct_for_paper_accel']:.2f} %: Table 3's launch time and its grade "
+                     f"imply different {machine}s, so the paper is inconsistent with itself here.")
+        else:
+            text += f"Not even a {machine} four times as large reaches the paper's time."
+        out.append(text)
+
+    def case(d, name):
+        return d["cases"].get(name)
+
+    hf = ex.get("hesv_fuel")
+    if hf:
+        d, cat, acc = hf["default"], case(hf, "cat_engine"), case(hf, "accumulator_from_file_initial_pressure")
+        full, big, paper = case(hf, "full_size_machines"), case(hf, "battery_10_kwh"), hf["paper"]
+        out.append(
+            f"- HESV fuel (engine {d['engine_fuel_l_per_100km']:.2f}, equivalent {d['equivalent_fuel_l_per_100km']:.2f} "
+            f"L/100 km, improvement {d['fuel_economy_improvement_pct']:.1f} %; paper "
+            f"{_cell(paper['engine_fuel_l_per_100km'], '.1f')}, {_cell(paper['equivalent_fuel_l_per_100km'], '.1f')}, "
+            f"{_cell(paper['fuel_economy_improvement_pct'], '.1f')} %), "
+            "measured one factor at a time: the absolute figures move with the engine model, the improvement with "
+            f"the accumulator's start.  With the Cat 3126E the HESV burns {cat['engine_fuel_l_per_100km']:.2f} / "
+            f"{cat['equivalent_fuel_l_per_100km']:.2f} L/100 km, past the paper; the efficient Euro VI map puts "
+            "it below as it puts the TV (one map for every bus).  Started from the file's "
+            f"{acc['pressure_initial_bar']:.0f} bar without the cyclic search (a single run, as the paper "
+            f"gives no initial pressure) it burns {acc['engine_fuel_l_per_100km']:.2f} / "
+            f"{acc['equivalent_fuel_l_per_100km']:.2f} L/100 km and improves {acc['fuel_economy_improvement_pct']:.1f} % "
+            f"on the TV (its accumulator ends {acc['accumulator_energy_change_kwh']:.2f} kWh higher, not credited).  "
+            f"Full-size machines give {full['equivalent_fuel_l_per_100km']:.2f}, a 10 kWh battery "
+            f"{big['equivalent_fuel_l_per_100km']:.2f} L/100 km (both away from the paper); the "
+            f"{hf['engine_starts']} engine starts cost {hf['engine_start_energy_kwh']:.3f} kWh of cranking "
+            f"({hf['engine_start_fuel_l_per_100km']:.2f} L/100 km at the {100 * hf['conversion_efficiency']:.0f} % "
+            "conversion), already counted.")
+    hh = ex.get("hhv_fuel")
+    if hh:
+        d, full, low, cat = (hh["default"], case(hh, "accumulator_full_at_p_h"),
+                             case(hh, "accumulator_from_file_initial_pressure"), case(hh, "cat_engine"))
+        text = (f"- HHV engine fuel {d['engine_fuel_l_per_100km']:.2f} L/100 km (paper "
+                f"{_cell(hh['paper']['engine_fuel_l_per_100km'], '.1f')}) in cyclic steady state "
+                f"(the accumulator at {d['pressure_initial_bar']:.0f} bar at start and end).  Started full at p_h "
+                f"({full['pressure_initial_bar']:.0f} bar) without the cyclic search it burns "
+                f"{full['engine_fuel_l_per_100km']:.2f} (its accumulator ends {-full['accumulator_energy_change_kwh']:.2f} "
+                f"kWh lower, not counted); from {low['pressure_initial_bar']:.0f} bar "
+                f"{low['engine_fuel_l_per_100km']:.2f}; with the Cat 3126E {cat['engine_fuel_l_per_100km']:.2f}.")
+        prof = case(hh, "profile")
+        if prof:
+            text += (f"  With `{profile_name}` (δ = 1: no rotating inertia, chiefly the engine's 1.5 kg·m² "
+                     f"accelerated in every gear) it burns {prof['engine_fuel_l_per_100km']:.2f}, below the paper, "
+                     f"but the TV then burns {hh['tv_engine_fuel_with_profile_l_per_100km']:.2f} (paper "
+                     f"{_cell(hh['paper_tv_engine_fuel_l_per_100km'], '.1f')})")
+        text += (f".  The {hh['engine_starts']} engine starts cost {hh['engine_start_energy_kwh']:.3f} kWh from the "
+                 f"accumulator ({hh['engine_start_fuel_l_per_100km']:.2f} L/100 km at the "
+                 f"{100 * hh['conversion_efficiency']:.0f} % conversion).  "
+                 "The +5 % lies inside what the accumulator's initial state and the rotating inertia, both left "
+                 "open by the paper, move; no one of them closes the TV's and the HHV's gaps together.")
+        out.append(text)
+    for bus, label in (("hev", "HEV"), ("hesv", "HESV")):
+        bt = ex.get(f"{bus}_battery_throughput")
+        if not bt or bt["paper_ah_eff_as_per_cycle"] is None:
+            continue
+        text = (f"- {label} battery life {bt['battery_life_cycles']:,.0f} cycles (paper "
+                f"{bt['paper_battery_life_cycles']:,.0f}): Eq. (8)'s constant for {bt['capacity_ah']:.2f} Ah is "
+                f"{bt['eq8_constant_cycles_as']:.4g} cycles·A·s, so the paper's life means "
+                f"{bt['paper_ah_eff_as_per_cycle']:,.0f} A·s of effective throughput a cycle (mean |C-rate| "
+                f"{bt['paper_mean_abs_c_rate']:.2f} at hesbus's severity weighting) where hesbus's strategy passes "
+                f"{bt['ah_eff_as_per_cycle']:,.0f} A·s ({bt['ah_throughput_as_per_cycle']:,.0f} A·s unweighted, "
+                f"mean |C-rate| {bt['mean_abs_c_rate']:.2f}, depth of discharge {100 * bt['depth_of_discharge']:.1f} %, "
+                f"{bt['regen_energy_kwh']:.2f} kWh regenerated into the battery).")
+        if bus == "hev" and ex.get("hev_battery"):
+            hb = ex["hev_battery"]
+            r, z, both = (case(hb, "internal_resistance_half"), case(hb, "regeneration_to_standstill"),
+                          case(hb, "both"))
+            text += (f"  The battery's internal resistance (the paper gives none) halved: {r['battery_life_cycles']:,.0f}; "
+                     f"regeneration down to standstill instead of Section 5.2's 5 km/h: {z['battery_life_cycles']:,.0f}; "
+                     f"both: {both['battery_life_cycles']:,.0f}.  A battery that loses less lets the charge balance "
+                     f"launch on the M/G to a higher v0 ({hb['default']['balance_value']:.1f} → {r['balance_value']:.1f} "
+                     "km/h) and more regeneration passes more charge: both raise the throughput towards the paper's, "
+                     "so its figure lies within the battery data and the braking rule it leaves open or states.")
+        if bus == "hesv" and hf:
+            acc, one, big = (case(hf, "accumulator_from_file_initial_pressure"), case(hf, "single_pass"),
+                             case(hf, "battery_10_kwh"))
+            text += (f"  Started from {acc['pressure_initial_bar']:.0f} bar the P/M helps less and the battery "
+                     f"does more: {acc['battery_life_cycles']:,.0f}.  A single pass without charge balancing gives "
+                     f"{one['battery_life_cycles']:,.0f} ({one['battery_ah_eff_as_per_cycle']:,.0f} A·s), the "
+                     f"paper's figure, but ends {-100 * one['soc_change']:.1f} % SOC lower, where the paper's own "
+                     f"equivalent minus engine fuel means {-100 * hf['paper_soc_change']:.1f} % lower at the "
+                     f"{100 * hf['conversion_efficiency']:.0f} % conversion and its text says the terminal SOC "
+                     "about equals the initial: in hesbus the paper's battery life and its fuel imply different "
+                     "runs.  With the un-halved 10 kWh battery the life would be "
+                     f"{big['battery_life_cycles']:,.0f}: the paper's figure is for the halved battery, as the text says.")
+        out.append(text)
+    return out
