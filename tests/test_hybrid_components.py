@@ -189,3 +189,16 @@ def test_hhv_reaches_p_h_and_stops_there(hhv):
     p_h = hhv.strategy.regeneration_off_above
     r = run(hhv, load_cycle("udds_hdv"), balance=False, initial_level=0.97 * p_h)
     assert r.level.max() == pytest.approx(p_h, rel=1e-9)
+
+
+def test_battery_discharge_limit_never_past_its_largest_power():
+    """V_oc I - R I^2 peaks at I = V_oc / 2R (600 V, 0.3 ohm: 1000 A, 300 kW): a current limit
+    above it must not lower the power the battery gives, and power rises with the limit up to it."""
+    from hesbus_cli.components.electric import Battery
+    def limit(i_max):
+        return Battery("b", 600.0, 1000.0, 0.3, i_max, 0.1, 0.9).power_limits(0.5, 1.0)[0]
+    assert limit(500.0) == pytest.approx(600 * 500 - 0.3 * 500 ** 2)
+    assert limit(1000.0) == pytest.approx(600 ** 2 / (4 * 0.3))
+    assert limit(3000.0) == limit(1000.0)
+    powers = [limit(i) for i in (100.0, 400.0, 800.0, 1000.0, 2000.0)]
+    assert powers == sorted(powers)

@@ -268,9 +268,13 @@ class Battery:
 
     def power_limits(self, soc: float, dt: float) -> tuple[float, float]:
         """(largest discharge, largest charge) terminal power [W] this step, from the
-        current limit and the SOC window (the charge a step may move)."""
+        current limit and the SOC window (the charge a step may move); a discharge
+        never above the battery's largest terminal power V_oc² / 4R (at V_oc / 2R:
+        more current gives less power)."""
         v, r, q = self.open_circuit_voltage, self.internal_resistance, self.capacity_ah * 3600.0
         i_dis = min(self.max_current, max(0.0, (soc - self.soc_min) * q / dt))
+        if r > 0:
+            i_dis = min(i_dis, v / (2 * r))
         i_chg = min(self.max_current, max(0.0, (self.soc_max - soc) * q / dt))
         return v * i_dis - r * i_dis * i_dis, v * i_chg + r * i_chg * i_chg
 
