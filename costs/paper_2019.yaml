@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/cost.schema.json
 # The five-year ownership cost of the paper's Section 6.2 (Eq. 15).
 # Every price is the paper's; the free axes x and y (the hydraulic system and
 # the motor system, thousand USD per 100 kW of rated power) are the map's axes.

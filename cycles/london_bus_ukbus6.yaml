@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/cycle.schema.json
 # Drive cycle description written by `hesbus cycles simplify`: straight lines
 # between knots; every sample of the reference trace lies within tolerance_kmh.
 kind: drive_cycle

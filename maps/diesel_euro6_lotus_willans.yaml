@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/map.schema.json
 # Fitted physical model of a diesel engine: written by tools/fit_engine_willans.py.
 # Do not edit by hand; re-run the script (it reads ../shared/data) instead.
 kind: engine_model

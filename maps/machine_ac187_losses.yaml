@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/map.schema.json
 # Fitted loss model of an electric machine: written by tools/fit_machine_losses.py.
 # Do not edit by hand; re-run the script (it reads ../shared/data) instead.
 kind: machine_model

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/map.schema.json
 # Loss-model coefficients of a variable-displacement axial-piston pump/motor.
 # Numbers from Pourmovahed, Beachley & Fronczak, "Modeling of a hydraulic energy
 # regeneration system", J. Dyn. Sys. Meas. Control, 1992 ("manufacturer 107cc"

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/profile.schema.json
 # The simplifications the paper's Table 3 appears to make, as one overlay applied to every
 # bus alike (never tuned per bus).  hesbus's own defaults are the physical values in each
 # vehicle file (0.6 s AMT shifts, Eq. (2)/(3) torque lags, every rotor's inertia); this

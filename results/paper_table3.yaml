@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/results.schema.json
 # The paper's Table 3 (dynamic performance of the four buses), as printed.
 kind: performance_results
 name: paper_table3

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/results.schema.json
 # The paper's Table 5 as printed (CCBC), to cost the paper's own buses with
 # hesbus cost --results paper_table5, and to set hesbus's results beside them.
 kind: results

@@ -11,6 +11,8 @@ while IFS='|' read -r stem name title source; do
   [ -z "$stem" ] && continue
   hesbus cycles simplify "$data/$stem.csv" --out "$here/cycles/$stem.yaml" --name "$name" \
     --title "$title" --source "$source" --tolerance-kmh "$tol"
+  # the bundled files name their schema for editors (hesbus_cli/loader/file_schemas.py)
+  sed -i '1i # yaml-language-server: $schema=../schemas/cycle.schema.json' "$here/cycles/$stem.yaml"
 done <<LIST
 china_city_bus_ccbc|ccbc|China city bus cycle (CCBC), GB/T 19754, 1314 s|lryz0612/DRL-Energy-Management Standard_ChinaCity.mat (1 Hz, m/s); see shared/data/PROVENANCE.md 1.1
 manhattan_bus|manhattan_bus|Manhattan bus cycle, WVU (Clark et al. 2000)|$advisor CYC_MANHATTAN

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/vehicle.schema.json
 # A battery-electric 12 m city bus on the paper's chassis and road load, for comparison
 # with the paper's four buses.  Not in the paper: every value is a cited figure or a
 # stated assumption.

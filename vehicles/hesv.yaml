@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/vehicle.schema.json
 # The paper's hydraulic/electric synergy bus (HESV), Sections 2 and 3.4:
 # a 150 kW engine, a dual planetary gear set (k1 = 2.6, k2 = 1.35) with three
 # clutches and a brake, a halved P/M with a halved accumulator and a halved

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/vehicle.schema.json
 # The paper's hybrid electric bus (HEV), Section 3.3: the TV with a downsized
 # 150 kW engine and a 111 kW / 642 N·m motor/generator behind the gearbox,
 # joined to the propeller shaft by a fixed-ratio gear; a 600 V, 10 kWh Li-ion battery.

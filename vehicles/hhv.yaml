@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/vehicle.schema.json
 # The paper's hydraulic hybrid bus (HHV), Section 3.2: the TV with a 222 kW /
 # 642 N·m hydraulic pump/motor behind the gearbox, joined to the propeller shaft
 # by a fixed-ratio gear, and a 127 L (gas) bladder accumulator.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/vehicle.schema.json
 # The paper's target vehicle (TV): a conventional 15.5 t city bus, Table 2.
 # Every value is either the paper's (cited) or a stated assumption.
 kind: vehicle
