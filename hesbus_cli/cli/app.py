@@ -417,6 +417,11 @@ def cycles_simplify(reference: Path = typer.Argument(..., help="reference trace 
                f"largest deviation {dev:.3f} km/h\n")
 
 
+from hesbus_cli.cli import file_commands  # noqa: E402  (schema, new)
+
+file_commands.register(app)
+
+
 def main() -> None:
     # The command line process loads no pydantic plugins (their discovery scans
     # every installed package's metadata, about 20 ms); library users keep theirs.

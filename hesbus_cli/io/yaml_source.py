@@ -112,7 +112,19 @@ def _check_duplicates(node, doc_path: Path):
 def load_yaml(path: str | Path, what: str) -> YamlDocument:
     """Parse a YAML file; syntax errors name the line and column."""
     path = Path(path)
-    text = read_text(path, what)
+    return parse_yaml(read_text(path, what), path, what)
+
+
+def parse_value(text: str):
+    """One value written as YAML (``16000``, ``1e5``, ``[1, 2]``), read as the files are."""
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        raise InputError(f"{text!r} is not a YAML value ({getattr(exc, 'problem', None) or exc})") from None
+
+
+def parse_yaml(text: str, path: Path, what: str) -> YamlDocument:
+    """Parse YAML text (that of the file ``path``); syntax errors name the line and column."""
     loader = _Loader(text)
     try:
         root = loader.get_single_node()
