@@ -1,7 +1,8 @@
 """Every file of the malformed-input corpus under tests/bad_inputs (vehicles and
 cycles through ``hesbus simulate``, cost and results files through ``hesbus cost``), through the
 command line: exit code 2, one message naming the file and what is wrong, no
-traceback, and no output file left behind."""
+traceback, and no output file left behind.  A file with several mistakes reports
+every one (file, line, key path, what is expected) in one run."""
 
 import json
 from pathlib import Path
@@ -29,7 +30,9 @@ def test_bad_input_is_refused_cleanly(cli, tmp_path, name):
     r = cli(*args, cwd=tmp_path)
     assert r.returncode == 2, (r.returncode, r.stderr)
     assert "Traceback" not in r.stderr and r.stdout == ""
-    assert EXPECTED[name] in r.stderr, r.stderr
+    # a file with several mistakes names each of them (a list of what the message holds)
+    for expected in ([EXPECTED[name]] if isinstance(EXPECTED[name], str) else EXPECTED[name]):
+        assert expected in r.stderr, r.stderr
     assert name in r.stderr or str(path) in r.stderr
     assert not out.exists() and list(tmp_path.iterdir()) == []
 

@@ -3,6 +3,7 @@ source that cranks the engine, plus a declared start fuel; counted, reported and
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -27,10 +28,11 @@ def buses():
 def with_start_fuel(bus, grams, tmp_path):
     """The bundled vehicle file with ``start_fuel_g`` on its engine component."""
     text = (bundled.resolve("vehicles", bus, what="vehicle")).read_text()
-    head, sep, rest = text.partition("  engine:\n    type: diesel_engine\n")
-    assert sep
+    # the bundled files state it (0: the paper counts none); replace that value
+    text, n = re.subn(r"^    start_fuel_g: .*$", f"    start_fuel_g: {grams}", text, flags=re.M)
+    assert n == 1
     path = tmp_path / f"{bus}.yaml"
-    path.write_text(head + sep + f"    start_fuel_g: {grams}\n" + rest)
+    path.write_text(text)
     return read_vehicle(path)
 
 

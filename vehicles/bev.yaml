@@ -22,6 +22,9 @@ chassis:
   adhesion_coefficient: 0.7
   accessory_power_kw: 0.0        # as the paper's buses (it models no accessories)
 
+acknowledged:                    # the paper's assumptions this bus follows (plausibility warnings)
+  accessory_power_zero: as the paper's buses (they model no accessories), to compare like with like; a real bus draws 5-15 kW
+
 components:
   traction_machine:
     type: electric_machine
@@ -42,6 +45,7 @@ components:
     output: propeller_shaft
     ratio: 1.609
     efficiency: 0.97
+    inertia_kg_m2: 0.0               # assumption: a gear pair's inertia is small beside the shafts' it joins
     notes: Ratio 1.609 with the 7.46 final drive gives 12.0 overall; 80 km/h puts the
       machine at 5000 rpm.
   final_drive:

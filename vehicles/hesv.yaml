@@ -21,6 +21,9 @@ chassis:
   adhesion_coefficient: 0.7
   accessory_power_kw: 0.0
 
+acknowledged:                    # the paper's assumptions this bus follows (plausibility warnings)
+  accessory_power_zero: the paper models no accessories (MODEL.md); a real bus draws 5-15 kW
+
 components:
   engine:
     type: diesel_engine
@@ -35,6 +38,7 @@ components:
       reason: Section 3.4 downsizes the engine to 150 kW as in the HEV.
     inertia_kg_m2: 1.2
     time_constant_s: 0.3
+    start_fuel_g: 0                  # the paper counts no fuel for starts beyond cranking (MODEL.md)
   clutch_1:
     type: clutch                       # Table 1 Clutch1: engine to the ring1/sun2 shaft
     shafts: [crankshaft, ring1_sun2]
@@ -44,6 +48,9 @@ components:
     carrier: carrier
     ring: ring1_sun2
     ring_to_sun_teeth_ratio: 2.6       # Section 3.4, k1; Eq. (14) n_s1 - 3.6 n_j1 + 2.6 n_r1 = 0
+    sun_inertia_kg_m2: 0.0           # the paper gives no inertias for the planetary sets;
+    carrier_inertia_kg_m2: 0.0       # assumption: small beside the machines' and the engine's
+    ring_inertia_kg_m2: 0.0
     mesh_efficiency: 0.98              # assumption: the paper gives none; carrier-held efficiency of a
                                        # sun-planet-ring train, ~0.99 per mesh (Pennestri & Freudenstein,
                                        # ASME J. Mech. Des. 115, 1993)
@@ -53,6 +60,9 @@ components:
     carrier: carrier                   # Eq. (14): n_j1 = n_j2, a common carrier
     ring: ring2
     ring_to_sun_teeth_ratio: 1.35      # Section 3.4, k2
+    sun_inertia_kg_m2: 0.0           # the paper gives no inertias for the planetary sets;
+    carrier_inertia_kg_m2: 0.0       # assumption: small beside the machines' and the engine's
+    ring_inertia_kg_m2: 0.0
     mesh_efficiency: 0.98              # assumption: as pg1
   clutch_2:
     type: clutch                       # Table 1 Clutch2: locks PG1 (sun 1 to the carrier)
@@ -69,12 +79,14 @@ components:
     output: sun1
     ratio: 1.0
     efficiency: 0.98
+    inertia_kg_m2: 0.0               # assumption: a gear pair's inertia is small beside the shafts' it joins
   pm_gear:
     type: fixed_gear                   # on the carrier side of the brake (MODEL.md: parking row 1)
     input: pm_shaft
     output: carrier
     ratio: 1.0
     efficiency: 0.98
+    inertia_kg_m2: 0.0               # assumption: a gear pair's inertia is small beside the shafts' it joins
   motor_generator:
     type: electric_machine
     shaft: mg_shaft
@@ -94,6 +106,7 @@ components:
     max_torque_nm: 321
     max_power_kw: 111
     max_speed_rpm: 3600
+    reservoir_pressure_bar: 1.0      # the low-pressure reservoir at atmospheric pressure
     storage: accumulator
     inertia_kg_m2: 0.03
   final_drive:
@@ -102,6 +115,7 @@ components:
     output: axle
     ratio: 7.46                        # Table 2 (MODEL.md decisions, 2026-12)
     efficiency: 0.96
+    inertia_kg_m2: 0.0               # assumption: a gear pair's inertia is small beside the shafts' it joins
     notes: The TV's 7.46, as Table 2 gives. Parallel mode 2 (1:1) then reaches 85 km/h at 3300 rpm;
       the power split goes faster, within the M/G's speed limit (6.557, inferred earlier from
       Table 3's top speed, is no longer used).

@@ -18,6 +18,9 @@ chassis:
   adhesion_coefficient: 0.7
   accessory_power_kw: 0.0        # the paper models no accessories
 
+acknowledged:                    # the paper's assumptions this bus follows (plausibility warnings)
+  accessory_power_zero: the paper models no accessories (MODEL.md); a real bus draws 5-15 kW
+
 components:
   engine:
     type: diesel_engine
@@ -34,6 +37,7 @@ components:
         speed stays 96.7 km/h as in Table 3.
     inertia_kg_m2: 1.2               # assumption: smaller engine than the TV's (1.5)
     time_constant_s: 0.3
+    start_fuel_g: 0                  # the paper counts no fuel for starts beyond cranking (MODEL.md)
   clutch:
     type: friction_clutch
     input: crankshaft
@@ -66,6 +70,7 @@ components:
     output: propeller_shaft
     ratio: 1.0
     efficiency: 0.97
+    inertia_kg_m2: 0.0               # assumption: a gear pair's inertia is small beside the shafts' it joins
     notes: Ratio 1 -- Table 3 gives the HEV 24.22 % at 15 km/h against the TV's 24.48 % with
       a 25 % smaller engine; the M/G must make up about 9 kN at the wheels, which is
       642 N*m x 7.46 / 0.51 m = 9.4 kN at ratio 1. At 96.7 km/h the M/G then turns

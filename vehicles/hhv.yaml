@@ -18,6 +18,9 @@ chassis:
   adhesion_coefficient: 0.7
   accessory_power_kw: 0.0
 
+acknowledged:                    # the paper's assumptions this bus follows (plausibility warnings)
+  accessory_power_zero: the paper models no accessories (MODEL.md); a real bus draws 5-15 kW
+
 components:
   engine:
     type: diesel_engine
@@ -33,6 +36,7 @@ components:
         to downsize it).
     inertia_kg_m2: 1.5
     time_constant_s: 0.3
+    start_fuel_g: 0                  # the paper counts no fuel for starts beyond cranking (MODEL.md)
   clutch:
     type: friction_clutch
     input: crankshaft
@@ -67,6 +71,7 @@ components:
     output: propeller_shaft
     ratio: 1.0
     efficiency: 0.97
+    inertia_kg_m2: 0.0               # assumption: a gear pair's inertia is small beside the shafts' it joins
     notes: Ratio 1 -- Table 3's 31.13 % grade at 15 km/h is the TV's 24.48 % plus about 9 kN
       at the wheels, 642 N*m x 7.46 / 0.51 m at ratio 1.
   final_drive:
@@ -97,6 +102,7 @@ components:
 strategy:
   type: parallel_rule_based              # Section 5.1
   machine: pump_motor
+  machine_alone_above_kmh: 0             # unused: the HHV has no P0 rule (machine_alone_below_kw)
   # machine_first_below_kmh omitted: the P/M drives first at every speed until p1
   machine_off_below: {pressure_bar: 150}     # p1; assumption (the paper gives no value): 25 bar above
                                              # the precharge, so the P/M stops before the gas is empty

@@ -20,6 +20,9 @@ chassis:
   adhesion_coefficient: 0.7        # assumption: dry asphalt
   accessory_power_kw: 0.0          # the paper models no accessories (MODEL.md); a real bus draws 5-15 kW
 
+acknowledged:                    # the paper's assumptions this bus follows (plausibility warnings)
+  accessory_power_zero: the paper models no accessories (MODEL.md); a real bus draws 5-15 kW
+
 components:
   engine:
     type: diesel_engine
@@ -37,6 +40,7 @@ components:
     # idle_speed_rpm defaults to the model's lowest speed after scaling (575 rpm x 1.647 = 947 rpm)
     inertia_kg_m2: 1.5               # assumption: crankshaft and flywheel of a 6-8 L bus diesel
     time_constant_s: 0.3             # Eq. (2) torque lag; assumption for a turbocharged diesel
+    start_fuel_g: 0                  # the paper counts no fuel for starts beyond cranking (MODEL.md)
   clutch:
     type: friction_clutch
     input: crankshaft

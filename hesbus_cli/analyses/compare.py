@@ -75,6 +75,7 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
     cycle gets its single pass, with ``balanced: false`` and the reason in
     ``balance_note`` (its equivalent fuel counts the storage's change)."""
     from hesbus_cli.analyses.cycles import cycle_stats
+    from hesbus_cli.analyses.plausibility import result_warnings
     from hesbus_cli.simulation import run
 
     names = [g.name for _, g in vehicles]
@@ -106,6 +107,7 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
             # its row is the single pass with its file's thresholds, and says so
             res = run(g, cycle, balance=False)
             note = str(exc)
+        result_warnings(res)
         results[g.name] = res
         row = result_row(label, g, res)
         if asked:

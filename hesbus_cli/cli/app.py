@@ -13,6 +13,7 @@ from typing import Optional
 
 import typer
 
+from hesbus_cli.cli.plausibility import STRICT_HELP, document, gate, warned
 from hesbus_cli.errors import InputError, SimulationError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
@@ -32,6 +33,7 @@ def _print(text: str) -> None:
 
 
 @app.command()
+@warned
 def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
              cycle: str = typer.Option(..., "--cycle", "-c", help=CYCLE_HELP),
              json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
@@ -44,7 +46,8 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
              initial_pressure_bar: Optional[float] = typer.Option(
                  None, help="hydraulic hybrids: initial accumulator pressure [bar]"),
              plot: Optional[Path] = typer.Option(None, "--plot", help="write a figure of the run as PNG"),
-             profile: Optional[str] = typer.Option(None, "--profile", help="assumption profile applied to every bus alike: a bundled name (paper_idealised) or a path")):
+             profile: Optional[str] = typer.Option(None, "--profile", help="assumption profile applied to every bus alike: a bundled name (paper_idealised) or a path"),
+             strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """Fuel consumption of a vehicle over a drive cycle, with energy audit."""
     from hesbus_cli.analyses.fuel import summary, time_series
     from hesbus_cli.io.output_files import check_writable, csv_text, json_text, write_atomic
@@ -63,6 +66,9 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
     if graph.powertrain == "conventional" and balance:
         raise InputError(f"--balance: {vehicle!r} is a conventional bus with no storage to balance")
     result = run(graph, cyc, balance=balance, initial_level=level)
+    from hesbus_cli.analyses.plausibility import result_warnings
+    result_warnings(result)
+    gate(strict)
     summ = summary(result)
     if prof is not None:
         summ["profile"] = prof.name
@@ -74,7 +80,7 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
         from hesbus_cli.figures.plots import single_run
         single_run(plot, series, f"{graph.name} on {cyc.name}: {summ['fuel_l_per_100km']:.2f} L/100 km")
     if json_out:
-        _print(json_text(summ))
+        _print(json_text(document(summ)))
     else:
         from hesbus_cli.cli.render import simulation_table
         simulation_table(summ)
@@ -115,11 +121,13 @@ def _initial_level(graph, vehicle, soc, pressure_bar):
 
 
 @app.command()
+@warned
 def performance(vehicles: list[str] = typer.Argument(..., help=VEHICLE_HELP + "; several for a Table 3"),
                 json_out: bool = typer.Option(False, "--json", help="print JSON: one object for one "
                                               "vehicle, {\"vehicles\": [...]} for several"),
                 out: Optional[Path] = typer.Option(None, "--out", help="write the table as CSV"),
-                profile: Optional[str] = typer.Option(None, "--profile", help="assumption profile applied to every bus alike: a bundled name (paper_idealised) or a path")):
+                profile: Optional[str] = typer.Option(None, "--profile", help="assumption profile applied to every bus alike: a bundled name (paper_idealised) or a path"),
+                strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """Table 3 checks: 0-40 km/h time, maximum grade at 15 km/h, top speed."""
     from hesbus_cli.analyses.performance import performance as perf
     from hesbus_cli.io.output_files import check_writable, csv_text, json_text, rows_to_columns, write_atomic
@@ -128,6 +136,7 @@ def performance(vehicles: list[str] = typer.Argument(..., help=VEHICLE_HELP + ";
     check_writable(out, "--out file")
     prof = _profile(profile)
     graphs = _load_vehicles(vehicles, lambda n: load_vehicle(n, profile=prof))
+    gate(strict)
     rows = [perf(g).as_dict() for _, g in graphs]
     if prof is not None:
         for r in rows:
@@ -135,7 +144,7 @@ def performance(vehicles: list[str] = typer.Argument(..., help=VEHICLE_HELP + ";
     if out is not None:
         write_atomic(out, csv_text(rows_to_columns(rows)))
     if json_out:
-        _print(json_text(rows[0] if len(rows) == 1 else {"vehicles": rows}))
+        _print(json_text(document(rows[0] if len(rows) == 1 else {"vehicles": rows})))
     else:
         from hesbus_cli.cli.render import performance_table, performance_tables
         if len(rows) == 1:
@@ -163,6 +172,7 @@ def _load_vehicles(names, load_vehicle):
 
 
 @app.command()
+@warned
 def compare(vehicles: Optional[list[str]] = typer.Argument(
                 None, help=VEHICLE_HELP + " (default: tv hhv hev hesv)"),
             cycle: str = typer.Option("ccbc", "--cycle", "-c", help=CYCLE_HELP),
@@ -172,7 +182,8 @@ def compare(vehicles: Optional[list[str]] = typer.Argument(
                 None, "--balance/--no-balance", help="hybrids: charge balancing (default: as each file says)"),
             json_out: bool = typer.Option(False, "--json", help="print a results document as JSON "
                                           "(hesbus cost --results reads it)"),
-            out: Optional[Path] = typer.Option(None, "--out", help="write the table as CSV")):
+            out: Optional[Path] = typer.Option(None, "--out", help="write the table as CSV"),
+            strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """The paper's Table 5 for any buses on any cycle: engine and equivalent fuel, battery life, improvement."""
     from hesbus_cli.analyses.compare import compare as run_compare
     from hesbus_cli.io.output_files import check_writable, csv_text, json_text, rows_to_columns, write_atomic
@@ -184,10 +195,11 @@ def compare(vehicles: Optional[list[str]] = typer.Argument(
     cyc = load_cycle(cycle)
     doc, _ = run_compare(graphs, cyc, reference=reference, balance=balance)
     _warn_unbalanced(doc)
+    gate(strict)
     if out is not None:
         write_atomic(out, csv_text(rows_to_columns(doc["vehicles"])))
     if json_out:
-        _print(json_text(doc))
+        _print(json_text(document(doc)))
     else:
         from hesbus_cli.cli.render import compare_table
         compare_table(doc)
@@ -204,6 +216,7 @@ COST_FILES = ("cost_lines.csv", "cost_boundaries.csv", "cost_map.csv", "cost_map
 
 
 @app.command()
+@warned
 def cost(vehicles: Optional[list[str]] = typer.Argument(
              None, help=VEHICLE_HELP + " (default: tv hhv hev hesv, or every bus of --results)"),
          costs: str = typer.Option("paper_2019", "--costs", help="cost file: bundled name or path"),
@@ -217,7 +230,8 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
          json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
          out: Optional[Path] = typer.Option(
              None, "--out", help="folder to write cost_lines.csv, cost_boundaries.csv, cost_map.csv "
-                                 "and cost_map.png (Fig. 15)")):
+                                 "and cost_map.png (Fig. 15)"),
+         strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """Five-year ownership cost, z = a x + b y + c per bus (Eq. 15), and the map of the cheapest."""
     from hesbus_cli.analyses import cost as cost_model
     from hesbus_cli import bundled
@@ -240,6 +254,8 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
         from hesbus_cli.io.result_files import load_results
         results_file = bundled.resolve("results", results, what="results file")
         res = load_results(str(results_file))
+        from hesbus_cli.cli.plausibility import rewarn
+        rewarn(res.warnings)
         if vehicles:
             graphs = _load_vehicles(vehicles, load_vehicle)
         else:
@@ -263,6 +279,7 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
     report["cycle"] = res.cycle
     report["results"] = results or "fresh simulation"
     report["not_balanced"] = [r.vehicle for r in res.vehicles if r.balanced is False]
+    gate(strict)
     if out_dir is not None:
         from hesbus_cli.figures.plots import cost_regions
         make_folder(out_dir)
@@ -271,20 +288,22 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
         write_atomic(out_dir / "cost_map.csv", csv_text(cmap.columns(spec.system_power_unit_kw)))
         cost_regions(out_dir / "cost_map.png", cmap.xs, cmap.ys, cmap.cheapest, cmap.names, cmap.boundary_lines())
     if json_out:
-        _print(json_text(report))
+        _print(json_text(document(report)))
     else:
         from hesbus_cli.cli.render import cost_table
         cost_table(report)
 
 
 @app.command()
+@warned
 def reproduce(out: Path = typer.Option(Path("hesbus_reproduction"), "--out",
                                        help="folder for the tables (CSV), figures (PNG) and report.md"),
               cycle: str = typer.Option("ccbc", "--cycle", "-c", help=CYCLE_HELP),
               costs: str = typer.Option("paper_2019", "--costs", help="cost file: bundled name or path"),
               profile: str = typer.Option("paper_idealised", "--profile",
                                           help="assumption profile for the second Table 3 (bundled name or path)"),
-              json_out: bool = typer.Option(False, "--json", help="print the tables as JSON")):
+              json_out: bool = typer.Option(False, "--json", help="print the tables as JSON"),
+              strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """The paper's Table 3, Table 5, Eq. (15) and Figs. 12-15 with hesbus's models, beside the paper's values."""
     from hesbus_cli.reports.reproduce import reproduce as run_reproduce
     from hesbus_cli.reports.reproduce import write_reproduction
@@ -295,37 +314,41 @@ def reproduce(out: Path = typer.Option(Path("hesbus_reproduction"), "--out",
     folder = check_out_folder(out, "--out folder", OUTPUT_FILES)
     rep = run_reproduce(cycle, costs, _profile(profile))
     _warn_unbalanced(rep.compare_doc)
+    gate(strict)
     written = write_reproduction(rep, make_folder(folder))
     if json_out:
-        _print(json_text({"cycle": rep.cycle, "folder": str(folder), "files": [p.name for p in written],
+        _print(json_text(document({"cycle": rep.cycle, "folder": str(folder), "files": [p.name for p in written],
                           "table3": rep.table3, "table3_profile": rep.table3_profile,
                           "profile": rep.profile_name, "engine_sensitivity": rep.engine_sensitivity,
                           "table5": rep.table5, "eq15": rep.eq15, "claims": rep.claims,
                           "explanations": rep.explanations,
                           "map_share_cheapest": rep.cost_hesbus["map_share_cheapest"],
-                          "map_share_cheapest_paper_table5": rep.cost_paper_inputs["map_share_cheapest"]}))
+                          "map_share_cheapest_paper_table5": rep.cost_paper_inputs["map_share_cheapest"]})))
     else:
         from hesbus_cli.cli.render import reproduction_tables
         reproduction_tables(rep, [str(p) for p in written])
 
 
 @app.command("check")
+@warned
 def check_vehicle(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
                   json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
-                  strict: bool = typer.Option(False, "--strict", help="exit 1 if any mode is infeasible")):
+                  strict: bool = typer.Option(False, "--strict", help="exit 2 on any plausibility warning "
+                                              "(before any output), exit 1 if any mode is infeasible")):
     """Validate a vehicle file and solve each mode: degrees of freedom, source ratios, torque paths."""
     from hesbus_cli.io.output_files import json_text
     from hesbus_cli.graph.kinematics import check
     from hesbus_cli.loader.vehicle_files import load_vehicle
 
     graph = load_vehicle(vehicle)
+    gate(strict)
     reports = check(graph)
     data = {"vehicle": graph.name, "powertrain": graph.powertrain,
             "output_shaft": graph.ratio_reference_shaft or graph.wheel_shaft,
             "modes": [r.as_dict() for r in reports],
             "feasible_modes": sum(r.feasible for r in reports)}
     if json_out:
-        _print(json_text(data))
+        _print(json_text(document(data)))
     else:
         from hesbus_cli.cli.render import check_table
         check_table(data)
@@ -334,6 +357,7 @@ def check_vehicle(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
 
 
 @app.command("maps")
+@warned
 def maps(json_out: bool = typer.Option(False, "--json", help="print a JSON list")):
     """Every bundled map model (engines, machines, pump/motors) with its reference and fit errors."""
     from hesbus_cli.analyses.maps import map_model_rows
@@ -348,6 +372,7 @@ def maps(json_out: bool = typer.Option(False, "--json", help="print a JSON list"
 
 
 @cycles_app.callback()
+@warned
 def cycles(ctx: typer.Context,
            json_out: bool = typer.Option(False, "--json", help="print a JSON list")):
     """Every bundled cycle with duration, distance, speeds, idle share and stops."""
@@ -372,6 +397,7 @@ def cycles(ctx: typer.Context,
 
 
 @cycles_app.command("simplify")
+@warned
 def cycles_simplify(reference: Path = typer.Argument(..., help="reference trace CSV (time_s,speed_kmh)"),
                     out: Path = typer.Option(..., "--out", help="cycle description YAML to write"),
                     name: Optional[str] = typer.Option(None, help="short name (default: file stem)"),
@@ -410,7 +436,7 @@ def cycles_simplify(reference: Path = typer.Argument(..., help="reference trace 
     figures = {"cycle": name or reference.stem, "knots": int(len(idx)), "reference_samples": int(len(t)),
                "reference_distance_km": st_ref["distance_km"], **simp}
     if json_out:
-        _print(json_text(figures))
+        _print(json_text(document(figures)))
     else:
         _print(f"{out}: {len(idx)} knots for {len(t)} samples; distance {dist:.4f} km "
                f"(reference {st_ref['distance_km']:.4f} km, {simp['distance_error_pct']:+.3f} %), "

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hesbus_cli.errors import InputError
+from hesbus_cli.errors import MAX_ERRORS, InputError, InputErrors, warn
 from hesbus_cli.io.yaml_source import read_text
 
 CSV_COLUMNS = ("time_s", "speed_kmh", "grade_pct")
@@ -52,30 +52,56 @@ class Cycle:
         return float(np.sum(0.5 * (self.speed_mps[1:] + self.speed_mps[:-1]) * np.diff(self.time_s)))
 
 
-def _check_trace(t, v_kmh, g_pct, file, where_of_row):
-    """Physical checks shared by both file forms; ``where_of_row(i)`` names row i."""
+def _check_trace(t, v_kmh, g_pct, file, where_of_row, errors=()):
+    """Physical checks shared by both file forms; ``where_of_row(i)`` names row i.  Every
+    bad row is reported (up to ``errors.MAX_ERRORS``, with ``errors``, the mistakes found
+    before), one mistake per row."""
     n = len(t)
-    if n < 2:
+    if n < 2 and not errors:
         raise InputError(f"a cycle needs at least two samples, found {n}", file=file)
+    found = list(errors)
     for i in range(n):
+        problem = None
         if not math.isfinite(t[i]):
-            raise InputError(f"time_s is not a finite number ({t[i]})", file=file, **where_of_row(i))
-        if not math.isfinite(v_kmh[i]) or v_kmh[i] < 0:
-            raise InputError(f"speed_kmh must be a finite number >= 0, got {v_kmh[i]}",
-                             file=file, **where_of_row(i))
-        if v_kmh[i] > MAX_SPEED_KMH:
-            raise InputError(f"speed_kmh {v_kmh[i]} is above {MAX_SPEED_KMH:g} km/h; "
-                             "is the column in another unit?", file=file, **where_of_row(i))
-        if not math.isfinite(g_pct[i]) or abs(g_pct[i]) > MAX_GRADE_PCT:
-            raise InputError(f"grade_pct must be finite and within ±{MAX_GRADE_PCT:g} %, got {g_pct[i]}",
-                             file=file, **where_of_row(i))
-        if i and t[i] <= t[i - 1]:
+            problem = f"time_s is not a finite number ({t[i]})"
+        elif not math.isfinite(v_kmh[i]) or v_kmh[i] < 0:
+            problem = f"speed_kmh must be a finite number >= 0, got {v_kmh[i]}"
+        elif v_kmh[i] > MAX_SPEED_KMH:
+            problem = f"speed_kmh {v_kmh[i]} is above {MAX_SPEED_KMH:g} km/h; is the column in another unit?"
+        elif not math.isfinite(g_pct[i]) or abs(g_pct[i]) > MAX_GRADE_PCT:
+            problem = f"grade_pct must be finite and within ±{MAX_GRADE_PCT:g} %, got {g_pct[i]}"
+        elif i and t[i] <= t[i - 1]:
             what = "repeats" if t[i] == t[i - 1] else "goes backwards"
-            raise InputError(f"time_s {what} ({t[i - 1]:g} then {t[i]:g}); time must increase",
-                             file=file, **where_of_row(i))
-    if t[-1] - t[0] > MAX_DURATION_S:
+            problem = f"time_s {what} ({t[i - 1]:g} then {t[i]:g}); time must increase"
+        if problem is not None:
+            found.append(InputError(problem, file=file, **where_of_row(i)))
+    if not found and t[-1] - t[0] > MAX_DURATION_S:
         raise InputError(f"the cycle lasts {t[-1] - t[0]:g} s, more than a week; "
                          "is time_s in another unit?", file=file)
+    found.sort(key=lambda e: e.line or 0)
+    if len(found) == 1:
+        raise found[0]
+    if found:
+        raise InputErrors(found)
+
+
+# a step this much longer than the trace's typical step, and over LONG_STEP_S, is
+# most likely a logger's dropout (the bus is taken to change speed evenly across it)
+LONG_STEP_FACTOR = 5.0
+LONG_STEP_S = 10.0
+
+
+def _warn_long_steps(t, file, line_no):
+    dt = np.diff(np.asarray(t, dtype=float))
+    typical = float(np.median(dt))
+    long = np.flatnonzero((dt > LONG_STEP_S) & (dt > LONG_STEP_FACTOR * typical))
+    for i in long[:MAX_ERRORS]:
+        warn("cycle_step_long", f"a step of {dt[i]:g} s from {t[i]:g} s to {t[i + 1]:g} s, against the "
+             f"trace's typical {typical:g} s: a gap in the recording? (it is taken as one even "
+             "change of speed)", file=file, where="time_s", line=line_no[i + 1])
+    if len(long) > MAX_ERRORS:
+        warn("cycle_step_long", f"and {len(long) - MAX_ERRORS} more steps over {LONG_STEP_S:g} s",
+             file=file, where="time_s")
 
 
 def read_cycle_csv(path: str | Path, name: str | None = None) -> Cycle:
@@ -103,21 +129,25 @@ def read_cycle_csv(path: str | Path, name: str | None = None) -> Cycle:
     it, iv = columns.index("time_s"), columns.index("speed_kmh")
     ig = columns.index("grade_pct") if "grade_pct" in columns else None
     t, v, g, line_no = [], [], [], []
+    bad = []
     for ln, row in rows[1:]:
         cells = [c.strip() for c in row.split(",")]
         if len(cells) != len(columns):
-            raise InputError(f"expected {len(columns)} values ({', '.join(columns)}), found {len(cells)}",
-                             file=path, line=ln)
+            bad.append(InputError(f"expected {len(columns)} values ({', '.join(columns)}), found {len(cells)}",
+                                  file=path, line=ln))
+            continue
         try:
             vals = [float(c) for c in cells]
         except ValueError:
-            bad = next(c for c in cells if not _is_float(c))
-            raise InputError(f"{bad!r} is not a number", file=path, line=ln) from None
+            word = next(c for c in cells if not _is_float(c))
+            bad.append(InputError(f"{word!r} is not a number", file=path, line=ln))
+            continue
         t.append(vals[it])
         v.append(vals[iv])
         g.append(vals[ig] if ig is not None else 0.0)
         line_no.append(ln)
-    _check_trace(t, v, g, path, lambda i: {"line": line_no[i]})
+    _check_trace(t, v, g, path, lambda i: {"line": line_no[i]}, bad)
+    _warn_long_steps(t, path, line_no)
     return Cycle(name=name or path.stem, time_s=np.array(t), speed_mps=np.array(v) / 3.6,
                  grade=np.array(g) / 100.0, source=f"CSV trace {path}")
 

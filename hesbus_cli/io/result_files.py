@@ -15,6 +15,7 @@ from typing import Annotated, Literal
 from pydantic import Field, model_validator
 
 from hesbus_cli import bundled
+from hesbus_cli.errors import WARNING_CODES
 from hesbus_cli.io.schema import Spec, read_spec
 from hesbus_cli.io.specs import NonNegative, Notes, Positive
 
@@ -40,6 +41,16 @@ class BusResult(Spec):
     notes: Notes = None
 
 
+class ResultWarning(Spec):
+    """A plausibility warning of the run that made the results (``hesbus compare --json``)."""
+
+    code: Literal[WARNING_CODES]
+    path: str | None = None
+    message: str
+    file: str | None = None
+    line: int | None = None
+
+
 class ResultsSpec(Spec):
     kind: Literal["results"]
     name: str = ""
@@ -52,6 +63,7 @@ class ResultsSpec(Spec):
     # cannot tell apart two buses 0.1 apart, so a cost counts no such difference
     fuel_resolution_l_per_100km: Annotated[float, Field(ge=0, le=5)] = 0.0
     vehicles: list[BusResult] = Field(min_length=1)
+    warnings: list[ResultWarning] = Field(default_factory=list)
 
     @model_validator(mode="after")
     def _distinct_vehicles(self):

@@ -2,9 +2,9 @@
 
 Schemas are pydantic models (``extra='forbid'``: an unknown key is an error,
 with the closest valid key suggested; NaN and infinities are refused; strict
-types, so that ``mass_kg: true`` is not one kilogram).  The
-first validation error becomes an ``InputError`` naming the file, the key path,
-the line and what is expected.
+types, so that ``mass_kg: true`` is not one kilogram).  Every
+validation error (up to ``errors.MAX_ERRORS``) becomes an ``InputError`` naming the file,
+the key path, the line and what is expected; several are raised together as ``InputErrors``.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from hesbus_cli.errors import InputError
+from hesbus_cli.errors import InputError, InputErrors
 from hesbus_cli.io.yaml_source import YamlDocument, format_key_path
 
 
@@ -122,15 +122,66 @@ def validate(cls: type[BaseModel], data: Any, doc: YamlDocument, prefix=()) -> A
         return cls.model_validate(data)
     except ValidationError as exc:
         errors = exc.errors()
-        # A misspelt key shows as both "unknown" and "missing": name the unknown one,
-        # whose message suggests the right spelling.
-        # A file of another kind is named by its kind first, not by its many unknown keys.
-        error = next((e for e in errors if tuple(e["loc"]) == ("kind",)), None) or \
-            next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
-        loc = list(prefix) + _strip_tags(data, list(error["loc"]))
-        message = _describe(error, cls)
-        if error["type"] == "missing":
-            where = format_key_path(loc)
-            raise InputError(message, file=doc.path, where=where,
-                             line=doc.line_of(loc[:-1])) from None
-        raise doc.error(loc, message) from None
+        # A file of another kind is named by its kind alone, not by its many unknown keys.
+        kind = next((e for e in errors if tuple(e["loc"]) == ("kind",)), None)
+        if kind is not None:
+            errors = [kind]
+        else:
+            # A misspelt key shows as both "unknown" and "missing": name the unknown one,
+            # whose message suggests the right spelling.
+            unknown = {}
+            for e in errors:
+                if e["type"] == "extra_forbidden":
+                    unknown.setdefault(tuple(e["loc"][:-1]), []).append(str(e["loc"][-1]))
+            errors = [e for e in errors if not (
+                e["type"] == "missing" and difflib.get_close_matches(
+                    str(e["loc"][-1]), unknown.get(tuple(e["loc"][:-1]), []), n=1, cutoff=0.5))]
+        found, seen = [], set()
+        for error in errors:        # every mistake of the file, in the order of its lines
+            err = _input_error(error, cls, data, doc, prefix)
+            if err.render() not in seen:
+                seen.add(err.render())
+                found.append(err)
+        found.sort(key=lambda e: e.line if e.line is not None else 1 << 30)
+        if len(found) == 1:
+            raise found[0] from None
+        raise InputErrors(found) from None
+
+
+def _input_error(error: dict, cls, data, doc: YamlDocument, prefix) -> InputError:
+    loc = list(prefix) + _strip_tags(data, [p for p in error["loc"] if p != "[key]"])  # a mapping's key
+    message = _describe(error, cls)
+    if error["type"] == "missing":
+        return InputError(message, file=doc.path, where=format_key_path(loc), line=doc.line_of(loc[:-1]))
+    return doc.error(loc, message)
+
+
+# Defaults that are not assumptions about the bus: constants of nature, standard
+# conditions, and a search's effort (which changes how long a run takes, not its result
+# beyond the search's own tolerance, which files state).
+NOT_ASSUMPTIONS = frozenset({"gravity_m_per_s2", "air_density_kg_per_m3", "max_iterations"})
+
+
+def omitted_defaults(spec: BaseModel, prefix=()) -> list[tuple[list, Any]]:
+    """(key path, value) of every number the file left out and the schema's default
+    supplied: a figure of the bus that nobody wrote down (an inertia, a time constant,
+    a shift time, a threshold).  Unset optional sections (``None``: not modelled, or
+    derived from other keys), notes, names and constants of nature are not counted."""
+    out = []
+    for name in type(spec).model_fields:
+        value = getattr(spec, name)
+        keys = list(prefix) + [name]
+        if name not in spec.model_fields_set:
+            if isinstance(value, (int, float)) and not isinstance(value, bool) and name not in NOT_ASSUMPTIONS:
+                out.append((keys, value))
+        elif isinstance(value, BaseModel):
+            out += omitted_defaults(value, keys)
+        elif isinstance(value, dict):
+            for k, v in value.items():
+                if isinstance(v, BaseModel):
+                    out += omitted_defaults(v, keys + [k])
+        elif isinstance(value, (list, tuple)):
+            for i, v in enumerate(value):
+                if isinstance(v, BaseModel):
+                    out += omitted_defaults(v, keys + [i])
+    return out

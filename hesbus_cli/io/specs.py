@@ -519,6 +519,10 @@ class BalanceSpec(Spec):
         return self
 
 
+# the warnings of a vehicle file's own figures that the file may acknowledge (errors.WARNING_CODES)
+ACKNOWLEDGEABLE = ("accessory_power_zero", "mass_out_of_range")
+
+
 class VehicleHeader(Spec):
     """The vehicle file without its components (validated one by one)."""
 
@@ -531,6 +535,9 @@ class VehicleHeader(Spec):
     modes: Optional[dict[str, ModeSpec]] = None
     ratio_reference_shaft: Optional[str] = None
     strategy: Optional[dict] = None     # validated by its strategy's own schema (``strategies``)
+    # plausibility warnings this file means to give (warning code -> why): a bus that
+    # follows one of the paper's assumptions (no accessories) says so, and is not warned
+    acknowledged: dict[Literal[ACKNOWLEDGEABLE], Annotated[str, Field(min_length=3)]] = Field(default_factory=dict)
     notes: Notes = None
 
     @model_validator(mode="after")

@@ -16,15 +16,15 @@ from hesbus_cli.components.electric import Battery, ElectricMachine
 from hesbus_cli.components.engine import Engine, ScaledEngineModel
 from hesbus_cli.components.hydraulic import Accumulator, PumpMotor
 from hesbus_cli.components.planetary import PlanetaryGearSet, ShaftBrake, ShaftClutch
-from hesbus_cli.errors import InputError
+from hesbus_cli.errors import ErrorCollector, InputError, warn
 from hesbus_cli.graph.model_graph import ModelGraph, TopologyError, build_graph
 from hesbus_cli.io import specs
 from hesbus_cli.loader.engine_files import read_engine_map, read_engine_model
 from hesbus_cli.loader.machine_files import read_machine_map, read_machine_model, read_pump_motor_model
 from hesbus_cli.simulation.powertrains import POWERTRAINS
 from hesbus_cli.strategies import STRATEGIES
-from hesbus_cli.io.schema import validate
-from hesbus_cli.io.yaml_source import YamlDocument, load_yaml
+from hesbus_cli.io.schema import omitted_defaults, validate
+from hesbus_cli.io.yaml_source import YamlDocument, format_key_path, load_yaml
 
 RPM = math.pi / 30.0
 
@@ -46,18 +46,29 @@ def read_vehicle(path: str | Path, overrides: dict | None = None, profile=None) 
     for key_path, value in (overrides or {}).items():
         _override(doc, key_path, value)
     data = doc.data
+    # every mistake of the file's header, components and strategy section at once
+    errs = ErrorCollector()
+    header, hdata = None, data
     if "powertrain" in data and data["powertrain"] not in specs.POWERTRAIN_TYPES:
-        raise doc.error(["powertrain"], f"unknown powertrain type {data['powertrain']!r}; "
-                        f"valid: {', '.join(specs.POWERTRAIN_TYPES)}")
-    header = validate(specs.VehicleHeader, data, doc)
-    chassis = _chassis(header.chassis)
+        errs.errors.append(doc.error(["powertrain"], f"unknown powertrain type {data['powertrain']!r}; "
+                                     f"valid: {', '.join(specs.POWERTRAIN_TYPES)}"))
+        hdata = dict(data, powertrain="conventional")   # the rest of the header checked as it stands
+    with errs.check():
+        header = validate(specs.VehicleHeader, hdata, doc)
+    raw_components = header.components if header is not None else data.get("components")
     components = {}
     initial = {}
-    for cname, raw in header.components.items():
-        comp = _component(cname, raw, doc)
-        if isinstance(comp, tuple):      # a storage and its initial level
-            comp, initial[cname] = comp
-        components[cname] = comp
+    for cname, raw in (raw_components.items() if isinstance(raw_components, dict) else ()):
+        with errs.check():
+            comp = _component(cname, raw, doc)
+            if isinstance(comp, tuple):      # a storage and its initial level
+                comp, initial[cname] = comp
+            components[cname] = comp
+    if errs.errors:
+        with errs.check():
+            _strategy_schema(data.get("strategy"), doc)
+    errs.raise_any()
+    chassis = _chassis(header.chassis)
     try:
         graph = build_graph(header.name, header.powertrain, chassis, components, header.description,
                             initial_levels=initial)
@@ -87,7 +98,50 @@ def read_vehicle(path: str | Path, overrides: dict | None = None, profile=None) 
     if header.powertrain == "conventional" and graph.machine_paths():
         raise doc.error(["powertrain"], "this vehicle has a machine: its powertrain is parallel_hybrid")
     strategy = _strategy(header, graph, doc)
+    _plausibility(header, doc)
     return dataclasses.replace(graph, strategy=strategy) if strategy is not None else graph
+
+
+def _strategy_schema(raw, doc: YamlDocument):
+    """The strategy section's own schema alone (its mistakes beside the rest of the file's)."""
+    cls = STRATEGIES.get(raw.get("type")) if isinstance(raw, dict) else None
+    if cls is not None:
+        validate(cls.Spec, raw, doc, prefix=["strategy"])
+
+
+MASS_RANGE_KG = (3_000.0, 40_000.0)   # a minibus to an articulated bus, laden
+
+
+def _plausibility(header, doc: YamlDocument):
+    """Warnings (``errors.warn``) for a file that is possible but unlikely for a city bus,
+    and for every figure of the bus the file left to a default."""
+    ack = header.acknowledged
+    chassis = header.chassis
+
+    def at(keys, code, message):
+        if code not in ack:
+            warn(code, message, file=doc.path, where=format_key_path(keys), line=doc.line_of(keys))
+
+    lo, hi = MASS_RANGE_KG
+    if not (lo <= chassis.mass_kg <= hi):
+        at(["chassis", "mass_kg"], "mass_out_of_range",
+           f"a city bus weighs {lo / 1000:g}-{hi / 1000:g} t, this one {chassis.mass_kg:g} kg "
+           f"({chassis.mass_kg / 1000:g} t); is mass_kg in another unit? (acknowledged.mass_out_of_range "
+           "in the file says it is meant)")
+    if chassis.accessory_power_kw == 0:
+        at(["chassis", "accessory_power_kw"], "accessory_power_zero",
+           "accessory power 0 kW: a real bus draws 5-15 kW (air conditioning, compressor, "
+           "steering, lights); give it, or say why in acknowledged.accessory_power_zero")
+    found = omitted_defaults(header, ())
+    for cname, raw in header.components.items():
+        found += omitted_defaults(specs.COMPONENT_TYPES[raw["type"]].model_validate(raw), ["components", cname])
+    raw = header.strategy
+    if isinstance(raw, dict) and raw.get("type") in STRATEGIES:
+        found += omitted_defaults(STRATEGIES[raw["type"]].Spec.model_validate(raw), ["strategy"])
+    for keys, value in found:
+        where = format_key_path(keys)
+        warn("default_applied", f"{keys[-1]} is not given: the default {value:g} is used; "
+             f"state it in the file", file=doc.path, where=where, line=doc.line_of(keys[:-1]))
 
 
 def _strategy(header, graph: ModelGraph, doc: YamlDocument):
