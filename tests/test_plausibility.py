@@ -91,7 +91,8 @@ def test_mass_out_of_range(cli, tmp_path):
     assert r.returncode == 0, r.stderr
     w = json.loads(r.stdout)["warnings"]
     assert [x["code"] for x in w] == ["mass_out_of_range"]
-    assert w[0]["path"] == "chassis.mass_kg" and w[0]["line"] == 9 and w[0]["file"] == str(path)
+    line = path.read_text().splitlines().index("  mass_kg: 15.5") + 1
+    assert w[0]["path"] == "chassis.mass_kg" and w[0]["line"] == line and w[0]["file"] == str(path)
     assert "15.5 kg" in w[0]["message"] and "3-40 t" in w[0]["message"]
     assert "hesbus: warning:" in r.stderr and "[mass_out_of_range]" in r.stderr
     for kg in ("3000", "40000"):       # the range's ends are a bus
@@ -139,7 +140,8 @@ def test_default_applied_names_the_field_and_the_value(cli, tmp_path):
         ("default_applied", "components.engine.start_fuel_g"),
         ("default_applied", "components.engine.time_constant_s")}
     assert all("the default 0 is used" in x["message"] for x in w)
-    assert all(x["line"] == 27 for x in w)     # the engine's line
+    engine_line = path.read_text().splitlines().index("  engine:") + 1
+    assert all(x["line"] == engine_line for x in w)     # the engine's line
 
 
 def test_no_default_warning_for_constants_of_nature(tmp_path):
