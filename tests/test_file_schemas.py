@@ -12,8 +12,10 @@ from pathlib import Path
 
 import jsonschema
 import pytest
+import yaml
 
 from hesbus_cli import bundled
+from hesbus_cli.errors import InputError
 from hesbus_cli.io.yaml_source import load_yaml
 from hesbus_cli.loader import file_schemas
 from hesbus_cli.loader.templates import TEMPLATES
@@ -95,9 +97,34 @@ def test_schema_command_prints_the_export(cli, kind):
     assert json.loads(r.stdout)["$schema"] == file_schemas.DIALECT
 
 
-def test_schema_sweep_and_unknown_kinds_are_refused(cli):
-    r = cli("schema", "sweep")
-    assert r.returncode == 2 and "no sweep file yet" in r.stderr and "Traceback" not in r.stderr
+def test_sweep_file_validates_against_its_schema_and_loads(tmp_path):
+    """Issue 14's example sweep file: valid for the exported schema and for the loader, which
+    spans a range's values; a file the schema refuses the loader refuses too (exit 2 there)."""
+    from hesbus_cli.io.sweep_files import load_sweep
+
+    text = ("kind: sweep\nvehicles: [tv, hev]\ncycles: [ccbc, manhattan_bus]\nparameters:\n"
+            "  chassis.mass_kg: [12000, 15500, 19000]\n"
+            "  components.battery.capacity_kwh: {from: 5, to: 20, step: 5}\n"
+            "design: grid\noutputs: [fuel_l_per_100km, equivalent_fuel_l_per_100km, battery_life_cycles]\n")
+    path = tmp_path / "study.yaml"
+    path.write_text(text)
+    schema = file_schemas.json_schema("sweep")
+    jsonschema.validate(yaml.safe_load(text), schema)
+    spec = load_sweep(path)
+    assert spec.values("components.battery.capacity_kwh") == [5.0, 10.0, 15.0, 20.0]
+    assert spec.values("chassis.mass_kg") == [12000, 15500, 19000]
+    bad = text.replace("step: 5", "step: -5")
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(yaml.safe_load(bad), schema)
+    path.write_text(bad)
+    with pytest.raises(InputError, match="step"):
+        load_sweep(path)
+    path.write_text(text.replace("design: grid", "design: sobol"))
+    with pytest.raises(InputError, match="needs samples"):
+        load_sweep(path)
+
+
+def test_unknown_kinds_are_refused(cli):
     r = cli("schema", "vehicles")
     assert r.returncode == 2 and "unknown file kind 'vehicles'" in r.stderr and "vehicle, cycle" in r.stderr
 

@@ -26,6 +26,7 @@ from hesbus_cli.io import specs
 from hesbus_cli.io.cost_files import CostSpec
 from hesbus_cli.io.profile_files import ProfileSpec
 from hesbus_cli.io.result_files import PerformanceResultsSpec, ResultsSpec
+from hesbus_cli.io.sweep_files import SweepSpec
 from hesbus_cli.strategies import STRATEGIES
 
 DIALECT = "https://json-schema.org/draft/2020-12/schema"
@@ -43,9 +44,11 @@ KINDS = {
     "profile": ("an assumption profile (kind: profile): values set in every bus alike", "profiles"),
     "map": ("a map model file: an engine (kind: engine_model), an electric machine (kind: machine_model) "
             "or a hydraulic pump/motor (kind: pump_motor_model)", "maps"),
+    "sweep": ("a sweep file (kind: sweep): vehicles, cycles, parameter values by dotted key path, the "
+              "design and the outputs of a study", None),
 }
 # kinds asked for before their file exists, with what to say
-NOT_YET = {"sweep": "there is no sweep file yet (sweeps come with a later issue); no schema to print"}
+NOT_YET: dict = {}
 
 
 def _union(members, tag: str):
@@ -88,6 +91,8 @@ def _type_of(kind: str):
         return ProfileSpec
     if kind == "map":
         return _union((specs.EngineModelFile, specs.MachineModelFile, specs.PumpMotorModelFile), "kind")
+    if kind == "sweep":
+        return SweepSpec
     raise AssertionError(kind)
 
 
