@@ -4,8 +4,9 @@
 - in-process time of one simulation of each bundled vehicle on the CCBC
   (median of repeated runs after a warm-up), and per time step: a single
   pass, and for hybrids whose file asks for it, the charge-balanced run;
-- whole-process time of `hesbus simulate tv --cycle ccbc --json`
-  (median of several runs, interpreter start included);
+- whole-process time of `hesbus simulate tv --cycle ccbc --json` and of
+  `hesbus --help` (median of several runs, interpreter start included, the
+  bytecode cached as after `pip install`);
 - whole-process time of `hesbus compare` (the four buses, balancing on);
 - peak resident memory of those processes;
 - scaling with the length of the day (issue 10): per bus, single pass and
@@ -22,13 +23,23 @@ Usage: python benchmarks/bench_core.py [--repeats N] [--no-scaling]
 Targets (issues 2, 3 and 6): TV on the CCBC <= 18 ms in-process (<= 14 us
 per step); HEV/HHV single pass <= 46 ms, balanced HEV <= 110 ms; whole
 process <= 0.5 s; `hesbus compare` of the four buses <= 1.5 s (issue 5); peak
-memory <= 150 MB.
+memory <= 150 MB.  Issue 15 (a fast start): `hesbus simulate tv --cycle ccbc
+--json` <= 0.2 s and `hesbus --help` <= 0.1 s as whole processes (FASTSim takes
+0.6-1 s); heavy modules (matplotlib, scipy, rich's help formatter) are imported
+only by the commands that need them.
+
+Start-up measured for issue 15 (medians of 15 runs, the machine shared with four
+other test suites, load average 5 on 2 cores, so wall times are about twice the
+CPU times; before = commit 30a0174, after = this version, measured in alternation):
+  hesbus --help                       before 0.335 s wall (0.133 s CPU)  after 0.160 s (0.067 s CPU)
+  hesbus simulate tv --cycle ccbc --json  before 0.833 s wall (0.315 s CPU)  after 0.704 s (0.281 s CPU)
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import statistics
 import subprocess
@@ -193,11 +204,13 @@ def one_run(name: str, label: str, n: int) -> dict:
 
 def whole_process(args: list[str], repeats: int) -> dict:
     cmd = [sys.executable, "-m", "hesbus_cli", *args]
-    subprocess.run(cmd, capture_output=True, check=True)   # warm the file cache
+    # as an installed package runs: its bytecode written once (the warm-up) and reused
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    subprocess.run(cmd, capture_output=True, check=True, env=env)   # warm the file cache
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        subprocess.run(cmd, capture_output=True, check=True)
+        subprocess.run(cmd, capture_output=True, check=True, env=env)
         times.append(time.perf_counter() - t0)
     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     return {"command": "hesbus " + " ".join(args), "median_s": round(statistics.median(times), 4),
@@ -217,6 +230,7 @@ def main():
         "python": sys.version.split()[0],
         "in_process_ccbc": in_process(a.repeats),
         "simulate_process": whole_process(["simulate", "tv", "--cycle", "ccbc", "--json"], 7),
+        "help_process": whole_process(["--help"], 7),
         "simulate_hev_process": whole_process(["simulate", "hev", "--cycle", "ccbc", "--json"], 5),
         "compare_process": whole_process(["compare", "--cycle", "ccbc", "--json"], 5),
     }

@@ -53,7 +53,7 @@ def test_performance_json(cli):
 def test_cycles_json(cli):
     r = cli("cycles", "--json")
     assert r.returncode == 0
-    rows = json.loads(r.stdout)
+    rows = json.loads(r.stdout)["cycles"]
     names = {row["cycle"] for row in rows}
     assert {"ccbc", "manhattan_bus", "orange_county_bus", "cbd_bus_sae_j1376"} <= names
     for row in rows:
@@ -173,7 +173,7 @@ def test_compare_and_cost_give_byte_identical_outputs(cli, tmp_path):
 def test_maps_lists_every_bundled_model_with_its_fit(cli):
     r = cli("maps", "--json")
     assert r.returncode == 0, r.stderr
-    rows = {m["name"]: m for m in json.loads(r.stdout)}
+    rows = {m["name"]: m for m in json.loads(r.stdout)["maps"]}
     assert {m["kind"] for m in rows.values()} == {"engine", "machine", "pump_motor"}
     e = rows["diesel_euro6_lotus_willans"]
     assert 0 < e["bsfc_error_pct_mean"] <= e["bsfc_error_pct_max"] and e["reference"]

@@ -68,6 +68,32 @@ def improvements(rows: list[dict], reference: str | None) -> str:
     return ref
 
 
+BALANCE_WAY_OUT = ("run with --no-balance for a plain single pass, widen the ranges of the vehicle file's "
+                   "strategy.balance, or choose another strategy")
+
+
+def run_or_single_pass(graph, cycle, *, balance: bool | None = None, **kwargs):
+    """The one policy for a hybrid that cannot be charge balanced on a cycle, in every
+    command (``simulate``, ``compare``, ``cost``, ``reproduce``): its single pass with
+    the file's thresholds, and the reason.  Returns (result, None) where the run did
+    as asked, (single pass, reason) where the balance was not reached."""
+    from hesbus_cli.simulation import run
+    from hesbus_cli.simulation.balance import BalanceError
+
+    try:
+        return run(graph, cycle, balance=balance, **kwargs), None
+    except BalanceError as exc:
+        return run(graph, cycle, balance=False, **kwargs), str(exc)
+
+
+def balance_warning(vehicle: str, note: str) -> dict:
+    """The warning (``{code, path, message}``) a JSON document carries for a bus whose
+    charge balance was not reached, naming the ways out."""
+    return {"code": "balance_not_reached", "path": f"{vehicle}.strategy.balance",
+            "message": f"{note}; the result is a single pass (its equivalent fuel counts the storage's "
+                       f"change, balanced: false); {BALANCE_WAY_OUT}"}
+
+
 def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None = None,
             balance: bool | None = None) -> dict:
     """Run every (label, graph) on ``cycle`` and tabulate (balanced as each file asks,
@@ -75,7 +101,6 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
     cycle gets its single pass, with ``balanced: false`` and the reason in
     ``balance_note`` (its equivalent fuel counts the storage's change)."""
     from hesbus_cli.analyses.cycles import cycle_stats
-    from hesbus_cli.simulation import run
 
     names = [g.name for _, g in vehicles]
     dup = sorted({n for n in names if names.count(n) > 1})
@@ -86,12 +111,10 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
     distance_km = cycle_stats(cycle)["distance_km"]
     if distance_km <= 0:
         raise InputError(f"cycle {cycle.name!r} covers no distance: fuel per 100 km has no meaning on it")
-    from hesbus_cli.simulation.balance import BalanceError
-
     rows = []
     results = {}
+    warnings = []
     for label, g in vehicles:
-        note = None
         # balanced where the file says how (a balance section) unless --no-balance;
         # --balance cannot balance a hybrid whose file gives no threshold to search
         can = g.powertrain != "conventional" and g.strategy is not None and g.strategy.balance is not None
@@ -99,18 +122,16 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
         # --no-balance: plain single passes; otherwise as the file asks (an accumulator in
         # cyclic steady state, the SOC balanced where the strategy says how)
         wanted = False if balance is False else (balance if can else None)
-        try:
-            res = run(g, cycle, balance=wanted)
-        except BalanceError as exc:
-            # one bus that cannot sustain its charge on this cycle does not stop the table:
-            # its row is the single pass with its file's thresholds, and says so
-            res = run(g, cycle, balance=False)
-            note = str(exc)
+        # one bus that cannot sustain its charge on this cycle does not stop the table:
+        # its row is the single pass with its file's thresholds, and says so
+        res, note = run_or_single_pass(g, cycle, balance=wanted)
         results[g.name] = res
         row = result_row(label, g, res)
         if asked:
             row["balanced"] = note is None
             row["balance_note"] = note
+        if note is not None:
+            warnings.append(balance_warning(g.name, note))
         rows.append(row)
     ref = improvements(rows, reference)
     doc = {
@@ -125,4 +146,6 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
         "reference": ref,
         "vehicles": rows,
     }
+    if warnings:
+        doc["warnings"] = warnings
     return doc, results

@@ -102,6 +102,9 @@ def bus_parts(graph) -> BusParts:
     return BusParts(graph.name, engine_kw, hyd, mot, batt)
 
 
+DEFAULT_COSTS = "paper_2019"   # the bundled cost file the commands use unless given --costs
+
+
 def engine_price_usd(costs, rated_power_kw: float, file=None) -> float:
     """Linear between the cost file's ratings (1 % beyond the ends is the same rating);
     nothing for a bus without an engine."""
@@ -112,8 +115,12 @@ def engine_price_usd(costs, rated_power_kw: float, file=None) -> float:
     usd = [p.price_usd for p in pts]
     lo, hi = kws[0] * 0.99, kws[-1] * 1.01
     if not (lo <= rated_power_kw <= hi):
+        from hesbus_cli import bundled
+        default = bundled.folder("costs") / f"{DEFAULT_COSTS}.yaml"
         raise InputError(f"no price for a {rated_power_kw:.1f} kW engine: the ratings cover "
-                         f"{kws[0]:g}-{kws[-1]:g} kW; add a rating", file=file, where="engine_prices")
+                         f"{kws[0]:g}-{kws[-1]:g} kW; copy the bundled cost file {default.name} ({default}), "
+                         f"add a price for a {rated_power_kw:.0f} kW engine under engine_prices and pass "
+                         "the copy with --costs FILE", file=file, where="engine_prices")
     return float(np.interp(rated_power_kw, kws, usd))
 
 

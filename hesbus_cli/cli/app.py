@@ -12,14 +12,47 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from typer.core import TyperGroup
 
+from hesbus_cli import __version__
 from hesbus_cli.errors import InputError, SimulationError
 
+
+class _CyclesGroup(TyperGroup):
+    """``hesbus cycles [FILE ...]``: names that are not a subcommand are cycle files
+    (a group's own argument would swallow the subcommand's name)."""
+
+    def parse_args(self, ctx, args):
+        positional = [a for a in args if not a.startswith("-")]
+        if positional and positional[0] not in self.commands:
+            ctx.meta["hesbus_cycle_files"] = positional
+            args = [a for a in args if a.startswith("-")]
+        return super().parse_args(ctx, args)
+
+
+# rich_markup_mode=None: plain help that folds long option names instead of cutting them,
+# and `hesbus --help` without importing rich's help formatter
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  rich_markup_mode=None,
                   help="Simulate city-bus powertrains from declarative vehicle and cycle files.")
-cycles_app = typer.Typer(help="Bundled drive cycles: statistics, and making new descriptions.",
-                         invoke_without_command=True)
+cycles_app = typer.Typer(help="Drive cycles: statistics of the bundled ones or of your own files, "
+                              "and making new descriptions.",
+                         invoke_without_command=True, cls=_CyclesGroup, rich_markup_mode=None)
 app.add_typer(cycles_app, name="cycles")
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        _print(f"hesbus {__version__}\n")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", is_eager=True, callback=_show_version,
+                                       help="print hesbus's version and exit")):
+    # each command lists the files it read from here on (`inputs` in its JSON)
+    from hesbus_cli.io import provenance
+    provenance.clear()
 
 VEHICLE_HELP = "bundled vehicle name (tv, hhv, hev, hesv) or path to a vehicle YAML file"
 CYCLE_HELP = "bundled cycle name (ccbc, manhattan_bus, ...) or path to a cycle CSV/YAML"
@@ -29,6 +62,21 @@ PAPER_BUSES = ("tv", "hhv", "hev", "hesv")
 def _print(text: str) -> None:
     sys.stdout.write(text)
     sys.stdout.flush()
+
+
+def _emit(doc: dict) -> None:
+    """Print a JSON document with its provenance: the version of hesbus and each file
+    the command read (role, resolved path, sha256 of the bytes read)."""
+    from hesbus_cli.io import provenance
+    from hesbus_cli.io.output_files import json_text
+
+    _print(json_text({**doc, "hesbus_version": __version__, "inputs": provenance.inputs()}))
+
+
+def _warn(doc: dict) -> None:
+    """A document's warnings on stderr, one line each."""
+    for w in doc.get("warnings") or ():
+        sys.stderr.write(f"hesbus: warning: {w['message']}\n")
 
 
 @app.command()
@@ -46,11 +94,11 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
              plot: Optional[Path] = typer.Option(None, "--plot", help="write a figure of the run as PNG"),
              profile: Optional[str] = typer.Option(None, "--profile", help="assumption profile applied to every bus alike: a bundled name (paper_idealised) or a path")):
     """Fuel consumption of a vehicle over a drive cycle, with energy audit."""
+    from hesbus_cli.analyses.compare import balance_warning, run_or_single_pass
     from hesbus_cli.analyses.fuel import summary, time_series
-    from hesbus_cli.io.output_files import check_writable, csv_text, json_text, write_atomic
+    from hesbus_cli.io.output_files import check_writable, csv_text, write_atomic
     from hesbus_cli.io.cycle_files import load_cycle
     from hesbus_cli.loader.vehicle_files import load_vehicle
-    from hesbus_cli.simulation import run
 
     check_writable(out, "--out file")
     check_writable(plot, "--plot file")
@@ -62,8 +110,14 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
     level = _initial_level(graph, vehicle, initial_soc, initial_pressure_bar)
     if graph.powertrain == "conventional" and balance:
         raise InputError(f"--balance: {vehicle!r} is a conventional bus with no storage to balance")
-    result = run(graph, cyc, balance=balance, initial_level=level)
+    result, note = run_or_single_pass(graph, cyc, balance=balance, initial_level=level)
     summ = summary(result)
+    if graph.strategy is not None and graph.strategy.balance is not None and balance is not False:
+        summ["balanced"] = note is None
+        summ["balance_note"] = note
+    if note is not None:
+        summ["warnings"] = [balance_warning(graph.name, note)]
+        _warn(summ)
     if prof is not None:
         summ["profile"] = prof.name
     if out is not None or plot is not None:
@@ -74,7 +128,7 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
         from hesbus_cli.figures.plots import single_run
         single_run(plot, series, f"{graph.name} on {cyc.name}: {summ['fuel_l_per_100km']:.2f} L/100 km")
     if json_out:
-        _print(json_text(summ))
+        _emit(summ)
     else:
         from hesbus_cli.cli.render import simulation_table
         simulation_table(summ)
@@ -122,7 +176,7 @@ def performance(vehicles: list[str] = typer.Argument(..., help=VEHICLE_HELP + ";
                 profile: Optional[str] = typer.Option(None, "--profile", help="assumption profile applied to every bus alike: a bundled name (paper_idealised) or a path")):
     """Table 3 checks: 0-40 km/h time, maximum grade at 15 km/h, top speed."""
     from hesbus_cli.analyses.performance import performance as perf
-    from hesbus_cli.io.output_files import check_writable, csv_text, json_text, rows_to_columns, write_atomic
+    from hesbus_cli.io.output_files import check_writable, csv_text, rows_to_columns, write_atomic
     from hesbus_cli.loader.vehicle_files import load_vehicle
 
     check_writable(out, "--out file")
@@ -135,7 +189,7 @@ def performance(vehicles: list[str] = typer.Argument(..., help=VEHICLE_HELP + ";
     if out is not None:
         write_atomic(out, csv_text(rows_to_columns(rows)))
     if json_out:
-        _print(json_text(rows[0] if len(rows) == 1 else {"vehicles": rows}))
+        _emit(rows[0] if len(rows) == 1 else {"vehicles": rows})
     else:
         from hesbus_cli.cli.render import performance_table, performance_tables
         if len(rows) == 1:
@@ -175,7 +229,7 @@ def compare(vehicles: Optional[list[str]] = typer.Argument(
             out: Optional[Path] = typer.Option(None, "--out", help="write the table as CSV")):
     """The paper's Table 5 for any buses on any cycle: engine and equivalent fuel, battery life, improvement."""
     from hesbus_cli.analyses.compare import compare as run_compare
-    from hesbus_cli.io.output_files import check_writable, csv_text, json_text, rows_to_columns, write_atomic
+    from hesbus_cli.io.output_files import check_writable, csv_text, rows_to_columns, write_atomic
     from hesbus_cli.io.cycle_files import load_cycle
     from hesbus_cli.loader.vehicle_files import load_vehicle
 
@@ -183,21 +237,14 @@ def compare(vehicles: Optional[list[str]] = typer.Argument(
     graphs = _load_vehicles(vehicles or list(PAPER_BUSES), load_vehicle)
     cyc = load_cycle(cycle)
     doc, _ = run_compare(graphs, cyc, reference=reference, balance=balance)
-    _warn_unbalanced(doc)
+    _warn(doc)
     if out is not None:
         write_atomic(out, csv_text(rows_to_columns(doc["vehicles"])))
     if json_out:
-        _print(json_text(doc))
+        _emit(doc)
     else:
         from hesbus_cli.cli.render import compare_table
         compare_table(doc)
-
-
-def _warn_unbalanced(doc) -> None:
-    for r in doc["vehicles"]:
-        if r.get("balance_note"):
-            sys.stderr.write(f"hesbus: warning: {r['balance_note']}; its row is a single pass "
-                             "(its equivalent fuel counts the storage's change)\n")
 
 
 COST_FILES = ("cost_lines.csv", "cost_boundaries.csv", "cost_map.csv", "cost_map.png")
@@ -221,8 +268,7 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
     """Five-year ownership cost, z = a x + b y + c per bus (Eq. 15), and the map of the cheapest."""
     from hesbus_cli.analyses import cost as cost_model
     from hesbus_cli import bundled
-    from hesbus_cli.io.output_files import (check_out_folder, csv_text, json_text, make_folder, rows_to_columns,
-                                       write_atomic)
+    from hesbus_cli.io.output_files import (check_out_folder, csv_text, make_folder, rows_to_columns, write_atomic)
     from hesbus_cli.io.cost_files import load_costs
     from hesbus_cli.loader.vehicle_files import load_vehicle
 
@@ -236,6 +282,7 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
         raise InputError("--cycle is for a fresh simulation; a results file names its own cycle")
     costs_file = bundled.resolve("costs", costs, what="cost file")
     spec = load_costs(str(costs_file))
+    warnings = []
     if results is not None:
         from hesbus_cli.io.result_files import load_results
         results_file = bundled.resolve("results", results, what="results file")
@@ -253,9 +300,10 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
         from hesbus_cli.io.result_files import ResultsSpec
         graphs = _load_vehicles(vehicles or list(PAPER_BUSES), load_vehicle)
         doc, _ = run_compare(graphs, load_cycle(cycle or "ccbc"))
-        _warn_unbalanced(doc)
+        _warn(doc)
         res = ResultsSpec.model_validate(doc, strict=False)
         results_file = None
+        warnings = doc.get("warnings", [])
     lines = cost_model.cost_lines([cost_model.bus_parts(g) for _, g in graphs], res, spec,
                                   costs_file=costs_file, results_file=results_file)
     cmap = cost_model.cost_map(lines, spec)
@@ -263,6 +311,8 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
     report["cycle"] = res.cycle
     report["results"] = results or "fresh simulation"
     report["not_balanced"] = [r.vehicle for r in res.vehicles if r.balanced is False]
+    if warnings:
+        report["warnings"] = warnings
     if out_dir is not None:
         from hesbus_cli.figures.plots import cost_regions
         make_folder(out_dir)
@@ -271,7 +321,7 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
         write_atomic(out_dir / "cost_map.csv", csv_text(cmap.columns(spec.system_power_unit_kw)))
         cost_regions(out_dir / "cost_map.png", cmap.xs, cmap.ys, cmap.cheapest, cmap.names, cmap.boundary_lines())
     if json_out:
-        _print(json_text(report))
+        _emit(report)
     else:
         from hesbus_cli.cli.render import cost_table
         cost_table(report)
@@ -288,22 +338,23 @@ def reproduce(out: Path = typer.Option(Path("hesbus_reproduction"), "--out",
     """The paper's Table 3, Table 5, Eq. (15) and Figs. 12-15 with hesbus's models, beside the paper's values."""
     from hesbus_cli.reports.reproduce import reproduce as run_reproduce
     from hesbus_cli.reports.reproduce import write_reproduction
-    from hesbus_cli.io.output_files import check_out_folder, json_text, make_folder
+    from hesbus_cli.io.output_files import check_out_folder, make_folder
 
     from hesbus_cli.reports.reproduce import OUTPUT_FILES
 
     folder = check_out_folder(out, "--out folder", OUTPUT_FILES)
     rep = run_reproduce(cycle, costs, _profile(profile))
-    _warn_unbalanced(rep.compare_doc)
+    _warn(rep.compare_doc)
     written = write_reproduction(rep, make_folder(folder))
     if json_out:
-        _print(json_text({"cycle": rep.cycle, "folder": str(folder), "files": [p.name for p in written],
+        _emit({"cycle": rep.cycle, "folder": str(folder), "files": [p.name for p in written],
                           "table3": rep.table3, "table3_profile": rep.table3_profile,
                           "profile": rep.profile_name, "engine_sensitivity": rep.engine_sensitivity,
                           "table5": rep.table5, "eq15": rep.eq15, "claims": rep.claims,
                           "explanations": rep.explanations,
                           "map_share_cheapest": rep.cost_hesbus["map_share_cheapest"],
-                          "map_share_cheapest_paper_table5": rep.cost_paper_inputs["map_share_cheapest"]}))
+                          "map_share_cheapest_paper_table5": rep.cost_paper_inputs["map_share_cheapest"],
+                          **({"warnings": rep.compare_doc["warnings"]} if rep.compare_doc.get("warnings") else {})})
     else:
         from hesbus_cli.cli.render import reproduction_tables
         reproduction_tables(rep, [str(p) for p in written])
@@ -314,7 +365,6 @@ def check_vehicle(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
                   json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
                   strict: bool = typer.Option(False, "--strict", help="exit 1 if any mode is infeasible")):
     """Validate a vehicle file and solve each mode: degrees of freedom, source ratios, torque paths."""
-    from hesbus_cli.io.output_files import json_text
     from hesbus_cli.graph.kinematics import check
     from hesbus_cli.loader.vehicle_files import load_vehicle
 
@@ -325,7 +375,7 @@ def check_vehicle(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
             "modes": [r.as_dict() for r in reports],
             "feasible_modes": sum(r.feasible for r in reports)}
     if json_out:
-        _print(json_text(data))
+        _emit(data)
     else:
         from hesbus_cli.cli.render import check_table
         check_table(data)
@@ -334,14 +384,13 @@ def check_vehicle(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
 
 
 @app.command("maps")
-def maps(json_out: bool = typer.Option(False, "--json", help="print a JSON list")):
+def maps(json_out: bool = typer.Option(False, "--json", help="print one JSON object, the models under \"maps\"")):
     """Every bundled map model (engines, machines, pump/motors) with its reference and fit errors."""
     from hesbus_cli.analyses.maps import map_model_rows
-    from hesbus_cli.io.output_files import json_text
 
     rows = map_model_rows()
     if json_out:
-        _print(json_text(rows))
+        _emit({"maps": rows})
     else:
         from hesbus_cli.cli.render import maps_table
         maps_table(rows)
@@ -349,26 +398,27 @@ def maps(json_out: bool = typer.Option(False, "--json", help="print a JSON list"
 
 @cycles_app.callback()
 def cycles(ctx: typer.Context,
-           json_out: bool = typer.Option(False, "--json", help="print a JSON list")):
-    """Every bundled cycle with duration, distance, speeds, idle share and stops."""
+           json_out: bool = typer.Option(False, "--json", help="print one JSON object, the cycles under \"cycles\"")):
+    """Every bundled cycle, or each cycle FILE given (hesbus cycles FILE ... [--json]), with duration,
+    distance, speeds, idle share and stops."""
     if ctx.invoked_subcommand is not None:
         return
     from hesbus_cli import bundled
     from hesbus_cli.analyses.cycles import cycle_stats
-    from hesbus_cli.io.output_files import json_text
     from hesbus_cli.io.cycle_files import load_cycle
 
+    files = ctx.meta.get("hesbus_cycle_files")
     rows = []
-    for name in bundled.names("cycles"):
+    for name in files or bundled.names("cycles"):
         c = load_cycle(name)
         st = cycle_stats(c)
         st["title"] = c.meta.get("title", "")
         rows.append(st)
     if json_out:
-        _print(json_text(rows))
+        _emit({"cycles": rows})
     else:
         from hesbus_cli.cli.render import cycles_table
-        cycles_table(rows)
+        cycles_table(rows, "drive cycles" if files else "bundled drive cycles")
 
 
 @cycles_app.command("simplify")
@@ -383,7 +433,7 @@ def cycles_simplify(reference: Path = typer.Argument(..., help="reference trace 
     import numpy as np
 
     from hesbus_cli.analyses.cycles import cycle_stats, positive_kinetic_energy, simplify
-    from hesbus_cli.io.output_files import check_writable, json_text, write_atomic
+    from hesbus_cli.io.output_files import check_writable, write_atomic
     from hesbus_cli.io.cycle_files import cycle_description_yaml, read_cycle_csv, sample_times
 
     if not (0 < tolerance_kmh <= 5):
@@ -410,7 +460,7 @@ def cycles_simplify(reference: Path = typer.Argument(..., help="reference trace 
     figures = {"cycle": name or reference.stem, "knots": int(len(idx)), "reference_samples": int(len(t)),
                "reference_distance_km": st_ref["distance_km"], **simp}
     if json_out:
-        _print(json_text(figures))
+        _emit(figures)
     else:
         _print(f"{out}: {len(idx)} knots for {len(t)} samples; distance {dist:.4f} km "
                f"(reference {st_ref['distance_km']:.4f} km, {simp['distance_error_pct']:+.3f} %), "
@@ -421,6 +471,9 @@ def main() -> None:
     # The command line process loads no pydantic plugins (their discovery scans
     # every installed package's metadata, about 20 ms); library users keep theirs.
     os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+    # nor starts OpenBLAS's thread pool when numpy is imported (a thread per core, about
+    # 0.1 s of the start on a busy machine): a run's arrays are far too small for threads
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     # Typer (standalone) handles usage errors (exit 2) and --help itself;
     # hesbus's own errors come out here.
     try:

@@ -9,6 +9,17 @@ from rich.table import Table
 console = Console()
 
 
+def _columns(t: Table, cols, ids: dict, left=()) -> None:
+    """Add ``cols`` to ``t``.  An identifier a user types back (a cycle's, a bus's, a
+    model's name: ``ids`` maps its column to the values) is never cut: its column is at
+    least as wide as the longest; the other columns fold where the console is narrow."""
+    for col in cols:
+        if col in ids:
+            t.add_column(col, no_wrap=True, min_width=max([len(col), *(len(str(v)) for v in ids[col])]))
+        else:
+            t.add_column(col, justify="left" if col in left else "right", overflow="fold")
+
+
 def _kv_table(title: str, rows) -> None:
     t = Table(title=title, show_header=True, header_style="bold")
     t.add_column("quantity")
@@ -71,6 +82,8 @@ def _storage_rows(s: dict) -> list:
     if s.get("balance"):
         b = s["balance"]
         rows.append(("charge balance", f"{b['threshold']} = {b['value']:.2f} ({b['evaluations']} runs)"))
+    elif s.get("balanced") is False:
+        rows.append(("charge balance", "not reached: single pass (see the warning)"))
     return rows
 
 
@@ -85,10 +98,10 @@ def performance_table(p: dict) -> None:
     ])
 
 
-def cycles_table(rows) -> None:
-    t = Table(title="bundled drive cycles", header_style="bold")
-    for col in ("cycle", "duration s", "distance km", "max km/h", "mean km/h", "idle", "stops"):
-        t.add_column(col, justify="left" if col == "cycle" else "right")
+def cycles_table(rows, title: str = "bundled drive cycles") -> None:
+    t = Table(title=title, header_style="bold")
+    _columns(t, ("cycle", "duration s", "distance km", "max km/h", "mean km/h", "idle", "stops"),
+             {"cycle": [r["cycle"] for r in rows]})
     for r in rows:
         t.add_row(r["cycle"], f"{r['duration_s']:.0f}", f"{r['distance_km']:.3f}",
                   f"{r['max_speed_kmh']:.1f}", f"{r['mean_speed_kmh']:.2f}",
@@ -98,8 +111,8 @@ def cycles_table(rows) -> None:
 
 def maps_table(rows) -> None:
     t = Table(title="bundled map models and their fit to the reference maps", header_style="bold")
-    for col in ("model", "kind", "error mean", "error max", "CCBC mean", "CCBC max"):
-        t.add_column(col, no_wrap=True)
+    _columns(t, ("model", "kind", "error mean", "error max", "CCBC mean", "CCBC max"),
+             {"model": [r["name"] for r in rows], "kind": [r["kind"] for r in rows]})
 
     def fmt(v, unit):
         return "-" if v is None else f"{v:.2f}{unit}"
@@ -138,8 +151,8 @@ def maps_table(rows) -> None:
 def check_table(d: dict) -> None:
     t = Table(title=f"{d['vehicle']} ({d['powertrain']}): modes, ratios to {d['output_shaft']}",
               header_style="bold")
-    for col in ("mode", "dof", "speed of each source", "feasible", "problems"):
-        t.add_column(col)
+    _columns(t, ("mode", "dof", "speed of each source", "feasible", "problems"),
+             {"mode": [m["name"] for m in d["modes"]]}, left=("speed of each source", "problems"))
     for m in d["modes"]:
         if m["ratios"]:
             speeds = ", ".join(f"{k} {v:g}" for k, v in m["ratios"].items())
@@ -158,8 +171,8 @@ def _num(v, fmt: str) -> str:
 
 def performance_tables(rows: list[dict]) -> None:
     t = Table(title="dynamic performance (paper Table 3)", header_style="bold")
-    for col in ("vehicle", "0-40 km/h s", "max grade at 15 km/h %", "top speed km/h", "top speed limited by"):
-        t.add_column(col, justify="left" if col in ("vehicle", "top speed limited by") else "right")
+    _columns(t, ("vehicle", "0-40 km/h s", "max grade at 15 km/h %", "top speed km/h", "top speed limited by"),
+             {"vehicle": [p["vehicle"] for p in rows]}, left=("top speed limited by",))
     for p in rows:
         t.add_row(p["vehicle"], f"{p['accel_0_40_s']:.2f}", f"{p['max_grade_15kmh_pct']:.2f}",
                   f"{p['top_speed_kmh']:.2f}", p["top_speed_limited_by"])
@@ -173,8 +186,8 @@ def compare_table(doc: dict) -> None:
     cols = ["vehicle", "engine fuel L/100 km", "equivalent fuel L/100 km"]
     if electric:
         cols += ["electricity kWh/100 km", "diesel equivalent L/100 km (energy content)"]
-    for col in cols + ["battery life cycles", f"improvement over {doc['reference']} %", "charge balance"]:
-        t.add_column(col, justify="left" if col in ("vehicle", "charge balance") else "right")
+    _columns(t, cols + ["battery life cycles", f"improvement over {doc['reference']} %", "charge balance"],
+             {"vehicle": [r["vehicle"] for r in doc["vehicles"]]}, left=("charge balance",))
     for r in doc["vehicles"]:
         bal = (f"{r['balance_threshold']} = {r['balance_value']:.2f}" if r.get("balance_threshold") else
                ("not reached: single pass" if r.get("balanced") is False else "-"))
@@ -188,8 +201,8 @@ def compare_table(doc: dict) -> None:
 def cost_table(rep: dict) -> None:
     t = Table(title=f"{rep['period_years']:g}-year cost ({rep['costs']}; {rep['unit']}; "
                     f"fuel relative to {rep['fuel_reference']})", header_style="bold")
-    for col in ("vehicle", "cost line", "engine", "battery packs", "battery", "fuel", "share of map cheapest"):
-        t.add_column(col, justify="left" if col in ("vehicle", "cost line") else "right")
+    _columns(t, ("vehicle", "cost line", "engine", "battery packs", "battery", "fuel", "share of map cheapest"),
+             {"vehicle": [v["vehicle"] for v in rep["vehicles"]]}, left=("cost line",))
     for v in rep["vehicles"]:
         t.add_row(v["vehicle"], v["equation"], f"{v['engine_kusd']:.2f}", f"{v['battery_packs']:.2f}",
                   f"{v['battery_kusd']:.2f}", f"{v['fuel_kusd']:.2f}",
@@ -210,19 +223,22 @@ def cost_table(rep: dict) -> None:
 def reproduction_tables(rep, files: list[str]) -> None:
     for title, rows in (("Table 3: paper beside hesbus", rep.table3), ("Table 5: paper beside hesbus", rep.table5)):
         t = Table(title=title, header_style="bold")
-        for col in ("bus", "quantity", "paper", "hesbus", "difference"):
-            t.add_column(col, justify="left" if col in ("bus", "quantity") else "right")
+        _columns(t, ("bus", "quantity", "paper", "hesbus", "difference"), {"bus": [r["vehicle"] for r in rows]},
+                 left=("quantity",))
         for r in rows:
             fmt = ",.0f" if "cycles" in r["quantity"] else ".2f"
             t.add_row(r["vehicle"], escape(r["quantity"]), _num(r["paper"], fmt), _num(r["hesbus"], fmt),
                       _num(r["difference_pct"], "+.1f") + (" %" if r["difference_pct"] is not None else ""))
         console.print(t)
-    t = Table(title="Eq. (15): z = a x + b y + c, thousand USD", header_style="bold")
-    for col in ("bus", "paper", "fed the paper's Table 5", "hesbus's results"):
-        t.add_column(col)
+    from hesbus_cli.analyses.cost import equation_text
+
+    t = Table(title="Eq. (15): z = a·x + b·y + c, thousand USD", header_style="bold")
+    _columns(t, ("bus", "paper", "hesbus cost model fed the paper's Table 5", "hesbus cost model on hesbus's results"),
+             {"bus": [r["vehicle"] for r in rep.eq15]}, left=("paper", "hesbus cost model fed the paper's Table 5",
+                                                             "hesbus cost model on hesbus's results"))
     for r in rep.eq15:
-        t.add_row(r["vehicle"], f"{r['paper_a_x']:g} {r['paper_b_y']:g} {r['paper_c']:g}",
-                  f"{r['from_paper_table5_a_x']:.3g} {r['from_paper_table5_b_y']:.3g} {r['from_paper_table5_c']:.2f}",
-                  f"{r['hesbus_a_x']:.3g} {r['hesbus_b_y']:.3g} {r['hesbus_c']:.2f}")
+        t.add_row(r["vehicle"], equation_text(r["paper_a_x"], r["paper_b_y"], r["paper_c"]),
+                  equation_text(r["from_paper_table5_a_x"], r["from_paper_table5_b_y"], r["from_paper_table5_c"]),
+                  equation_text(r["hesbus_a_x"], r["hesbus_b_y"], r["hesbus_c"]))
     console.print(t)
     console.print("written: " + ", ".join(files))

@@ -87,6 +87,11 @@ def read_cycle_csv(path: str | Path, name: str | None = None) -> Cycle:
         raise InputError("is empty; expected a header 'time_s,speed_kmh[,grade_pct]' and rows",
                          file=path)
     header_line, header = rows[0]
+    for sep, sep_name in ((";", "semicolons"), ("\t", "tabs")):
+        if sep in header and "," not in header:
+            raise InputError(f"the columns are separated by {sep_name}; hesbus reads comma-separated values "
+                             "with a point as the decimal mark (header 'time_s,speed_kmh[,grade_pct]'): "
+                             "save the file with ',' as the separator", file=path, line=header_line)
     columns = [c.strip() for c in header.split(",")]
     for c in columns:
         if c not in CSV_COLUMNS:

@@ -52,6 +52,10 @@ class ResultsSpec(Spec):
     # cannot tell apart two buses 0.1 apart, so a cost counts no such difference
     fuel_resolution_l_per_100km: Annotated[float, Field(ge=0, le=5)] = 0.0
     vehicles: list[BusResult] = Field(min_length=1)
+    # what `hesbus compare --json` adds: the version and the files behind the figures, and its warnings
+    hesbus_version: str | None = None
+    inputs: list[dict[str, str]] | None = None
+    warnings: list[dict[str, str]] | None = None
 
     @model_validator(mode="after")
     def _distinct_vehicles(self):

@@ -23,8 +23,11 @@ from hesbus_cli.io.yaml_source import YamlDocument, format_key_path
 class Spec(BaseModel):
     """Base of every file schema: strict keys, finite numbers."""
 
-    # strict: a number is a number (true, "15500" or [1] are not), a flag is true/false
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, strict=True)
+    # strict: a number is a number (true, "15500" or [1] are not), a flag is true/false;
+    # defer_build: a schema is built when first used, so a command builds only those of the
+    # files it reads (start-up time)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, strict=True,
+                              defer_build=True)
 
 
 def _members(annotation) -> list:

@@ -14,6 +14,7 @@ from typing import Any
 import yaml
 
 from hesbus_cli.errors import InputError
+from hesbus_cli.io import provenance
 
 import re
 
@@ -83,6 +84,7 @@ def read_text(path: Path, what: str) -> str:
         raise InputError(f"{what} file does not exist", file=path) from None
     except OSError as exc:
         raise InputError(f"cannot read {what} file: {exc.strerror}", file=path) from None
+    provenance.record(path, what, raw)
     if b"\x00" in raw:
         raise InputError(f"is not a text file (binary content), expected a {what} file",
                          file=path)

@@ -1,0 +1,181 @@
+"""Provenance and consistent outputs (issue 15): the version and the files behind every
+JSON document, one policy for a hybrid that cannot be charge balanced, tables that do
+not cut what a user types back, and messages that name the way out."""
+
+import hashlib
+import io
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+import hesbus_cli
+from hesbus_cli import bundled
+
+# a cycle on which the bundled HESV's strategy cannot sustain its charge (the HEV's can)
+UNBALANCEABLE = "cbd_bus_sae_j1376"
+
+
+def sha256(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def test_version(cli):
+    r = cli("--version")
+    assert r.returncode == 0 and r.stdout == f"hesbus {hesbus_cli.__version__}\n"
+
+
+def test_simulate_json_names_the_version_and_every_file_read(cli):
+    r = cli("simulate", "hev", "--cycle", "ccbc", "--json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["hesbus_version"] == hesbus_cli.__version__
+    files = {Path(i["path"]): i for i in doc["inputs"]}
+    vehicle = (bundled.folder("vehicles") / "hev.yaml").resolve()
+    cycle = (bundled.folder("cycles") / "china_city_bus_ccbc.yaml").resolve()
+    assert files[vehicle]["role"] == "vehicle" and files[cycle]["role"] == "cycle"
+    maps = [p for p, i in files.items() if i["role"] == "map"]
+    assert len(maps) >= 2 and all(p.parent == bundled.folder("maps").resolve() for p in maps)
+    for path, item in files.items():
+        assert path.is_absolute() and item["sha256"] == sha256(path)
+    assert len(doc["inputs"]) == len(files)          # each file once
+
+
+def test_every_json_document_carries_its_provenance(cli, tmp_path):
+    profile = tmp_path / "p.yaml"
+    profile.write_bytes((bundled.folder("profiles") / "paper_idealised.yaml").read_bytes())
+    runs = {
+        "performance": cli("performance", "tv", "--profile", profile, "--json"),
+        "check": cli("check", "hhv", "--json"),
+        "cycles": cli("cycles", "--json"),
+        "cost": cli("cost", "--results", "paper_table5", "--json"),
+    }
+    for name, r in runs.items():
+        assert r.returncode == 0, (name, r.stderr)
+        doc = json.loads(r.stdout)
+        assert isinstance(doc, dict) and doc["hesbus_version"] == hesbus_cli.__version__, name
+        assert doc["inputs"], name
+    roles = {i["role"] for i in json.loads(runs["cost"].stdout)["inputs"]}
+    assert {"cost", "results", "vehicle"} <= roles
+    prof = [i for i in json.loads(runs["performance"].stdout)["inputs"] if i["role"] == "profile"]
+    assert prof == [{"role": "profile", "what": "profile", "path": str(profile.resolve()), "sha256": sha256(profile)}]
+    assert len(json.loads(runs["cycles"].stdout)["cycles"]) == len(bundled.names("cycles"))
+
+
+def test_a_compare_document_with_its_provenance_is_read_back_by_cost(cli, tmp_path):
+    r = cli("compare", "tv", "hev", "--json")
+    assert r.returncode == 0, r.stderr
+    results = tmp_path / "table5.json"
+    results.write_text(r.stdout)
+    c = cli("cost", "--results", results, "--json")
+    assert c.returncode == 0, c.stderr
+    assert {"path": str(results.resolve()), "sha256": sha256(results)}.items() <= \
+        next(i for i in json.loads(c.stdout)["inputs"] if i["role"] == "results").items()
+
+
+def test_one_balance_policy_in_simulate_compare_and_cost(cli):
+    """A hybrid that cannot be balanced: every command gives its single pass, marked
+    ``balanced: false``, with a warning naming the ways out, and exits 0."""
+    sim = cli("simulate", "hesv", "--cycle", UNBALANCEABLE, "--json")
+    cmp_ = cli("compare", "--cycle", UNBALANCEABLE, "--json")
+    cost = cli("cost", "--cycle", UNBALANCEABLE, "--json")
+    for r in (sim, cmp_, cost):
+        assert r.returncode == 0, r.stderr
+        assert "hesbus: warning: hesv" in r.stderr and "--no-balance" in r.stderr
+        warnings = json.loads(r.stdout)["warnings"]
+        assert [w["code"] for w in warnings] == ["balance_not_reached"]
+        w = warnings[0]
+        assert w["path"] == "hesv.strategy.balance"
+        for way_out in ("--no-balance", "widen the ranges", "another strategy"):
+            assert way_out in w["message"]
+    s = json.loads(sim.stdout)
+    assert s["balanced"] is False and "could not be balanced" in s["balance_note"] and s["balance"] is None
+    rows = {v["vehicle"]: v for v in json.loads(cmp_.stdout)["vehicles"]}
+    assert rows["hesv"]["balanced"] is False and rows["hev"]["balanced"] is True
+    # the single pass is the same run in each command
+    assert rows["hesv"]["equivalent_fuel_l_per_100km"] == pytest.approx(s["equivalent_fuel_l_per_100km"], rel=1e-12)
+    assert json.loads(cost.stdout)["not_balanced"] == ["hesv"]
+    ok = json.loads(cli("simulate", "hev", "--cycle", UNBALANCEABLE, "--json").stdout)
+    assert ok["balanced"] is True and "warnings" not in ok
+    plain = json.loads(cli("simulate", "hesv", "--cycle", UNBALANCEABLE, "--json", "--no-balance").stdout)
+    assert "balanced" not in plain and "warnings" not in plain
+
+
+def test_cycles_of_a_users_own_files(cli, tmp_path):
+    trace = tmp_path / "route.csv"
+    trace.write_text("time_s,speed_kmh\n0,0\n10,36\n20,36\n30,0\n40,0\n")
+    r = cli("cycles", trace, "ccbc", "--json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    rows = {c["cycle"]: c for c in doc["cycles"]}
+    assert set(rows) == {"route", "ccbc"}
+    assert rows["route"]["duration_s"] == 40 and rows["route"]["distance_km"] == pytest.approx(0.2)
+    assert str(trace.resolve()) in [i["path"] for i in doc["inputs"]]
+    text = cli("cycles", trace)
+    assert text.returncode == 0 and "route" in text.stdout
+    simplify = cli("cycles", "simplify", trace, "--out", tmp_path / "route.yaml")
+    assert simplify.returncode == 0, simplify.stderr
+
+
+def test_a_semicolon_separated_cycle_gets_a_message_about_the_separator(cli, tmp_path):
+    trace = tmp_path / "route.csv"
+    trace.write_text("time_s;speed_kmh\n0;0\n10;36,5\n")
+    for args in (("cycles", trace), ("simulate", "tv", "--cycle", trace)):
+        r = cli(*args)
+        assert r.returncode == 2 and "separated by semicolons" in r.stderr and "','" in r.stderr, r.stderr
+        assert "unit" not in r.stderr
+
+
+def test_a_cost_file_without_the_engines_rating_says_how_to_add_it(cli, tmp_path):
+    text = (bundled.folder("costs") / "paper_2019.yaml").read_text()
+    start = text.index("engine_prices:")
+    end = text.index("battery_cell_price")
+    costs = tmp_path / "costs.yaml"
+    costs.write_text(text[:start] + "engine_prices:\n  - {rated_power_kw: 100, price_usd: 3000}\n"
+                     "  - {rated_power_kw: 120, price_usd: 3500}\n" + text[end:])
+    r = cli("cost", "--results", "paper_table5", "--costs", costs)
+    assert r.returncode == 2, r.stderr
+    assert "paper_2019.yaml" in r.stderr and "--costs" in r.stderr and "copy" in r.stderr
+
+
+def narrow(*args, columns=60):
+    env = {**os.environ, "COLUMNS": str(columns)}
+    return subprocess.run([sys.executable, "-m", "hesbus_cli", *map(str, args)], capture_output=True,
+                          text=True, env=env, timeout=120)
+
+
+def test_narrow_tables_and_help_do_not_cut_what_a_user_types_back():
+    r = narrow("cycles")
+    assert r.returncode == 0
+    for name in bundled.names("cycles"):
+        assert name in r.stdout, name
+    m = narrow("maps")
+    for name in ("machine_ac187_losses", "pump_motor_pourmovahed_107cc", "diesel_euro6_lotus_willans"):
+        assert name in m.stdout, name
+    h = narrow("simulate", "--help", columns=50)
+    for option in ("--initial-pressure-bar", "--balance", "--no-balance", "--profile"):
+        assert option in h.stdout, option
+    assert "…" not in r.stdout + m.stdout + h.stdout
+
+
+def test_console_eq15_prints_equations_as_the_report():
+    from rich.console import Console
+
+    from hesbus_cli.cli import render
+
+    rep = SimpleNamespace(table3=[], table5=[], eq15=[{
+        "vehicle": "hesv", "paper_a_x": 2.22, "paper_b_y": 1.5, "paper_c": 28.54,
+        "from_paper_table5_a_x": 2.2, "from_paper_table5_b_y": 1.48, "from_paper_table5_c": 28.0,
+        "hesbus_a_x": 2.21, "hesbus_b_y": 0.0, "hesbus_c": -3.5}])
+    saved, out = render.console, io.StringIO()
+    render.console = Console(file=out, width=160)
+    try:
+        render.reproduction_tables(rep, [])
+    finally:
+        render.console = saved
+    text = out.getvalue()
+    assert "2.22x + 1.5y + 28.54" in text and "2.21x - 3.50" in text
