@@ -28,11 +28,17 @@ memory <= 150 MB.  Issue 15 (a fast start): `hesbus simulate tv --cycle ccbc
 0.6-1 s); heavy modules (matplotlib, scipy, rich's help formatter) are imported
 only by the commands that need them.
 
-Start-up measured for issue 15 (medians of 15 runs, the machine shared with four
-other test suites, load average 5 on 2 cores, so wall times are about twice the
-CPU times; before = commit 30a0174, after = this version, measured in alternation):
-  hesbus --help                       before 0.335 s wall (0.133 s CPU)  after 0.160 s (0.067 s CPU)
-  hesbus simulate tv --cycle ccbc --json  before 0.833 s wall (0.315 s CPU)  after 0.704 s (0.281 s CPU)
+Start-up measured for issue 15 (whole process, medians of 21 runs, before = commit
+30a0174 and after measured in alternation; the machine shared with other engineers'
+test suites, so measured twice):
+                                          quiet (load 1.9)        busy (load 5.4, 2 cores)
+  hesbus --help                           0.128 s -> 0.064 s      0.335 s -> 0.160 s
+  hesbus simulate tv --cycle ccbc --json  0.327 s -> 0.265 s      0.833 s -> 0.704 s
+The simulate target (0.2 s) is not reached: numpy, pydantic, typer (whose parameters
+go through pydantic adapters) and yaml take about 0.14 s of CPU to import, the
+interpreter 0.03 s; of hesbus's 0.08 s, the schemas' classes take 0.016 s, the
+registered powertrains and strategies with their components 0.024 s, and loading
+the TV (its schemas built, YAML read, checks) 0.022 s.
 """
 
 from __future__ import annotations

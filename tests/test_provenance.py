@@ -179,3 +179,24 @@ def test_console_eq15_prints_equations_as_the_report():
         render.console = saved
     text = out.getvalue()
     assert "2.22x + 1.5y + 28.54" in text and "2.21x - 3.50" in text
+
+
+def modules_imported(tmp_path, *args) -> set:
+    """The top-level packages a command imports, run as ``hesbus ARGS`` in a fresh process."""
+    listing = tmp_path / "modules.txt"
+    code = ("import sys\nsys.argv = ['hesbus', *sys.argv[2:]]\nfrom hesbus_cli.cli.app import main\n"
+            "try:\n    main()\nexcept SystemExit:\n    pass\n"
+            f"open({str(listing)!r}, 'w').write('\\n'.join(sorted(sys.modules)))\n")
+    r = subprocess.run([sys.executable, "-c", code, "--", *map(str, args)], capture_output=True, text=True,
+                       timeout=120)
+    assert listing.exists(), r.stderr
+    return {m.split(".")[0] for m in listing.read_text().split()}
+
+
+def test_a_fast_start_imports_only_what_the_command_needs(tmp_path):
+    """Start-up (issue 15): `hesbus --help` imports neither numpy, pydantic nor rich;
+    `hesbus simulate --json` no figures (matplotlib), no tables (rich) and no scipy."""
+    help_ = modules_imported(tmp_path, "--help")
+    assert not help_ & {"numpy", "pydantic", "rich", "matplotlib", "scipy", "yaml"}, help_
+    sim = modules_imported(tmp_path, "simulate", "tv", "--cycle", "ccbc", "--json")
+    assert "numpy" in sim and not sim & {"matplotlib", "rich", "scipy", "PIL"}, sim

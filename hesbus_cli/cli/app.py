@@ -35,8 +35,9 @@ class _CyclesGroup(TyperGroup):
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   rich_markup_mode=None,
                   help="Simulate city-bus powertrains from declarative vehicle and cycle files.")
-cycles_app = typer.Typer(help="Drive cycles: statistics of the bundled ones or of your own files, "
-                              "and making new descriptions.",
+cycles_app = typer.Typer(help="Drive cycles: the statistics of every bundled cycle, or of each FILE given "
+                              "(a bundled name or a cycle CSV/YAML of your own), and making new descriptions.",
+                         subcommand_metavar="[FILE ...] | simplify TRACE.csv --out NAME.yaml",
                          invoke_without_command=True, cls=_CyclesGroup, rich_markup_mode=None)
 app.add_typer(cycles_app, name="cycles")
 
