@@ -159,7 +159,9 @@ def test_narrow_tables_and_help_do_not_cut_what_a_user_types_back():
     h = narrow("simulate", "--help", columns=50)
     for option in ("--initial-pressure-bar", "--balance", "--no-balance", "--profile"):
         assert option in h.stdout, option
-    assert "…" not in r.stdout + m.stdout + h.stdout
+    c = narrow("compare", "tv", "hev", columns=80)
+    assert c.returncode == 0 and "machine_first_below_kmh" in c.stdout, c.stdout
+    assert "…" not in r.stdout + m.stdout + h.stdout + c.stdout
 
 
 def test_console_eq15_prints_equations_as_the_report():

@@ -186,15 +186,19 @@ def compare_table(doc: dict) -> None:
     cols = ["vehicle", "engine fuel L/100 km", "equivalent fuel L/100 km"]
     if electric:
         cols += ["electricity kWh/100 km", "diesel equivalent L/100 km (energy content)"]
-    _columns(t, cols + ["battery life cycles", f"improvement over {doc['reference']} %", "charge balance"],
-             {"vehicle": [r["vehicle"] for r in doc["vehicles"]]}, left=("charge balance",))
+    # the threshold searched is a name a user types back (into the vehicle file): kept whole
+    thresholds = [r["balance_threshold"] for r in doc["vehicles"] if r.get("balance_threshold")]
+    _columns(t, cols + ["battery life cycles", f"improvement over {doc['reference']} %", "balanced by",
+                        "at"], {"vehicle": [r["vehicle"] for r in doc["vehicles"]], "balanced by": thresholds},
+             left=("balanced by",))
     for r in doc["vehicles"]:
-        bal = (f"{r['balance_threshold']} = {r['balance_value']:.2f}" if r.get("balance_threshold") else
-               ("not reached: single pass" if r.get("balanced") is False else "-"))
+        by, at = ((r["balance_threshold"], f"{r['balance_value']:.2f}") if r.get("balance_threshold") else
+                  ("not reached", "single pass") if r.get("balanced") is False else ("-", "-"))
         extra = ([_num(r.get("electricity_kwh_per_100km"), ".1f"), _num(r.get("diesel_equivalent_l_per_100km"), ".2f")]
                  if electric else [])
         t.add_row(r["vehicle"], f"{r['engine_fuel_l_per_100km']:.2f}", _num(r["equivalent_fuel_l_per_100km"], ".2f"),
-                  *extra, _num(r["battery_life_cycles"], ",.0f"), _num(r["fuel_economy_improvement_pct"], ".1f"), bal)
+                  *extra, _num(r["battery_life_cycles"], ",.0f"), _num(r["fuel_economy_improvement_pct"], ".1f"),
+                  by, at)
     console.print(t)
 
 
