@@ -207,23 +207,10 @@ def test_initial_soc_is_the_batterys(bev, cli):
     assert out.returncode == 0 and json.loads(out.stdout)["soc_initial"] == 0.4
 
 
-@dataclasses.dataclass(frozen=True)
-class Incomplete:
-    """A strategy that says it drives a battery-electric bus but lacks the call its runs make."""
-    type = "incomplete_test"
-    powertrains = ("battery_electric",)
-
-    class Spec(RegenerativeBrakingSpec):
-        type: str
-
-    balance = None
-
-    @classmethod
-    def build(cls, spec, graph, doc):
-        return cls()
-
-    def prepare(self, cycle):
-        return self
+# the throwaway strategy without the one call a battery-electric bus's runs make
+Incomplete = type("Incomplete", (), {**{k: v for k, v in vars(FrictionOnly).items()
+                                        if k not in ("regeneration_allowed", "__dict__", "__weakref__")},
+                                     "type": "incomplete_test"})
 
 
 def test_a_strategy_lacking_a_call_is_refused_at_load(tmp_path):
