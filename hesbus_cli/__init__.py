@@ -14,7 +14,27 @@ them (``tests/test_layers.py``):
 - ``hesbus_cli.loader``: vehicle files built into components, graph and strategy,
 - ``hesbus_cli.analyses``: summaries, performance, comparison, cost, map fits,
 - ``hesbus_cli.figures`` and ``hesbus_cli.reports``: figures and the paper's reproduction,
-- ``hesbus_cli.cli``: the thin Typer command line.
+- ``hesbus_cli.api``: the Python API (README, "Python API"), which the package forwards
+  lazily: ``hesbus_cli.simulate`` imports ``hesbus_cli.api`` on first use, so
+  ``import hesbus_cli`` stays light,
+- ``hesbus_cli.cli``: the thin Typer command line, on top of the API.
 """
 
 __version__ = "0.1.0"
+
+# the Python API, forwarded on first use (``hesbus_cli.api``)
+API = ("Run", "load_vehicle", "load_vehicles", "load_cycle", "simulate", "performance", "compare",
+       "sweep", "parse_sets")
+__all__ = ["__version__", *API]
+
+
+def __getattr__(name):
+    if name in API:
+        import importlib
+
+        return getattr(importlib.import_module("hesbus_cli.api"), name)
+    raise AttributeError(f"module 'hesbus_cli' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted([*globals(), *API])

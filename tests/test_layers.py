@@ -19,7 +19,12 @@ The layers, lowest first:
 - analyses: summaries, performance, comparison, cost, the reproduction;
 - figures;
 - reports: the paper's reproduction, built from analyses and figures;
-- command line (``cli``).
+- the Python API (``api``): what the command line does, as functions;
+- command line (``cli``), on top of the API.
+
+The package itself (foundation) forwards the API's names to ``hesbus_cli.api`` on
+first use, by ``importlib`` in its ``__getattr__`` (not an import statement: the
+package is imported by every layer, so an edge to the top would close a circle).
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ LAYERS = [
     ("analyses", ["hesbus_cli.analyses"]),
     ("figures", ["hesbus_cli.figures"]),
     ("reports", ["hesbus_cli.reports"]),
+    ("api", ["hesbus_cli.api"]),
     ("command line", ["hesbus_cli.cli"]),
 ]
 # __main__ starts the command line: the one module allowed to import the top layer
@@ -168,3 +174,14 @@ def test_the_checker_finds_a_circle_and_an_upward_import(tmp_path):
         assert layer_of("hesbus_cli.cli.b") > layer_of("hesbus_cli.io.a")
     finally:
         ROOT = saved
+
+
+def test_the_package_forwards_the_api_lazily_and_nothing_else():
+    """``hesbus_cli/__init__.py`` imports no module of the package, and its forwarded
+    names are exactly the API module's public names."""
+    import hesbus_cli
+    from hesbus_cli import api
+
+    assert imports_of(PACKAGE, ROOT / "__init__.py", set(modules())) == set()
+    assert set(hesbus_cli.API) == set(api.__all__)
+    assert all(getattr(hesbus_cli, n) is getattr(api, n) for n in hesbus_cli.API)

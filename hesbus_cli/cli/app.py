@@ -1,4 +1,5 @@
-"""hesbus command line.  Thin: parse, call the library, render.
+"""hesbus command line.  Thin: parse, call the library (``hesbus_cli.api`` for
+simulate, performance, compare and cost's buses), render.
 
 Exit codes (a contract for scripts): 0 done, 2 bad input (one message, no
 traceback), 1 anything else.
@@ -6,6 +7,7 @@ traceback), 1 anything else.
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 from pathlib import Path
@@ -59,6 +61,15 @@ def _root(version: bool = typer.Option(False, "--version", is_eager=True, callba
 VEHICLE_HELP = "bundled vehicle name (tv, hhv, hev, hesv) or path to a vehicle YAML file"
 CYCLE_HELP = "bundled cycle name (ccbc, manhattan_bus, ...) or path to a cycle CSV/YAML"
 PAPER_BUSES = ("tv", "hhv", "hev", "hesv")
+SET_HELP = ("set a value of the vehicle file by dotted key path before it is validated, PATH=VALUE "
+            "(VALUE read as YAML), e.g. components.battery.capacity_kwh=20; repeatable")
+SET_MANY_HELP = SET_HELP + ("; with several buses it applies to each that has the section the path "
+                            "leads into (the others are left as their files say, warning set_not_applicable)")
+
+
+def _sets(items) -> dict:
+    from hesbus_cli.api import parse_sets
+    return parse_sets(items)
 
 
 def _print(text: str) -> None:
@@ -91,80 +102,37 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
                  None, help="hydraulic hybrids: initial accumulator pressure [bar]"),
              plot: Optional[Path] = typer.Option(None, "--plot", help="write a figure of the run as PNG"),
              profile: Optional[str] = typer.Option(None, "--profile", help="assumption profile applied to every bus alike: a bundled name (paper_idealised) or a path"),
+             sets: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
              strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """Fuel consumption of a vehicle over a drive cycle, with energy audit."""
-    from hesbus_cli.analyses.compare import run_or_single_pass
-    from hesbus_cli.analyses.fuel import summary, time_series
+    from hesbus_cli import api
     from hesbus_cli.io.output_files import check_writable, csv_text, write_atomic
-    from hesbus_cli.io.cycle_files import load_cycle
-    from hesbus_cli.loader.vehicle_files import load_vehicle
 
     check_writable(out, "--out file")
     check_writable(plot, "--plot file")
     if plot is not None and plot.suffix.lower() != ".png":
         raise InputError(f"--plot {str(plot)!r}: the figure is written as PNG; give a .png file name")
     prof = _profile(profile)
-    graph = load_vehicle(vehicle, profile=prof)
-    cyc = load_cycle(cycle)
-    level = _initial_level(graph, vehicle, initial_soc, initial_pressure_bar)
-    if graph.powertrain == "conventional" and balance:
-        raise InputError(f"--balance: {vehicle!r} is a conventional bus with no storage to balance")
-    result, note = run_or_single_pass(graph, cyc, balance=balance, initial_level=level)
-    from hesbus_cli.analyses.plausibility import result_warnings
-    result_warnings(result)
+    overrides = _sets(sets)
+    run = api.simulate(vehicle, cycle, balance=balance, initial_soc=initial_soc,
+                       initial_pressure_bar=initial_pressure_bar, set=overrides, profile=prof)
     gate(strict)
-    summ = summary(result)
-    if graph.strategy is not None and graph.strategy.balance is not None and balance is not False:
-        summ["balanced"] = note is None
-        summ["balance_note"] = note
+    summ = dict(run.summary)
     if prof is not None:
         summ["profile"] = prof.name
-    if out is not None or plot is not None:
-        series = time_series(result)
+    if overrides:
+        summ["set"] = overrides
     if out is not None:
-        write_atomic(out, csv_text(series))
+        write_atomic(out, csv_text(run.columns))
     if plot is not None:
         from hesbus_cli.figures.plots import single_run
-        single_run(plot, series, f"{graph.name} on {cyc.name}: {summ['fuel_l_per_100km']:.2f} L/100 km")
+        single_run(plot, run.columns, f"{run.result.graph.name} on {run.result.cycle}: "
+                                      f"{summ['fuel_l_per_100km']:.2f} L/100 km")
     if json_out:
         _emit(summ)
     else:
         from hesbus_cli.cli.render import simulation_table
         simulation_table(summ)
-
-
-def _initial_level(graph, vehicle, soc, pressure_bar):
-    """Check --initial-soc / --initial-pressure-bar against the vehicle before any work."""
-    if soc is None and pressure_bar is None:
-        return None
-    machines = graph.machine_paths()
-    if not machines and graph.powertrain != "planetary_hybrid":
-        raise InputError(f"--initial-soc/--initial-pressure-bar: {vehicle!r} has no storage")
-    if graph.powertrain == "planetary_hybrid":
-        if pressure_bar is not None:
-            raise InputError("--initial-pressure-bar: the HESV's accumulator starts as its file says; "
-                             "give --initial-soc for its battery")
-        battery = next(s for s in graph.storages.values() if s.__class__.__name__ == "Battery")
-        if not (battery.soc_min <= soc <= battery.soc_max):
-            raise InputError(f"--initial-soc {soc:g} is outside the battery's window "
-                             f"[{battery.soc_min:g}, {battery.soc_max:g}]")
-        return soc
-    storage = graph.storages[machines[0].source.storage]
-    from hesbus_cli.components.electric import Battery
-    if isinstance(storage, Battery):
-        if pressure_bar is not None:
-            raise InputError(f"--initial-pressure-bar: {vehicle!r} stores energy in a battery; use --initial-soc")
-        if not (storage.soc_min <= soc <= storage.soc_max):
-            raise InputError(f"--initial-soc {soc:g} is outside the battery's window "
-                             f"[{storage.soc_min:g}, {storage.soc_max:g}]")
-        return soc
-    if soc is not None:
-        raise InputError(f"--initial-soc: {vehicle!r} stores energy in an accumulator; use --initial-pressure-bar")
-    lo, hi = storage.min_pressure / 1e5, storage.full_pressure / 1e5
-    if not (lo <= pressure_bar <= hi):
-        raise InputError(f"--initial-pressure-bar {pressure_bar:g} is outside the accumulator's range "
-                         f"[{lo:g}, {hi:.1f}] bar")
-    return pressure_bar * 1e5
 
 
 @app.command()
@@ -174,17 +142,17 @@ def performance(vehicles: list[str] = typer.Argument(..., help=VEHICLE_HELP + ";
                                               "vehicle, {\"vehicles\": [...]} for several"),
                 out: Optional[Path] = typer.Option(None, "--out", help="write the table as CSV"),
                 profile: Optional[str] = typer.Option(None, "--profile", help="assumption profile applied to every bus alike: a bundled name (paper_idealised) or a path"),
+                sets: Optional[list[str]] = typer.Option(None, "--set", help=SET_MANY_HELP),
                 strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """Table 3 checks: 0-40 km/h time, maximum grade at 15 km/h, top speed."""
-    from hesbus_cli.analyses.performance import performance as perf
+    from hesbus_cli import api
     from hesbus_cli.io.output_files import check_writable, csv_text, rows_to_columns, write_atomic
-    from hesbus_cli.loader.vehicle_files import load_vehicle
 
     check_writable(out, "--out file")
     prof = _profile(profile)
-    graphs = _load_vehicles(vehicles, lambda n: load_vehicle(n, profile=prof))
+    graphs = api.load_vehicles(vehicles, set=_sets(sets), profile=prof)
     gate(strict)
-    rows = [perf(g).as_dict() for _, g in graphs]
+    rows = [api.performance(g) for _, g in graphs]
     if prof is not None:
         for r in rows:
             r["profile"] = prof.name
@@ -208,16 +176,6 @@ def _profile(name):
     return load_profile(name)[0]
 
 
-def _load_vehicles(names, load_vehicle):
-    """Every vehicle loaded (so a bad one is refused before any simulation), no repeats."""
-    graphs = [(n, load_vehicle(n)) for n in names]
-    seen = [g.name for _, g in graphs]
-    dup = sorted({n for n in seen if seen.count(n) > 1})
-    if dup:
-        raise InputError(f"vehicle {dup[0]!r} is given more than once")
-    return graphs
-
-
 @app.command()
 @warned
 def compare(vehicles: Optional[list[str]] = typer.Argument(
@@ -230,17 +188,15 @@ def compare(vehicles: Optional[list[str]] = typer.Argument(
             json_out: bool = typer.Option(False, "--json", help="print a results document as JSON "
                                           "(hesbus cost --results reads it)"),
             out: Optional[Path] = typer.Option(None, "--out", help="write the table as CSV"),
+            sets: Optional[list[str]] = typer.Option(None, "--set", help=SET_MANY_HELP),
             strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """The paper's Table 5 for any buses on any cycle: engine and equivalent fuel, battery life, improvement."""
-    from hesbus_cli.analyses.compare import compare as run_compare
+    from hesbus_cli import api
     from hesbus_cli.io.output_files import check_writable, csv_text, rows_to_columns, write_atomic
-    from hesbus_cli.io.cycle_files import load_cycle
-    from hesbus_cli.loader.vehicle_files import load_vehicle
 
     check_writable(out, "--out file")
-    graphs = _load_vehicles(vehicles or list(PAPER_BUSES), load_vehicle)
-    cyc = load_cycle(cycle)
-    doc, _ = run_compare(graphs, cyc, reference=reference, balance=balance)
+    graphs = api.load_vehicles(vehicles or list(PAPER_BUSES), set=_sets(sets))
+    doc = api.compare(graphs, api.load_cycle(cycle), reference=reference, balance=balance)
     gate(strict)
     if out is not None:
         write_atomic(out, csv_text(rows_to_columns(doc["vehicles"])))
@@ -270,13 +226,14 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
          out: Optional[Path] = typer.Option(
              None, "--out", help="folder to write cost_lines.csv, cost_boundaries.csv, cost_map.csv "
                                  "and cost_map.png (Fig. 15)"),
+         sets: Optional[list[str]] = typer.Option(None, "--set", help=SET_MANY_HELP),
          strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """Five-year ownership cost, z = a x + b y + c per bus (Eq. 15), and the map of the cheapest."""
     from hesbus_cli.analyses import cost as cost_model
     from hesbus_cli import bundled
     from hesbus_cli.io.output_files import (check_out_folder, csv_text, make_folder, rows_to_columns, write_atomic)
     from hesbus_cli.io.cost_files import load_costs
-    from hesbus_cli.loader.vehicle_files import load_vehicle
+    from hesbus_cli.api import load_vehicles as load_all
 
     if (x is None) != (y is None):
         raise InputError("--x and --y go together: give both or neither")
@@ -286,6 +243,8 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
     out_dir = check_out_folder(out, "--out folder", COST_FILES)
     if results is not None and cycle is not None:
         raise InputError("--cycle is for a fresh simulation; a results file names its own cycle")
+    overrides = _sets(sets)
+    load_vehicles = functools.partial(load_all, set=overrides)
     costs_file = bundled.resolve("costs", costs, what="cost file")
     spec = load_costs(str(costs_file))
     if results is not None:
@@ -295,18 +254,17 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
         from hesbus_cli.cli.plausibility import rewarn
         rewarn(res.warnings)
         if vehicles:
-            graphs = _load_vehicles(vehicles, load_vehicle)
+            graphs = load_vehicles(vehicles)
         else:
             try:
-                graphs = _load_vehicles([r.vehicle_file or r.vehicle for r in res.vehicles], load_vehicle)
+                graphs = load_vehicles([r.vehicle_file or r.vehicle for r in res.vehicles])
             except InputError as exc:
                 raise InputError(f"a bus of the results: {exc}", file=results_file, where="vehicles") from None
     else:
-        from hesbus_cli.analyses.compare import compare as run_compare
-        from hesbus_cli.io.cycle_files import load_cycle
+        from hesbus_cli.api import compare as run_compare
         from hesbus_cli.io.result_files import ResultsSpec
-        graphs = _load_vehicles(vehicles or list(PAPER_BUSES), load_vehicle)
-        doc, _ = run_compare(graphs, load_cycle(cycle or "ccbc"))
+        graphs = load_vehicles(vehicles or list(PAPER_BUSES))
+        doc = run_compare(graphs, cycle or "ccbc")
         res = ResultsSpec.model_validate(doc, strict=False)
         results_file = None
     lines = cost_model.cost_lines([cost_model.bus_parts(g) for _, g in graphs], res, spec,

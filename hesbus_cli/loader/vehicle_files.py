@@ -37,6 +37,22 @@ def load_vehicle(name_or_path: str, overrides: dict | None = None, profile=None)
     return read_vehicle(path, overrides, profile)
 
 
+def missing_sections(name_or_path: str, overrides: dict) -> list[str]:
+    """The override key paths whose section (every key but the last) the vehicle file
+    lacks: ``components.battery.capacity_kwh`` on a bus with no ``battery``.  The
+    command line leaves such a bus as its file says where several buses share the
+    overrides (``hesbus compare tv hev --set components.battery.capacity_kwh=20``)."""
+    data = load_yaml(bundled.resolve("vehicles", name_or_path, what="vehicle"), "vehicle").data
+    out = []
+    for key_path in overrides:
+        node = data
+        for key in key_path.split(".")[:-1]:
+            node = node.get(key) if isinstance(node, dict) else None
+        if not isinstance(node, dict):
+            out.append(key_path)
+    return out
+
+
 def read_vehicle(path: str | Path, overrides: dict | None = None, profile=None) -> ModelGraph:
     doc = load_yaml(path, "vehicle")
     if not isinstance(doc.data, dict):

@@ -1,0 +1,244 @@
+"""hesbus's Python API: what the command line does, as functions (README, "Python API").
+
+    import hesbus_cli as hb
+    bus = hb.load_vehicle("hev", set={"components.battery.capacity_kwh": 20})
+    run = hb.simulate(bus, "ccbc")
+    run.summary["equivalent_fuel_l_per_100km"]   # the keys of `hesbus simulate --json`
+    run.columns["soc_start"]                      # numpy arrays, the columns of `--out run.csv`
+
+The command line (``hesbus_cli.cli``) calls these functions and adds only what is
+its own: parsing, the JSON's provenance and warnings, tables, files and figures.
+Mistakes in the input raise ``hesbus_cli.errors.InputError`` (exit 2 on the command
+line); plausibility warnings are collected only inside
+``hesbus_cli.errors.collecting_warnings()`` (library use is silent otherwise).
+
+``hesbus_cli`` forwards these names lazily (``import hesbus_cli`` imports none of
+numpy, pydantic or the models).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+from hesbus_cli.errors import InputError, warn
+
+__all__ = ["Run", "load_vehicle", "load_vehicles", "load_cycle", "simulate", "performance", "compare",
+           "sweep", "parse_sets"]
+
+
+def parse_sets(items) -> dict:
+    """``["PATH=VALUE", ...]`` (as ``--set`` takes them, VALUE read as YAML) as an overrides mapping."""
+    from hesbus_cli.loader.templates import parse_sets as parse
+
+    return parse(items)
+
+
+def _named(vehicle) -> bool:
+    """A bus given by name or path (not already loaded)."""
+    return isinstance(vehicle, str) or hasattr(vehicle, "__fspath__")
+
+
+def _profile(profile):
+    if profile is None or not isinstance(profile, str):
+        return profile
+    from hesbus_cli.io.profile_files import load_profile
+
+    return load_profile(profile)[0]
+
+
+def load_vehicle(vehicle, *, set: dict | None = None, profile=None):
+    """A bus: a bundled short name (``"hev"``), a path to a vehicle file, or an already
+    loaded bus (returned as it is, which ``set`` and ``profile`` cannot change).
+
+    ``set`` maps dotted key paths of the vehicle file to values
+    (``{"chassis.mass_kg": 18000}``), ``profile`` is an assumption profile (a bundled
+    name, a path or a loaded profile); both are applied before the file is validated,
+    so the result is checked exactly as a file would be: a misspelt path or a value of
+    the wrong type raises ``InputError`` naming the path (and the closest valid names)."""
+    if not _named(vehicle):
+        if set or profile is not None:
+            raise InputError("set/profile apply to a vehicle file: give its name or path, not a loaded bus")
+        return vehicle
+    from hesbus_cli.loader.vehicle_files import load_vehicle as load
+
+    return load(str(vehicle), dict(set or {}), profile=_profile(profile))
+
+
+def load_vehicles(vehicles, *, set: dict | None = None, profile=None) -> list[tuple[str, object]]:
+    """Several buses as (label, bus) pairs, every one loaded before any work, none twice.
+
+    ``set`` applies to every bus given by name or path that has the section the key path
+    leads into; a bus without it (``components.battery.capacity_kwh`` on the diesel
+    ``tv``) is left as its file says, with the warning ``set_not_applicable``.  A path
+    that fits none of the buses is an error, with the closest valid names."""
+    # (label, bus) pairs, as this function returns them, pass through
+    pairs = [v for v in vehicles if isinstance(v, tuple)]
+    if pairs:
+        if len(pairs) != len(vehicles) or set:
+            raise InputError("give buses by name, path or loaded bus, or all as (label, bus) pairs without set")
+        return _no_repeats(list(vehicles))
+    vehicles = list(vehicles)
+    overrides = dict(set or {})
+    named = [v for v in vehicles if _named(v)]
+    skipped: dict = {}
+    if overrides and len(named) > 1:
+        from hesbus_cli.loader.vehicle_files import missing_sections
+
+        for v in named:
+            for key_path in missing_sections(str(v), overrides):
+                skipped.setdefault(key_path, []).append(str(v))
+        for key_path, where in skipped.items():
+            if len(where) == len(named):       # fits no bus: the loader's own error, closest names
+                found = []
+                for v in named:
+                    try:
+                        load_vehicle(v, set={key_path: overrides[key_path]}, profile=profile)
+                    except InputError as exc:
+                        found.append(exc)
+                raise next((e for e in found if "closest" in e.message), found[0])
+    out = []
+    for v in vehicles:
+        label = str(v) if _named(v) else v.name
+        own = {k: val for k, val in overrides.items() if label not in skipped.get(k, ())}
+        for key_path in overrides:
+            if label in skipped.get(key_path, ()):
+                from hesbus_cli import bundled
+
+                warn("set_not_applicable", f"bus {label!r} has no {key_path.rpartition('.')[0]}: "
+                     "this --set leaves it as its file says", where=key_path,
+                     file=bundled.resolve("vehicles", label, what="vehicle"))
+        out.append((label, load_vehicle(v, set=own if _named(v) else None,
+                                        profile=profile if _named(v) else None)))
+    return _no_repeats(out)
+
+
+def _no_repeats(out: list) -> list:
+    seen = [g.name for _, g in out]
+    dup = sorted({n for n in seen if seen.count(n) > 1})
+    if dup:
+        raise InputError(f"vehicle {dup[0]!r} is given more than once")
+    return out
+
+
+def load_cycle(cycle):
+    """A drive cycle: a bundled short name (``"ccbc"``), a path to a cycle CSV/YAML,
+    or an already loaded cycle (returned as it is)."""
+    if not isinstance(cycle, str) and not hasattr(cycle, "__fspath__"):
+        return cycle
+    from hesbus_cli.io.cycle_files import load_cycle as load
+
+    return load(str(cycle))
+
+
+@dataclass
+class Run:
+    """One run of a bus over a cycle: ``summary`` (the dict of ``hesbus simulate --json``
+    without the command line's own keys: provenance, warnings), ``columns`` (the time
+    series of ``--out run.csv`` as numpy arrays, named as its columns) and ``result``
+    (the library's ``simulation.result.RunResult``)."""
+
+    result: object
+    summary: dict
+    balance_note: str | None = None
+
+    @cached_property
+    def columns(self) -> dict:
+        import numpy as np
+
+        from hesbus_cli.analyses.fuel import time_series
+
+        return {k: np.asarray(v) for k, v in time_series(self.result).items()}
+
+
+def simulate(vehicle, cycle, *, balance: bool | None = None, initial_soc: float | None = None,
+             initial_pressure_bar: float | None = None, set: dict | None = None, profile=None) -> Run:
+    """``hesbus simulate``: a bus (name, path or loaded) over a cycle (name, path or loaded).
+
+    ``balance`` as ``--balance/--no-balance`` (default: as the vehicle file's
+    ``strategy.balance`` says); a hybrid that cannot be balanced on the cycle gets its
+    single pass, with ``summary["balanced"] = False`` and the reason in ``balance_note``."""
+    from hesbus_cli.analyses.compare import run_or_single_pass
+    from hesbus_cli.analyses.fuel import summary
+    from hesbus_cli.analyses.plausibility import result_warnings
+
+    label = str(vehicle) if _named(vehicle) else vehicle.name
+    graph = load_vehicle(vehicle, set=set, profile=profile)
+    cyc = load_cycle(cycle)
+    level = initial_level(graph, label, initial_soc, initial_pressure_bar)
+    if graph.powertrain == "conventional" and balance:
+        raise InputError(f"--balance: {label!r} is a conventional bus with no storage to balance")
+    result, note = run_or_single_pass(graph, cyc, balance=balance, initial_level=level)
+    result_warnings(result)
+    summ = summary(result)
+    if graph.strategy is not None and graph.strategy.balance is not None and balance is not False:
+        summ["balanced"] = note is None
+        summ["balance_note"] = note
+    return Run(result, summ, note)
+
+
+def initial_level(graph, vehicle: str, soc, pressure_bar):
+    """``initial_soc`` / ``initial_pressure_bar`` checked against the bus before any work,
+    as the level the run starts from (SOC, or pressure in Pa); None for the file's own."""
+    if soc is None and pressure_bar is None:
+        return None
+    machines = graph.machine_paths()
+    if not machines and graph.powertrain != "planetary_hybrid":
+        raise InputError(f"--initial-soc/--initial-pressure-bar: {vehicle!r} has no storage")
+    if graph.powertrain == "planetary_hybrid":
+        if pressure_bar is not None:
+            raise InputError("--initial-pressure-bar: the HESV's accumulator starts as its file says; "
+                             "give --initial-soc for its battery")
+        battery = next(s for s in graph.storages.values() if s.__class__.__name__ == "Battery")
+        if not (battery.soc_min <= soc <= battery.soc_max):
+            raise InputError(f"--initial-soc {soc:g} is outside the battery's window "
+                             f"[{battery.soc_min:g}, {battery.soc_max:g}]")
+        return soc
+    storage = graph.storages[machines[0].source.storage]
+    from hesbus_cli.components.electric import Battery
+    if isinstance(storage, Battery):
+        if pressure_bar is not None:
+            raise InputError(f"--initial-pressure-bar: {vehicle!r} stores energy in a battery; use --initial-soc")
+        if not (storage.soc_min <= soc <= storage.soc_max):
+            raise InputError(f"--initial-soc {soc:g} is outside the battery's window "
+                             f"[{storage.soc_min:g}, {storage.soc_max:g}]")
+        return soc
+    if soc is not None:
+        raise InputError(f"--initial-soc: {vehicle!r} stores energy in an accumulator; use --initial-pressure-bar")
+    lo, hi = storage.min_pressure / 1e5, storage.full_pressure / 1e5
+    if not (lo <= pressure_bar <= hi):
+        raise InputError(f"--initial-pressure-bar {pressure_bar:g} is outside the accumulator's range "
+                         f"[{lo:g}, {hi:.1f}] bar")
+    return pressure_bar * 1e5
+
+
+def performance(vehicle, *, set: dict | None = None, profile=None) -> dict:
+    """``hesbus performance`` of one bus (name, path or loaded): 0-40 km/h time, maximum
+    grade at 15 km/h, top speed, as the keys of its ``--json``."""
+    from hesbus_cli.analyses.performance import performance as perf
+
+    return perf(load_vehicle(vehicle, set=set, profile=profile)).as_dict()
+
+
+def compare(vehicles, cycle="ccbc", *, reference: str | None = None, balance: bool | None = None,
+            set: dict | None = None) -> dict:
+    """``hesbus compare``: the paper's Table 5 for the buses (names, paths or loaded)
+    on a cycle, as the results document of its ``--json`` (``doc["vehicles"]``, one row
+    each).  ``set`` applies to each bus as ``load_vehicles`` says."""
+    from hesbus_cli.analyses.compare import compare as run_compare
+
+    graphs = load_vehicles(vehicles, set=set)
+    doc, _ = run_compare(graphs, load_cycle(cycle), reference=reference, balance=balance)
+    return doc
+
+
+def sweep(spec, out=None, *, workers: int | None = None, dask=None, resume: bool = False):
+    """``hesbus sweep``: run a study file (``kind: sweep``) into the folder ``out``."""
+    try:
+        from hesbus_cli.analyses.sweep import run_sweep
+    except ModuleNotFoundError as exc:
+        if exc.name != "hesbus_cli.analyses.sweep":
+            raise
+        raise RuntimeError("hesbus_cli.sweep needs the sweep runner (hesbus_cli.analyses.sweep, "
+                           "`hesbus sweep`, issue 14), which this installation does not have") from None
+    return run_sweep(spec, out, workers=workers, dask=dask, resume=resume)
