@@ -486,6 +486,8 @@ def cycles_simplify(reference: Path = typer.Argument(..., help="reference trace 
 from hesbus_cli.cli import file_commands  # noqa: E402  (schema, new)
 
 file_commands.register(app)
+from hesbus_cli.cli import sweep_command  # noqa: E402  (sweep)
+sweep_command.register(app)
 
 
 def main() -> None:
