@@ -174,3 +174,11 @@ def test_another_sweeps_folder_is_not_resumed(tmp_path):
     other = write(tmp_path, MIXED.replace("16000", "17000"), "other.yaml")
     with pytest.raises(InputError, match="another sweep file"):
         run_sweep(other, tmp_path / "out", workers=1, resume=True)
+
+
+def test_a_hybrid_that_cannot_be_balanced_is_a_failed_row(tmp_path):
+    spec = write(tmp_path, "kind: sweep\nvehicles: [hesv]\ncycles: [cbd_bus_sae_j1376]\n")
+    s = run_sweep(spec, tmp_path / "out", workers=1)
+    (r,) = rows(tmp_path / "out")
+    assert s["failed"] == 1 and r["status"] == "failed"
+    assert r["error"].startswith("charge balance not reached") and "--no-balance" in r["error"]

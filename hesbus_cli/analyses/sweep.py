@@ -282,15 +282,22 @@ def _local(chunks, outputs, workers):
         ctx = multiprocessing.get_context("forkserver")
     except ValueError:
         ctx = None
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = [pool.submit(run_chunk, ch, outputs) for ch in chunks]
-        try:
-            for fut in cf.as_completed(futures):
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    try:
+        # a few chunks per worker in flight, not the whole sweep pickled into the pool's queue
+        pending = iter(chunks)
+        running = {pool.submit(run_chunk, ch, outputs) for ch in itertools.islice(pending, 3 * workers)}
+        while running:
+            finished, running = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+            for fut in finished:
+                for ch in itertools.islice(pending, 1):
+                    running.add(pool.submit(run_chunk, ch, outputs))
                 yield fut.result()
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
+    except BaseException:
+        # Ctrl-C (or an error): what has not started is dropped, the finished rows are kept
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
 
 
 def dask_client(address: str):

@@ -19,6 +19,16 @@ def sweep(spec: Path = typer.Argument(..., help="sweep file (kind: sweep; hesbus
           resume: bool = typer.Option(False, "--resume", help="run only the rows missing from DIR/results.csv")):
     """Run every vehicle of a sweep file on every cycle at the parameter values of its design:
     one row per run in DIR/results.csv, written as runs finish (a failed run is a row with its error)."""
+    try:
+        result = _run(spec, out, workers, dask, resume)
+    except KeyboardInterrupt:
+        sys.stderr.write(f"hesbus: sweep interrupted; the finished rows are in {out / 'results.csv'}: "
+                         f"hesbus sweep {spec} --out {out} --resume runs the rest\n")
+        raise typer.Exit(130)
+    _summary(result)
+
+
+def _run(spec, out, workers, dask, resume):
     from hesbus_cli.analyses.sweep import run_sweep
 
     if sys.stdout.isatty():
@@ -26,8 +36,8 @@ def sweep(spec: Path = typer.Argument(..., help="sweep file (kind: sweep; hesbus
                                    TimeRemainingColumn)
 
         with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
-                      TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("left"),
-                      TimeRemainingColumn(), TextColumn("{task.fields[failed]} failed")) as bar:
+                      TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("elapsed"),
+                      TimeRemainingColumn(), TextColumn("left"), TextColumn("{task.fields[failed]} failed")) as bar:
             task = bar.add_task("sweep", total=None, rate="", failed=0)
             clock = {}
 
@@ -41,8 +51,11 @@ def sweep(spec: Path = typer.Argument(..., help="sweep file (kind: sweep; hesbus
                 bar.update(task, completed=done, total=total, rate=rate, failed=failed)
 
             result = run_sweep(spec, out, workers=workers, dask=dask, resume=resume, progress=progress)
-    else:
-        result = run_sweep(spec, out, workers=workers, dask=dask, resume=resume)
+        return result
+    return run_sweep(spec, out, workers=workers, dask=dask, resume=resume)
+
+
+def _summary(result: dict) -> None:
     lines = [f"{result['runs']} runs: {result['ok']} ok, {result['failed']} failed"
              + (f" ({result['resumed']} from before, {result['ran']} run now)" if result["resumed"] else "")
              + f" in {result['seconds']:.1f} s; {result['results']}, {result['record']}"]
