@@ -10,6 +10,10 @@
 
 Usage: python benchmarks/bench_sweep.py [--workers N] [--memory-runs N] [--no-memory]
 Times are whole `hesbus sweep` processes (interpreter start, workers' start included).
+
+Measured (2 cores, 2 workers, commit after f3a3f8c): TV 1 000 runs 2.2 s (449 runs/s);
+HEV 200 balanced runs 5.9 s; 100 000 TV runs in 294 s, peak memory 90 MB for the sweep
+process and 211 MB for it, the forkserver and the two workers together.
 """
 
 from __future__ import annotations
