@@ -35,11 +35,14 @@ def test_simulate_json_names_the_version_and_every_file_read(cli):
     doc = json.loads(r.stdout)
     assert doc["hesbus_version"] == hesbus_cli.__version__
     files = {Path(i["path"]): i for i in doc["inputs"]}
-    vehicle = (bundled.folder("vehicles") / "hev.yaml").resolve()
-    cycle = (bundled.folder("cycles") / "china_city_bus_ccbc.yaml").resolve()
-    assert files[vehicle]["role"] == "vehicle" and files[cycle]["role"] == "cycle"
+    # the command's own copy of the bundled files (the source tree's or an installed one's:
+    # a test run can import both), named by folder and file, with the bytes it read
+    by_name = {(p.parent.name, p.name): i for p, i in files.items()}
+    assert by_name[("vehicles", "hev.yaml")]["role"] == "vehicle"
+    assert by_name[("cycles", "china_city_bus_ccbc.yaml")]["role"] == "cycle"
+    assert by_name[("vehicles", "hev.yaml")]["sha256"] == sha256(bundled.folder("vehicles") / "hev.yaml")
     maps = [p for p, i in files.items() if i["role"] == "map"]
-    assert len(maps) >= 2 and all(p.parent == bundled.folder("maps").resolve() for p in maps)
+    assert len(maps) >= 2 and all(p.parent.name == "maps" for p in maps)
     for path, item in files.items():
         assert path.is_absolute() and item["sha256"] == sha256(path)
     assert len(doc["inputs"]) == len(files)          # each file once

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import importlib.util
 import json
+import re
 import os
 import signal
 import subprocess
@@ -66,7 +67,13 @@ def test_one_worker_and_two_give_identical_rows(tmp_path):
     spec = write(tmp_path, MIXED.replace("[5, 10]", "[5, 10, 15]"))
     run_sweep(spec, tmp_path / "one", workers=1)
     run_sweep(spec, tmp_path / "two", workers=2)
-    assert (tmp_path / "one" / "results.csv").read_bytes() == (tmp_path / "two" / "results.csv").read_bytes()
+
+    def rows(folder):
+        # a bundled file's path in an error names where this process found the package (the
+        # source tree or an installed copy: a test run can have both), not a difference of rows
+        return re.sub(r"\S*/(vehicles/\w+\.yaml)", r"\1", (folder / "results.csv").read_text())
+    assert rows(tmp_path / "one") == rows(tmp_path / "two")
+    assert "vehicles/hev.yaml:" in rows(tmp_path / "one")
 
 
 KILLED = """kind: sweep
