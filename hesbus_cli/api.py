@@ -24,7 +24,7 @@ from functools import cached_property
 from hesbus_cli.errors import InputError, warn
 
 __all__ = ["Run", "load_vehicle", "load_vehicles", "load_cycle", "simulate", "performance", "compare",
-           "sweep", "parse_sets"]
+           "sweep", "sensitivity", "parse_sets"]
 
 
 def parse_sets(items) -> dict:
@@ -242,3 +242,26 @@ def sweep(spec, out=None, *, workers: int | None = None, dask=None, resume: bool
         raise RuntimeError("hesbus_cli.sweep needs the sweep runner (hesbus_cli.analyses.sweep, "
                            "`hesbus sweep`, issue 14), which this installation does not have") from None
     return run_sweep(spec, out, workers=workers, dask=dask, resume=resume)
+
+
+def sensitivity(vehicle, cycle, vary, *, balance: bool | None = None, sort: str = "fuel") -> dict:
+    """``hesbus sensitivity``: one value at a time from the file's own to each end.
+
+    ``vehicle`` a bundled name or a path, ``cycle`` a name, path or loaded cycle, ``vary``
+    ``{"chassis.mass_kg": (12000, 19000), ...}``, ``["chassis.mass_kg=12000:19000", ...]``
+    or (path, low, high) triples.
+    Returns the study as ``hesbus sensitivity --json`` prints it (without provenance and
+    warnings): ``doc["parameters"]`` sorted by their effect on ``sort``."""
+    from hesbus_cli.analyses.sensitivity import parse_varies, sensitivity as study
+
+    if not _named(vehicle):
+        raise InputError("sensitivity varies a vehicle file: give its name or path, not a loaded bus")
+    if isinstance(vary, dict):
+        varies = [(p, lo, hi) for p, (lo, hi) in vary.items()]
+    elif all(isinstance(v, tuple) for v in vary):      # (path, low, high), as parse_varies gives them
+        varies = list(vary)
+    else:
+        varies = parse_varies(vary)
+    if not varies:
+        raise InputError("give at least one value to vary")
+    return study(str(vehicle), load_cycle(cycle), varies, balance=balance, sort=sort)

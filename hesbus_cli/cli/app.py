@@ -16,7 +16,7 @@ from typing import Optional
 import typer
 from typer.core import TyperGroup
 
-from hesbus_cli.cli.plausibility import STRICT_HELP, document, gate, warned
+from hesbus_cli.cli.plausibility import STRICT_HELP, emit_document, gate, warned
 from hesbus_cli import __version__
 from hesbus_cli.errors import InputError, SimulationError
 
@@ -78,13 +78,8 @@ def _print(text: str) -> None:
 
 
 def _emit(doc: dict) -> None:
-    """Print a JSON document with its provenance (the version of hesbus and each file
-    the command read: role, resolved path, sha256 of the bytes read) and the run's
-    plausibility warnings (``cli.plausibility.document``)."""
-    from hesbus_cli.io import provenance
-    from hesbus_cli.io.output_files import json_text
-
-    _print(json_text(document({**doc, "hesbus_version": __version__, "inputs": provenance.inputs()})))
+    """Print a JSON document with its provenance and warnings (``cli.plausibility.emit_document``)."""
+    emit_document(doc)
 
 
 @app.command()
@@ -446,6 +441,8 @@ from hesbus_cli.cli import file_commands  # noqa: E402  (schema, new)
 file_commands.register(app)
 from hesbus_cli.cli import sweep_command  # noqa: E402  (sweep)
 sweep_command.register(app)
+from hesbus_cli.cli import sensitivity_command  # noqa: E402  (sensitivity)
+sensitivity_command.register(app)
 
 
 def main() -> None:

@@ -56,10 +56,22 @@ def document(doc):
     return doc
 
 
+def emit_document(doc) -> None:
+    """Print a JSON document with its provenance (the version of hesbus and each file
+    the command read: role, resolved path, sha256 of the bytes read) and the run's
+    plausibility warnings (``document``)."""
+    from hesbus_cli import __version__
+    from hesbus_cli.io import provenance
+    from hesbus_cli.io.output_files import json_text
+
+    sys.stdout.write(json_text(document({**doc, "hesbus_version": __version__, "inputs": provenance.inputs()})))
+    sys.stdout.flush()
+
+
 def rewarn(items) -> None:
     """The warnings a results file carries (what ``hesbus compare --json`` found), again."""
     for w in items:
         warn(w.code, w.message, file=w.file, where=w.path, line=w.line)
 
 
-__all__ = ["PlausibilityWarning", "STRICT_HELP", "document", "gate", "rewarn", "warned"]
+__all__ = ["PlausibilityWarning", "STRICT_HELP", "document", "emit_document", "gate", "rewarn", "warned"]

@@ -543,3 +543,54 @@ def single_run_figure(series: dict, title: str) -> Figure:
     fig.align_ylabels((a1, a2, a3))
     fig.tight_layout()
     return fig
+
+
+# --- sensitivity (hesbus sensitivity) --------------------------------------
+
+SENSITIVITY_LABELS = {"fuel": "fuel", "equivalent_fuel_l_per_100km": "equivalent fuel",
+                      "fuel_l_per_100km": "engine fuel", "electricity_kwh_per_100km": "electricity",
+                      "battery_life_cycles": "battery life", "accel_0_40_s": "0-40 km/h time",
+                      "max_grade_15kmh_pct": "maximum grade at 15 km/h"}
+
+
+def sensitivity_figure(doc: dict) -> Figure:
+    """A tornado chart of a sensitivity study (``analyses.sensitivity``): one panel per
+    output, a bar per varied value from 0 to its change at LOW and at HIGH [% of the
+    baseline], the values in the order of the study (largest effect on top)."""
+    params = doc["parameters"]
+    if not params:
+        raise InputError("sensitivity chart: no varied values")
+    outputs = doc["outputs"]
+    names = [f"{p['path']}\n{p['low']} : {p['high']}" for p in params]
+    y = np.arange(len(params))[::-1]
+    rows, cols = (len(outputs), 1) if len(outputs) <= 2 else (math.ceil(len(outputs) / 2), 2)
+    height = max(2.8, 1.4 + 0.6 * len(params))
+    fig, grid = plt.subplots(rows, cols, figsize=(7.0 * cols, height * rows + 0.5), squeeze=False)
+    axes = list(grid.ravel())
+    for ax in axes[len(outputs):]:
+        ax.set_visible(False)
+    for ax, o in zip(axes, outputs):
+        lo = [p["results"][o]["change_low_pct"] for p in params]
+        hi = [p["results"][o]["change_high_pct"] for p in params]
+        ax.barh(y, [v if v is not None else 0.0 for v in lo], color="tab:blue", label="at LOW",
+                edgecolor="k", linewidth=0.4)
+        ax.barh(y, [v if v is not None else 0.0 for v in hi], color="tab:orange", label="at HIGH",
+                edgecolor="k", linewidth=0.4, alpha=0.85)
+        ax.axvline(0.0, color="k", linewidth=0.8)
+        ax.set_yticks(y, names, fontsize=8)
+        label = SENSITIVITY_LABELS.get(doc["fuel_output"] if o == "fuel" else o, o)
+        base = doc["baseline"][o]
+        ax.set_title(f"{label} (baseline {base:.4g})", fontsize=10)
+        ax.set_xlabel("change from the baseline [%]")
+        ax.grid(True, axis="x", alpha=0.4)
+        ax.set_axisbelow(True)
+    axes[0].legend(fontsize=8, loc="best")
+    fig.suptitle(f"Sensitivity of {_short(doc['vehicle'])} on {_cycle_words(doc['cycle'])}")
+    fig.tight_layout()
+    return fig
+
+
+def sensitivity_chart(path, doc: dict) -> Path:
+    """``sensitivity_figure`` written as PNG."""
+    p = _check_folder(path)
+    return _save(_built(sensitivity_figure, doc), p)
