@@ -234,13 +234,8 @@ def compare(vehicles, cycle="ccbc", *, reference: str | None = None, balance: bo
 
 def sweep(spec, out=None, *, workers: int | None = None, dask=None, resume: bool = False):
     """``hesbus sweep``: run a study file (``kind: sweep``) into the folder ``out``."""
-    try:
-        from hesbus_cli.analyses.sweep import run_sweep
-    except ModuleNotFoundError as exc:
-        if exc.name != "hesbus_cli.analyses.sweep":
-            raise
-        raise RuntimeError("hesbus_cli.sweep needs the sweep runner (hesbus_cli.analyses.sweep, "
-                           "`hesbus sweep`, issue 14), which this installation does not have") from None
+    from hesbus_cli.analyses.sweep import run_sweep
+
     return run_sweep(spec, out, workers=workers, dask=dask, resume=resume)
 
 

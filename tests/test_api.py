@@ -114,16 +114,6 @@ def test_set_changes_what_the_file_would(cli):
         hb.load_vehicle(hb.load_vehicle("tv"), set={"chassis.mass_kg": 1})
 
 
-def test_sweep_says_what_it_needs():
-    try:
-        import hesbus_cli.analyses.sweep  # noqa: F401
-    except ModuleNotFoundError:
-        with pytest.raises(RuntimeError, match="hesbus_cli.analyses.sweep"):
-            hb.sweep("study.yaml", out="study")
-    else:
-        pytest.skip("the sweep runner is installed: tests/test_sweep* test hb.sweep")
-
-
 def test_importing_the_package_stays_light():
     code = "import sys, hesbus_cli; hesbus_cli.__version__; print(sorted(sys.modules))"
     mods = {m.split(".")[0] for m in json.loads(subprocess.run(

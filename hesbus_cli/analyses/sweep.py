@@ -263,8 +263,9 @@ def _write_record(out_dir: Path, doc: dict) -> None:
 # -- executors ---------------------------------------------------------------------------
 
 def _chunks(runs: list, n_workers: int) -> list:
-    """Chunks of about a fortieth of the runs per worker (a worker's load of its chunk's
-    vehicles and cycles is cached), at most 64 runs, so that results arrive steadily."""
+    """Chunks of about a fortieth of the runs per worker (a worker caches the cycles it
+    loads; each run reads and checks its vehicle file with its values set), at most 64
+    runs, so that results arrive steadily."""
     size = max(1, min(64, math.ceil(len(runs) / (max(1, n_workers) * 40))))
     return [runs[i:i + size] for i in range(0, len(runs), size)]
 

@@ -77,11 +77,6 @@ def _print(text: str) -> None:
     sys.stdout.flush()
 
 
-def _emit(doc: dict) -> None:
-    """Print a JSON document with its provenance and warnings (``cli.plausibility.emit_document``)."""
-    emit_document(doc)
-
-
 @app.command()
 @warned
 def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
@@ -124,7 +119,7 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
         single_run(plot, run.columns, f"{run.result.graph.name} on {run.result.cycle}: "
                                       f"{summ['fuel_l_per_100km']:.2f} L/100 km")
     if json_out:
-        _emit(summ)
+        emit_document(summ)
     else:
         from hesbus_cli.cli.render import simulation_table
         simulation_table(summ)
@@ -154,7 +149,7 @@ def performance(vehicles: list[str] = typer.Argument(..., help=VEHICLE_HELP + ";
     if out is not None:
         write_atomic(out, csv_text(rows_to_columns(rows)))
     if json_out:
-        _emit(rows[0] if len(rows) == 1 else {"vehicles": rows})
+        emit_document(rows[0] if len(rows) == 1 else {"vehicles": rows})
     else:
         from hesbus_cli.cli.render import performance_table, performance_tables
         if len(rows) == 1:
@@ -196,7 +191,7 @@ def compare(vehicles: Optional[list[str]] = typer.Argument(
     if out is not None:
         write_atomic(out, csv_text(rows_to_columns(doc["vehicles"])))
     if json_out:
-        _emit(doc)
+        emit_document(doc)
     else:
         from hesbus_cli.cli.render import compare_table
         compare_table(doc)
@@ -283,7 +278,7 @@ def cost(vehicles: Optional[list[str]] = typer.Argument(
                      cycle=res.cycle, point=(at["x"], at["y"]) if at else None,
                      point_cheapest=at["cheapest"] if at else None)
     if json_out:
-        _emit(report)
+        emit_document(report)
     else:
         from hesbus_cli.cli.render import cost_table
         cost_table(report)
@@ -311,7 +306,7 @@ def reproduce(out: Path = typer.Option(Path("hesbus_reproduction"), "--out",
     gate(strict)
     written = write_reproduction(rep, make_folder(folder))
     if json_out:
-        _emit({"cycle": rep.cycle, "folder": str(folder), "files": [p.name for p in written],
+        emit_document({"cycle": rep.cycle, "folder": str(folder), "files": [p.name for p in written],
                           "table3": rep.table3, "table3_profile": rep.table3_profile,
                           "profile": rep.profile_name, "engine_sensitivity": rep.engine_sensitivity,
                           "table5": rep.table5, "eq15": rep.eq15, "claims": rep.claims,
@@ -341,7 +336,7 @@ def check_vehicle(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
             "modes": [r.as_dict() for r in reports],
             "feasible_modes": sum(r.feasible for r in reports)}
     if json_out:
-        _emit(data)
+        emit_document(data)
     else:
         from hesbus_cli.cli.render import check_table
         check_table(data)
@@ -357,7 +352,7 @@ def maps(json_out: bool = typer.Option(False, "--json", help="print one JSON obj
 
     rows = map_model_rows()
     if json_out:
-        _emit({"maps": rows})
+        emit_document({"maps": rows})
     else:
         from hesbus_cli.cli.render import maps_table
         maps_table(rows)
@@ -383,7 +378,7 @@ def cycles(ctx: typer.Context,
         st["title"] = c.meta.get("title", "")
         rows.append(st)
     if json_out:
-        _emit({"cycles": rows})
+        emit_document({"cycles": rows})
     else:
         from hesbus_cli.cli.render import cycles_table
         cycles_table(rows, "drive cycles" if files else "bundled drive cycles")
@@ -429,7 +424,7 @@ def cycles_simplify(reference: Path = typer.Argument(..., help="reference trace 
     figures = {"cycle": name or reference.stem, "knots": int(len(idx)), "reference_samples": int(len(t)),
                "reference_distance_km": st_ref["distance_km"], **simp}
     if json_out:
-        _emit(figures)
+        emit_document(figures)
     else:
         _print(f"{out}: {len(idx)} knots for {len(t)} samples; distance {dist:.4f} km "
                f"(reference {st_ref['distance_km']:.4f} km, {simp['distance_error_pct']:+.3f} %), "

@@ -48,12 +48,9 @@ def gate(strict: bool) -> None:
 
 
 def document(doc):
-    """A JSON document with the run's warnings (an empty list when none).  A list
-    document (``hesbus maps``, ``hesbus cycles``: bundled files only, which warn of
-    nothing) is left as it is, for its consumers."""
-    if isinstance(doc, dict):
-        return {**doc, "warnings": [w.as_dict() for w in current_warnings()]}
-    return doc
+    """A JSON document (every command prints an object) with the run's warnings (an
+    empty list when none)."""
+    return {**doc, "warnings": [w.as_dict() for w in current_warnings()]}
 
 
 def emit_document(doc) -> None:

@@ -54,8 +54,8 @@ class ModeReport:
     """What the graph derives for one mode.
 
     ``ratios``: ω_source / ω_output where the mode has one degree of freedom
-    (lossless, the output torque from a source is the same ratio times its
-    torque).  ``speed_relations``: with two, ω_source = a·ω_output + b·ω_free,
+    (without losses the output torque from a source is the same ratio times its
+    torque; ``mesh_efficiency`` gives what the planetary meshes take of it).  ``speed_relations``: with two, ω_source = a·ω_output + b·ω_free,
     ω_free being the speed of the source named in ``free_speed``.
     ``torque_balance``: with two, the steady torques per unit torque of that
     source (``output``: the torque delivered to the output).
@@ -101,10 +101,6 @@ def _nullspace(a: np.ndarray) -> np.ndarray:
     u, s, vt = np.linalg.svd(a)
     rank = int(np.sum(s > TOL * max(1.0, s.max() if len(s) else 1.0)))
     return vt[rank:].T
-
-
-def constraints(graph, mode: Mode) -> list[dict]:
-    return [c for _, c in named_constraints(graph, mode)]
 
 
 def named_constraints(graph, mode: Mode) -> list[tuple]:

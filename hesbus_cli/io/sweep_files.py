@@ -11,7 +11,7 @@
     outputs: [fuel_l_per_100km, equivalent_fuel_l_per_100km, battery_life_cycles]
 
 This module is the file's schema and its reading (``hesbus schema sweep``
-exports it); the runs themselves are a later piece of work.  A range
+exports it); ``analyses.sweep`` runs it (``hesbus sweep``).  A range
 ``{from, to, step}`` gives the values from ``from`` up to ``to`` inclusive;
 a sampled design (Sobol, Latin hypercube) takes each parameter's lowest and
 highest value as its interval.

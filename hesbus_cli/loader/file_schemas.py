@@ -47,9 +47,6 @@ KINDS = {
     "sweep": ("a sweep file (kind: sweep): vehicles, cycles, parameter values by dotted key path, the "
               "design and the outputs of a study", None),
 }
-# kinds asked for before their file exists, with what to say
-NOT_YET: dict = {}
-
 
 def _union(members, tag: str):
     members = tuple(members)
@@ -97,8 +94,6 @@ def _type_of(kind: str):
 
 
 def check_kind(kind: str) -> str:
-    if kind in NOT_YET:
-        raise InputError(f"schema {kind!r}: {NOT_YET[kind]}")
     if kind not in KINDS:
         raise InputError(f"unknown file kind {kind!r}; kinds with a schema: {', '.join(KINDS)}")
     return kind
