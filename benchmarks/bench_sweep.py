@@ -6,19 +6,25 @@
   varied (target <= 20 s);
 - the peak resident memory of a 100 000-run TV sweep (target <= 300 MB: rows are
   streamed to results.csv, not held), sampled every 0.25 s: the sweep process's own
-  peak and the peak of the sum over it and all its descendants (workers, forkserver).
+  peak and the peak of the sum over it and all its descendants (workers, forkserver);
+- where dask.distributed is installed, the TV sweep again with --dask local (target:
+  within 1.5 times the local pool's time; the rows are the same).
 
 Usage: python benchmarks/bench_sweep.py [--workers N] [--memory-runs N] [--no-memory]
 Times are whole `hesbus sweep` processes (interpreter start, workers' start included).
 
 Measured (2 cores, 2 workers, commit after f3a3f8c): TV 1 000 runs 2.2 s (449 runs/s);
 HEV 200 balanced runs 5.9 s; 100 000 TV runs in 294 s, peak memory 90 MB for the sweep
-process and 211 MB for it, the forkserver and the two workers together.
+process and 211 MB for it, the forkserver and the two workers together.  With
+dask.distributed 2026.11.0 installed (not a CI dependency), `--dask local` on the
+1 000-run TV sweep: 3.89 s against the local pool's 2.81 s (medians of 3, 1.38 times),
+rows byte-identical.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import subprocess
@@ -44,13 +50,15 @@ outputs: [fuel_l_per_100km, equivalent_fuel_l_per_100km, battery_life_cycles]
 """
 
 
-def sweep(text: str, workers: int | None, folder: Path) -> dict:
+def sweep(text: str, workers: int | None, folder: Path, dask: str | None = None) -> dict:
     spec = folder / "spec.yaml"
     spec.write_text(text)
     out = folder / "out"
     cmd = [sys.executable, "-m", "hesbus_cli", "sweep", str(spec), "--out", str(out)]
     if workers:
         cmd += ["--workers", str(workers)]
+    if dask:
+        cmd += ["--dask", dask]
     t = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t
@@ -114,6 +122,14 @@ def main():
         tmp = Path(tmp)
         (tmp / "tv").mkdir(), (tmp / "hev").mkdir(), (tmp / "mem").mkdir()
         out["tv_1000_runs"] = sweep(TV.format(to=11000 + 999 * 8, step=8), a.workers, tmp / "tv")
+        if importlib.util.find_spec("distributed") is not None:
+            # the same sweep on a local Dask cluster (target: within 1.5 times the local pool)
+            (tmp / "tv_dask").mkdir()
+            d = out["tv_1000_runs_dask_local"] = sweep(TV.format(to=11000 + 999 * 8, step=8), a.workers,
+                                                       tmp / "tv_dask", dask="local")
+            d["ratio_to_local_pool"] = round(d["seconds"] / out["tv_1000_runs"]["seconds"], 2)
+        else:
+            out["tv_1000_runs_dask_local"] = "dask.distributed not installed (pip install 'hesbus[distributed]')"
         out["hev_200_balanced_runs"] = sweep(HEV, a.workers, tmp / "hev")
         if not a.no_memory:
             out[f"memory_{a.memory_runs}_runs"] = memory(a.memory_runs, a.workers, tmp / "mem")
