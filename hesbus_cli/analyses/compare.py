@@ -72,6 +72,11 @@ BALANCE_WAY_OUT = ("run with --no-balance for a plain single pass, widen the ran
                    "strategy.balance, or choose another strategy")
 
 
+def can_balance(graph) -> bool:
+    """Whether a bus's file says how to balance its charge (a hybrid with a balance section)."""
+    return graph.powertrain != "conventional" and graph.strategy is not None and graph.strategy.balance is not None
+
+
 def run_or_single_pass(graph, cycle, *, balance: bool | None = None, **kwargs):
     """The one policy for a hybrid that cannot be charge balanced on a cycle, in every
     command (``simulate``, ``compare``, ``cost``, ``reproduce``): its single pass with
@@ -113,7 +118,7 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
     for label, g in vehicles:
         # balanced where the file says how (a balance section) unless --no-balance;
         # --balance cannot balance a hybrid whose file gives no threshold to search
-        can = g.powertrain != "conventional" and g.strategy is not None and g.strategy.balance is not None
+        can = can_balance(g)
         asked = can and balance is not False
         # --no-balance: plain single passes; otherwise as the file asks (an accumulator in
         # cyclic steady state, the SOC balanced where the strategy says how)

@@ -86,8 +86,9 @@ def _outputs(graph, cycle, balance) -> tuple[dict, str | None]:
 def _balanced(graph, note):
     """True/False for a hybrid whose file says how to balance it (whether its charge balance
     was reached), None for a bus with nothing to balance."""
-    can = graph.powertrain != "conventional" and graph.strategy is not None and graph.strategy.balance is not None
-    return note is None if can else None
+    from hesbus_cli.analyses.compare import can_balance
+
+    return (note is None) if can_balance(graph) else None
 
 
 def _change(value, base):

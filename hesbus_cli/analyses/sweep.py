@@ -78,18 +78,6 @@ def design_points(spec) -> list[dict]:
     return [{p: lo[j] + float(u[j]) * (hi[j] - lo[j]) for j, p in enumerate(paths)} for u in unit]
 
 
-def _has_path(data, path: str) -> bool:
-    """Whether every section on a dotted key path exists in a vehicle file (the
-    last key may be one the file leaves out, as ``--set`` allows)."""
-    node = data
-    keys = path.split(".")
-    for key in keys[:-1]:
-        if not isinstance(node, dict) or key not in node:
-            return False
-        node = node[key]
-    return isinstance(node, dict)
-
-
 def _resolve(kind: str, name: str, base: Path) -> str:
     """A bundled short name as it is, a path relative to the sweep file made absolute."""
     from hesbus_cli import bundled
@@ -108,8 +96,8 @@ def _run_id(vehicle: str, cycle: str, values: dict) -> str:
 def plan(spec, spec_path: Path):
     """Every run of the sweep in order: (run, run_id, vehicle, cycle, vehicle file,
     cycle file, values, skipped); and per vehicle the parameters it skips."""
-    from hesbus_cli import bundled
     from hesbus_cli.io.yaml_source import load_yaml
+    from hesbus_cli.loader.vehicle_files import missing_sections
 
     base = Path(spec_path).resolve().parent
     points = design_points(spec)
@@ -118,8 +106,7 @@ def plan(spec, spec_path: Path):
     cfiles = {c: _resolve("cycles", c, base) for c in spec.cycles}
     skipped = {}
     for v, f in vfiles.items():
-        data = load_yaml(bundled.resolve("vehicles", f, what="vehicle"), "vehicle").data
-        skipped[v] = [p for p in paths if not _has_path(data, p)]
+        skipped[v] = missing_sections(f, paths)
     nowhere = [p for p in paths if all(p in s for s in skipped.values())]
     if nowhere:
         raise load_yaml(spec_path, "sweep").error(

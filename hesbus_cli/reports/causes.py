@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from hesbus_cli.analyses.sensitivity import file_value
+
 # Eq. (8)'s constant: L · Ah_eff = 20000 · 3600 · Q / 2.3 [cycles · A·s per Ah of capacity]
 EQ8_CYCLES_AS_PER_AH = 20000.0 * 3600.0 / 2.3
 
@@ -25,16 +27,6 @@ LAUNCH_MACHINES = {
 }
 
 
-def _file_value(bus: str, dotted: str):
-    from hesbus_cli import bundled
-    from hesbus_cli.io.yaml_source import load_yaml
-
-    node = load_yaml(bundled.resolve("vehicles", bus, what="vehicle"), "vehicle").data
-    for key in dotted.split("."):
-        node = node[key]
-    return float(node)
-
-
 def launch_against_grade(bus: str, paper_accel_s: float, paper_grade_pct: float, profile) -> dict:
     """Table 3's 0-40 km/h time against its own grade for a hybrid that launches with its
     machine: the launch and the grade with the profile (every bus alike), then the machine
@@ -45,7 +37,7 @@ def launch_against_grade(bus: str, paper_accel_s: float, paper_grade_pct: float,
     from hesbus_cli.loader.vehicle_files import load_vehicle
 
     machine, keys = LAUNCH_MACHINES[bus]   # torque first, power second
-    base = {k: _file_value(bus, k) for k in keys}
+    base = {k: float(file_value(bus, k)) for k in keys}
 
     def perf(k):
         return performance(load_vehicle(bus, {key: v * k for key, v in base.items()}, profile=profile))

@@ -181,6 +181,7 @@ def measured_causes(rep: Reproduction, cyc, results: dict, paper3: dict, paper5:
     """Sensitivity runs for the gaps the engine model and the machines' sizes do not explain
     (``reports.causes``): the hybrids' launch against their grade, the HESV's and the HHV's
     fuel, the batteries' throughput."""
+    from hesbus_cli.analyses.sensitivity import file_value
     from hesbus_cli.reports import causes
 
     out = {}
@@ -198,7 +199,7 @@ def measured_causes(rep: Reproduction, cyc, results: dict, paper3: dict, paper5:
         "full_size_machines": (FULL_SIZE_HESV, {}, None),
         "battery_10_kwh": ({"components.battery.capacity_kwh": 10}, {}, None),
         "single_pass": (None, {"balance": False}, None)})
-    hhv_full = causes._file_value("hhv", "strategy.regeneration_off_above.pressure_bar") * 1e5
+    hhv_full = float(file_value("hhv", "strategy.regeneration_off_above.pressure_bar")) * 1e5
     hhv_cases = {"cat_engine": (cat, {}, None),
                  "accumulator_from_file_initial_pressure":
                      (None, {"initial_levels": {"accumulator": causes._initial("hhv", "accumulator")}}, None),
@@ -209,7 +210,7 @@ def measured_causes(rep: Reproduction, cyc, results: dict, paper3: dict, paper5:
     if profile is not None:
         out["hhv_fuel"]["tv_engine_fuel_with_profile_l_per_100km"] = causes._run("tv", cyc, profile=profile)[
             "engine_fuel_l_per_100km"]
-    r_half = causes._file_value("hev", "components.battery.internal_resistance_ohm") / 2
+    r_half = float(file_value("hev", "components.battery.internal_resistance_ohm")) / 2
     out["hev_battery"] = causes.fuel_sensitivity("hev", cyc, results["hev"], tv_fuel, "equivalent_fuel_l_per_100km", {
         "internal_resistance_half": ({"components.battery.internal_resistance_ohm": r_half}, {}, None),
         "regeneration_to_standstill": ({"strategy.regeneration_min_speed_kmh": 0}, {}, None),
