@@ -1,7 +1,7 @@
 """Where the bundled vehicles, cycles and maps live, and short-name lookup.
 
 After ``pip install .`` the top-level ``vehicles/``, ``cycles/``, ``maps/``,
-``costs/`` and ``results/`` folders are inside the package as ``hesbus_cli/_bundled/...``; in a source
+``costs/``, ``results/`` and ``strategies/`` folders are inside the package as ``hesbus_cli/_bundled/...``; in a source
 checkout they are beside the package.  Both are searched, installed first.
 """
 
@@ -13,7 +13,7 @@ from pathlib import Path
 from hesbus_cli.errors import InputError
 
 _PACKAGE = Path(__file__).resolve().parent
-KINDS = ("vehicles", "cycles", "maps", "costs", "results")
+KINDS = ("vehicles", "cycles", "maps", "costs", "results", "strategies")
 
 # Short names that differ from the file stem.
 ALIASES = {"cycles": {"ccbc": "china_city_bus_ccbc"}}

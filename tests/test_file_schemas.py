@@ -48,7 +48,7 @@ def test_schemas_folder_holds_the_kinds_and_ships_with_the_package():
 
 def test_every_bundled_folder_has_a_schema():
     folders = {folder for _, folder in file_schemas.KINDS.values() if folder}
-    assert folders == {"vehicles", "cycles", "maps", "costs", "results", "profiles"}
+    assert folders == {"vehicles", "cycles", "maps", "costs", "results", "profiles", "strategies"}
 
 
 @pytest.mark.parametrize("kind,folder,path", BUNDLED, ids=[f"{f}/{p.name}" for _, f, p in BUNDLED])

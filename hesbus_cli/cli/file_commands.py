@@ -10,7 +10,7 @@ import typer
 
 from hesbus_cli.errors import InputError
 
-SCHEMA_KINDS = "vehicle, cycle, strategy, cost, results, profile, map or sweep"
+SCHEMA_KINDS = "vehicle, cycle, strategy, strategy_file, cost, results, profile, map or sweep"
 NEW_KINDS = "conventional, parallel_hybrid, hydraulic_hybrid, planetary_hybrid or battery_electric"
 
 

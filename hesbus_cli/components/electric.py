@@ -174,6 +174,23 @@ class MachineMap:
         eta = min(max(self.efficiency(w, t), 1e-3), 1.0)
         return p * (1 / eta - 1) if t * w > 0 else p * (1 - eta)
 
+    def loss_array(self, w, t):
+        """``loss`` on arrays (the same bilinear map, the same clamps)."""
+        w, t = np.asarray(w, dtype=float), np.asarray(t, dtype=float)
+        p = np.abs(t * w)
+        eta = np.clip(self._grid(np.abs(w) / self.s_n, t / self.s_t), 1e-3, 1.0)
+        return np.where(p == 0, 0.0, np.where(t * w > 0, p * (1 / eta - 1), p * (1 - eta)))
+
+    def best_regen_torque_array(self, w):
+        """``best_regen_torque`` at each speed (a search per speed, not per torque)."""
+        w = np.asarray(w, dtype=float)
+        return np.array([self.best_regen_torque(x) for x in w.ravel().tolist()]).reshape(w.shape)
+
+    def envelope_array(self, w):
+        w = np.abs(np.asarray(w, dtype=float)) / self.s_n
+        env = np.interp(w, self._env_w, self._env_t) * self.s_t
+        return np.where(w > self._env_w[-1] * (1 + 1e-9), 0.0, env)
+
     def _p_el(self, w, t):
         return t * abs(w) + self.loss(w, t)
 
@@ -238,6 +255,15 @@ class ElectricMachine:
     def torque_for_power(self, w: float, p_el: float) -> float:
         return self.model.torque_for_power(w, p_el)
 
+    # on arrays: the same equations for many candidate torques (or speeds) at once
+    def max_torque_array(self, w):
+        return self.model.envelope_array(w)
+
+    def electric_power_array(self, w, t):
+        """``electric_power`` on arrays."""
+        w, t = np.asarray(w, dtype=float), np.asarray(t, dtype=float)
+        return np.where((t == 0.0) & (w == 0.0), 0.0, t * np.abs(w) + self.model.loss_array(w, t))
+
     def best_regen_torque(self, w: float) -> float:
         return self.model.best_regen_torque(w)
 
@@ -265,6 +291,15 @@ class Battery:
         if disc < 0:
             return v / (2 * r)
         return (v - math.sqrt(disc)) / (2 * r)
+
+    def current_array(self, p_terminal):
+        """``current`` on arrays."""
+        p = np.asarray(p_terminal, dtype=float)
+        v, r = self.open_circuit_voltage, self.internal_resistance
+        if r <= 0:
+            return p / v
+        disc = v * v - 4 * r * p
+        return np.where(disc < 0, v / (2 * r), (v - np.sqrt(np.maximum(disc, 0.0))) / (2 * r))
 
     def power_limits(self, soc: float, dt: float) -> tuple[float, float]:
         """(largest discharge, largest charge) terminal power [W] this step, from the

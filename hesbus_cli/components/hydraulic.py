@@ -22,6 +22,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass
 class PumpMotorLosses:
@@ -84,6 +86,34 @@ class PumpMotor:
         x = max(0.0, (-t - fixed) / (d * dp + hyd))
         return x, -(x * d * w - self._flow_loss(x, w, dp))
 
+    def torque_limits_array(self, w, dp):
+        """``torque_limits`` on arrays (w and dp broadcast)."""
+        w, dp = np.abs(np.asarray(w, dtype=float)), np.asarray(dp, dtype=float)
+        m, d = self.losses, self.displacement_m3_per_rad
+        rating = np.where(w < 1e-9, self.max_torque, np.minimum(self.max_torque, self.max_power / np.maximum(w, 1e-12)))
+        loss = m.cv * m.mu * d * w + m.cf * d * dp + m.ch * m.rho * d ** (5 / 3) * w * w / 2
+        ok = (w <= self.max_speed * (1 + 1e-9)) & (dp > 0)
+        t_mot = np.where(ok, np.minimum(np.maximum(0.0, d * dp - loss), rating), 0.0)
+        t_pump = np.where(ok, np.minimum(np.maximum(0.0, d * dp + loss), rating), 0.0)
+        return t_mot, t_pump
+
+    def operate_array(self, w, t, dp):
+        """``operate`` on arrays (w, t and dp broadcast): (x, Q)."""
+        w, t, dp = np.abs(np.asarray(w, dtype=float)), np.asarray(t, dtype=float), np.asarray(dp, dtype=float)
+        m, d = self.losses, self.displacement_m3_per_rad
+        hyd = m.ch * m.rho * d ** (5 / 3) * w * w / 2
+        fixed = m.cv * m.mu * d * w + m.cf * d * dp
+        motoring = t > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_mot = (t + fixed) / (d * dp - hyd)
+        x_pump = np.maximum(0.0, (-t - fixed) / (d * dp + hyd))
+        x = np.where(motoring, x_mot, x_pump)
+        dpp = np.maximum(dp, 0.0)
+        q_loss = m.cs * d * dp / m.mu + x * d * w * dp / m.bulk + m.cst * d ** (2 / 3) * np.sqrt(2 * dpp / m.rho)
+        q = np.where(motoring, x * d * w + q_loss, -(x * d * w - q_loss))
+        off = (t == 0.0) | (dp <= 0)
+        return np.where(off, 0.0, x), np.where(off, 0.0, q)
+
     def torque_for_flow(self, w: float, q: float, dp: float) -> float:
         """Shaft torque at which the unit passes flow q (> 0 out of the
         accumulator, motoring; < 0 into it, pumping): operate() inverted."""
@@ -131,6 +161,14 @@ class Accumulator:
         """Work done on the gas from precharge: (p V − p0 V0) / (n − 1) [J]."""
         n = self.polytropic_index
         return (self.pressure(gas_volume) * gas_volume - self.precharge_pressure * self.gas_volume_max) / (n - 1)
+
+    def pressure_array(self, gas_volume):
+        return self.precharge_pressure * (self.gas_volume_max / np.asarray(gas_volume, dtype=float)) ** self.polytropic_index
+
+    def stored_energy_array(self, gas_volume):
+        v = np.asarray(gas_volume, dtype=float)
+        n = self.polytropic_index
+        return (self.pressure_array(v) * v - self.precharge_pressure * self.gas_volume_max) / (n - 1)
 
     @property
     def port_factor(self) -> float:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 # the role of a file, by what the reader calls it (``read_text``'s ``what``)
 ROLES = (("vehicle", "vehicle"), ("cycle", "cycle"), ("cost", "cost"), ("profile", "profile"),
-         ("results", "results"), ("engine", "map"), ("machine", "map"), ("pump/motor", "map"),
+         ("results", "results"), ("strategy", "strategy"), ("engine", "map"), ("machine", "map"), ("pump/motor", "map"),
          ("map", "map"))
 
 _read: dict[str, dict] = {}

@@ -26,6 +26,7 @@ from hesbus_cli.io import specs
 from hesbus_cli.io.cost_files import CostSpec
 from hesbus_cli.io.profile_files import ProfileSpec
 from hesbus_cli.io.result_files import PerformanceResultsSpec, ResultsSpec
+from hesbus_cli.io.strategy_files import StrategyFileSpec
 from hesbus_cli.io.sweep_files import SweepSpec
 from hesbus_cli.strategies import STRATEGIES
 
@@ -38,6 +39,8 @@ KINDS = {
               "(, grade_pct)] sampled at sample_period_s; a measured trace is a CSV with the columns "
               "time_s, speed_kmh and optionally grade_pct instead", "cycles"),
     "strategy": ("the strategy section of a vehicle file, by its type", None),
+    "strategy_file": ("a strategy file (kind: strategy): a strategy section for --strategy, by its type",
+                      "strategies"),
     "cost": ("a cost file (kind: costs): prices and the ownership period of Eq. (15)", "costs"),
     "results": ("a results file: fuel and battery life per bus (kind: results, what hesbus compare --json "
                 "prints) or performance per bus (kind: performance_results)", "results"),
@@ -80,6 +83,9 @@ def _type_of(kind: str):
         return specs.CycleSpec
     if kind == "strategy":
         return strategy_type()
+    if kind == "strategy_file":
+        return create_model("StrategyFile", __base__=StrategyFileSpec, __doc__=None,
+                            strategy=(strategy_type(), ...))
     if kind == "cost":
         return CostSpec
     if kind == "results":

@@ -162,25 +162,32 @@ def _plausibility(header, doc: YamlDocument):
 
 def _strategy(header, graph: ModelGraph, doc: YamlDocument):
     """The strategy section, validated by its registered type's own schema and rules."""
-    powertrain = POWERTRAINS[header.powertrain]
-    raw = header.strategy
-    if raw is None:
+    if header.strategy is None:
         # loads for `hesbus check`; simulating it asks for one (``simulation.run``)
         return None
+    return build_strategy(header.strategy, header.powertrain, graph, doc)
+
+
+def build_strategy(raw, powertrain_type: str, graph: ModelGraph, doc: YamlDocument):
+    """A strategy section (of a vehicle file or a strategy file, ``doc``), validated by its
+    registered type's own schema and rules against this vehicle."""
+    powertrain = POWERTRAINS[powertrain_type]
     if not powertrain.needs_strategy:
-        raise doc.error(["strategy"], f"a {header.powertrain} bus has no strategy section")
+        raise doc.error(["strategy"], f"a {powertrain_type} bus has no strategy section")
+    if not isinstance(raw, dict):
+        raise doc.error(["strategy"], "expected a mapping with a 'type'")
     kind = raw.get("type")
     cls = STRATEGIES.get(kind)
     if cls is None:
         valid = ", ".join(repr(t) for t in STRATEGIES)
         what = "missing 'type'" if kind is None else f"unknown strategy type {kind!r}"
         raise doc.error(["strategy"] + (["type"] if kind is not None else []), f"{what}; valid types: {valid}")
-    if header.powertrain not in cls.powertrains:
+    if powertrain_type not in cls.powertrains:
         raise doc.error(["strategy", "type"], f"{kind} drives a {' or '.join(cls.powertrains)}, "
-                        f"not a {header.powertrain}")
+                        f"not a {powertrain_type}")
     missing = [m for m in powertrain.strategy_calls if not callable(getattr(cls, m, None))]
     if missing:
-        raise doc.error(["strategy", "type"], f"{kind} claims to drive a {header.powertrain} but lacks what "
+        raise doc.error(["strategy", "type"], f"{kind} claims to drive a {powertrain_type} but lacks what "
                         f"its runs ask at each step: {', '.join(missing)}")
     return cls.build(validate(cls.Spec, raw, doc, prefix=["strategy"]), graph, doc)
 

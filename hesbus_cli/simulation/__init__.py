@@ -38,7 +38,7 @@ def run(graph, cycle, *, balance: bool | None = None, initial_levels: dict | Non
     def plain(s, p0=None):
         lv = levels if p0 is None else {**levels, pt.cyclic_storage: p0}
         # every run's strategy sees the whole cycle before the loop (``core.Strategy.prepare``)
-        return simulate(pt.start(cycle, s.prepare(cycle) if s is not None else None, lv))
+        return simulate(pt.start(cycle, s.prepare(cycle, lv) if s is not None else None, lv))
 
     if not steady:
         return balanced_run(plain, strategy, graph.name, cycle.name) if balance else plain(strategy)

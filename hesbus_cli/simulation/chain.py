@@ -37,6 +37,7 @@ from hesbus_cli.simulation.core import STANDSTILL
 from hesbus_cli.simulation.drives import ElectricDrive
 from hesbus_cli.simulation.hybrid import (ChainStarter, HybridResult, candidate_feasible, candidate_rows,
                                           decide_interval, lumped_shafts, make_drive, precompute, start_step)
+from hesbus_cli.simulation.parallel_step import ParallelStepModel
 from hesbus_cli.simulation.quasi_static import Intervals, SimulationResult, evaluate
 
 # Intervals evaluated anew at once after a correction: FIRST_WINDOW, doubling up to WINDOW
@@ -102,6 +103,7 @@ class ChainRun:
 
     # ------------------------------------------------------------------ parallel hybrid
     COLUMNS = ("vm", "dt", "t_wheel", "w_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_in")
+    ENGINE_COLUMNS = ("w_e", "te0", "te_slope")     # for a strategy that weighs candidates (``needs_step_model``)
 
     def _init_hybrid(self, mp, strategy, initial_level):
         graph = self.graph
@@ -123,8 +125,11 @@ class ChainRun:
         self.electric = isinstance(self.drive, ElectricDrive)
         self.pre = None                 # the precompute (hybrid.precompute) of intervals 0 .. pre_end - 1
         self.pre_end = 0
-        self.cols = [[0.0] * self.n for _ in self.COLUMNS]     # its columns the loop reads, as lists
         self.rows_cache = []            # the forward check's latest candidate rows (``_candidate_rows``)
+        # a strategy that weighs candidate controls sees them through the step model
+        self.model = ParallelStepModel(graph, self.path, mp, self.drive) if strategy.needs_step_model else None
+        self.columns = self.COLUMNS + (self.ENGINE_COLUMNS if self.model is not None else ())
+        self.cols = [[0.0] * self.n for _ in self.columns]
 
     def _precompute(self, k, size):
         """The precompute of intervals k .. k + size - 1 (fewer at the end), the gears on
@@ -133,12 +138,12 @@ class ChainRun:
         gb = self.path.gearbox_index
         gear = int(self.pre.states[gb][k - 1]) if gb is not None and k > 0 else 0
         part = Intervals(precompute(self.graph, self.path, self.mp, self.lumped, v[k:b], v[k + 1:b + 1],
-                                    self.dt[k:b], self.grade[k:b], start_gear=gear))
+                                    self.dt[k:b], self.grade[k:b], start_gear=gear, model=self.model))
         if self.pre is None:
             self.pre = part
         else:
             self.pre.splice(k, part)
-        for col, key in zip(self.cols, self.COLUMNS):
+        for col, key in zip(self.cols, self.columns):
             col[k:b] = part.data[key].tolist()
         self.pre_end = b
 
@@ -153,7 +158,7 @@ class ChainRun:
             if k2 == key and np.array_equal(c2, cand):
                 return rows
         rows = candidate_rows(self.graph, self.path, self.mp, self.lumped, self.v[i], cand, self.dt[i],
-                              self.grade[i], gear_before)
+                              self.grade[i], gear_before, self.model)
         self.rows_cache = self.rows_cache[-(ROWS_KEPT - 1):] + [(key, np.array(cand, copy=True), rows)]
         return rows
 
@@ -161,7 +166,7 @@ class ChainRun:
         """Interval i's precompute set to row j of candidate rows."""
         one = {key: (val[j:j + 1] if key != "states" else [s[j:j + 1] for s in val]) for key, val in rows.items()}
         self.pre.splice(i, Intervals(one))
-        for col, key in zip(self.cols, self.COLUMNS):
+        for col, key in zip(self.cols, self.columns):
             col[i] = float(rows[key][j])
 
     def _rows_after_correction(self, k, old_end) -> int:
@@ -191,6 +196,7 @@ class ChainRun:
     def _run_hybrid(self, k):
         strategy, drive, rec, state, cols = self.strategy, self.drive, self.rec, self.state, self.cols
         starter, engine_on, electric, acc_power = self.starter, self.engine_on, self.electric, self.acc_power
+        model = self.model
         # v[k + 1] may have been corrected: intervals k and k + 1 (and the gears on from them) follow from it
         size = self.n if self.pre is None else FIRST_WINDOW
         self.pre_end = k if self.pre is None else self._rows_after_correction(k, self.pre_end)
@@ -205,14 +211,15 @@ class ChainRun:
             if i == self.pre_end:
                 self._precompute(i, size)
                 size = min(2 * size, WINDOW)
-            vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (c[i] for c in cols)
+            vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (c[i] for c in cols[:9])
+            weigh = None if model is None else (model, i, cols[9][i], cols[10][i], cols[11][i], was_on)
             # hybrid.decide_step inline (the forward check runs it as a function)
-            res = decide_interval(strategy, drive, st, vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m)
+            res = decide_interval(strategy, drive, st, vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m, weigh)
             on = strategy.engine_runs(res[5], drive.level_of(st), acc_power, electric)
             if on and was_on is False:
                 t_e, t_mw, t_m, t_b, ok, on, applied, start = start_step(strategy, drive, starter, res, st, vm_i,
                                                                          dt_i, dem, ww, cap_e, r_m, eta_m, w_m,
-                                                                         w_in)
+                                                                         w_in, weigh)
             else:
                 t_e, t_mw, t_m, t_b, ok, _, applied = res
                 start = None
@@ -249,7 +256,7 @@ class ChainRun:
         return candidate_feasible(self.graph, self.path, self.mp, self.drive, self.lumped, self.strategy,
                                   self.state[i], self.v[i], cand, self.dt[i], self.grade[i],
                                   starter=self.starter, was_on=bool(self.engine_on[i - 1]) if i > 0 else True,
-                                  rows=self._candidate_rows(i, cand))
+                                  rows=self._candidate_rows(i, cand), model=self.model, i=i)
 
     # ------------------------------------------------------------------ the engine's protocol
     def run_from(self, k):

@@ -17,7 +17,8 @@ registered by its file's ``strategy.type``.
   delivered.
 - ``Strategy``: ``prepare`` once before each run (``simulation.run``: a
   strategy that looks at the whole cycle, such as dynamic programming, plans
-  there; a rule-based one returns itself), then at each step the decisions
+  there from the run's initial storage levels; the ECMS tabulates its
+  candidates and starts its feedback's integral; a rule-based one returns itself), then at each step the decisions
   its powertrain's runs ask for, from the step's inputs and the storage
   levels: each powertrain names those calls (``Powertrain.strategy_calls``;
   the parallel hybrid's ``split_traction``, ``machine_may_drive``, ...), and
@@ -110,8 +111,10 @@ class Strategy(Protocol):
     type: ClassVar[str]                 # the file's ``strategy.type``
     powertrains: ClassVar[tuple]        # the powertrain types it can drive
 
-    def prepare(self, cycle) -> "Strategy":
-        """Before the loop: the strategy to run on this cycle (itself for rules)."""
+    def prepare(self, cycle, initial_levels: dict | None = None) -> "Strategy":
+        """Before the loop: the strategy to run on this cycle from these storage levels
+        (storage name -> level; the vehicle's own where a storage is not named):
+        itself for rules, a plan for dynamic programming."""
 
     # and each method its powertrains' ``strategy_calls`` name, called at each step
 

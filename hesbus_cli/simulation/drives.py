@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from hesbus_cli.components.electric import Battery, ElectricMachine
 from hesbus_cli.components.hydraulic import Accumulator, PumpMotor
 
@@ -64,6 +66,54 @@ class ElectricDrive:
         i = self.battery.current(p_term)
         soc_new = soc - i * dt / (self.battery.capacity_ah * 3600.0)
         return soc_new, i, p_el, p_term
+
+
+    # ------------------------------------------------------------------ on arrays (an optimiser's candidates)
+    def power_limits_array(self, soc, dt):
+        """``Battery.power_limits`` on arrays of SOC."""
+        b = self.battery
+        v, r, q = b.open_circuit_voltage, b.internal_resistance, b.capacity_ah * 3600.0
+        i_dis = np.minimum(b.max_current, np.maximum(0.0, (soc - b.soc_min) * q / dt))
+        if r > 0:
+            i_dis = np.minimum(i_dis, v / (2 * r))
+        i_chg = np.minimum(b.max_current, np.maximum(0.0, (b.soc_max - soc) * q / dt))
+        return v * i_dis - r * i_dis * i_dis, v * i_chg + r * i_chg * i_chg
+
+    def apply_array(self, w, t, soc, dt, extra=0.0):
+        """``apply`` for candidate torques t (broadcast against soc): (SOC after, the
+        torque done: t, feasible).  ``extra``: terminal power drawn besides (the
+        accessories while the engine is stopped).  Feasible: within the machine's
+        envelope, a generating torque no more than the one that returns the most power
+        and returning power, the terminal power within the battery's limits."""
+        m = self.machine
+        t = np.asarray(t, dtype=float)
+        p_el = np.where(t == 0.0, 0.0, m.electric_power_array(w, t))    # not energised at 0, as ``apply``
+        p_term = p_el + extra
+        current = self.battery.current_array(p_term)
+        soc_new = soc - current * dt / (self.battery.capacity_ah * 3600.0)
+        p_dis, p_chg = self.power_limits_array(soc, dt)
+        tau = np.abs(t)
+        ok = (tau <= m.max_torque_array(w) * (1 + 1e-9) + 1e-9) & (p_term <= p_dis * (1 + 1e-9) + 1e-6) \
+            & (p_term >= -p_chg * (1 + 1e-9) - 1e-6)
+        gen = t < 0
+        best = m.model.best_regen_torque_array(w)
+        ok = ok & (~gen | ((tau <= best * (1 + 1e-9) + 1e-9) & (p_el < 0)))
+        return soc_new, np.broadcast_to(t, np.shape(soc_new)), ok
+
+    def torque_range_array(self, w, soc):
+        """(largest generating torque as a negative number, largest driving torque) the
+        machine's envelope allows at speed w, whatever the battery: its limits are
+        ``apply_array``'s feasibility.  Generating no more than the torque that
+        returns the most power, and only while turning."""
+        w = np.asarray(w, dtype=float)
+        env = self.machine.max_torque_array(w)
+        gen = np.where(w > 0, np.minimum(env, self.machine.model.best_regen_torque_array(w)), 0.0)
+        shape = np.broadcast_shapes(np.shape(w), np.shape(soc))
+        return np.broadcast_to(-gen, shape), np.broadcast_to(env, shape)
+
+    def energy_array(self, soc):
+        """Energy the SOC stands for [J] (open-circuit voltage × charge)."""
+        return self.battery.energy_j * np.asarray(soc, dtype=float)
 
 
 class HydraulicDrive:
@@ -140,3 +190,47 @@ class HydraulicDrive:
             # where its own losses would eat the flow)
             t = t * (q / q_asked) if q_asked != 0 else 0.0
         return v_new, q, x, p, p * factor, t
+
+    # ------------------------------------------------------------------ on arrays (an optimiser's candidates)
+    def apply_array(self, w, t, v_gas, dt, extra=0.0):
+        """``apply`` for candidate torques t (broadcast against v_gas): (gas volume after,
+        the torque done, feasible): within the unit's limits at the step's starting
+        pressure, and a pumping torque only where it moves fluid in (beyond the unit's
+        losses); the accumulator running full or empty within the step does less, as
+        ``apply`` does.  ``extra`` is unused (an accumulator powers no accessories)."""
+        acc, pm = self.acc, self.pm
+        t = np.asarray(t, dtype=float)
+        v_gas = np.asarray(v_gas, dtype=float)
+        t, v_gas = np.broadcast_arrays(t, v_gas)
+        p = acc.pressure_array(v_gas)
+        factor = np.where(t > 0, self.sqrt_eta, 1.0 / self.sqrt_eta)
+        dp0 = p * factor - pm.reservoir_pressure
+        t_mot, t_pump = pm.torque_limits_array(w, dp0)
+        e0 = acc.stored_energy_array(v_gas)
+        for _ in range(3):
+            x, q = pm.operate_array(w, t, p * factor - pm.reservoir_pressure)
+            v_new = np.where(q < 0, np.minimum(v_gas, np.maximum(self.v_fill_min, v_gas + q * dt)),
+                             np.maximum(v_gas, np.minimum(acc.gas_volume_max, v_gas + q * dt)))
+            dv = v_new - v_gas
+            moved = np.abs(dv) >= 1e-15
+            p = np.where(moved, (e0 - acc.stored_energy_array(v_new)) / np.where(moved, dv, 1.0), p)
+        q_done = (v_new - v_gas) / dt
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_done = np.where(np.abs(q_done - q) > 1e-12, np.where(q != 0, t * (q_done / q), 0.0), t)
+        t_done = np.where(t == 0.0, 0.0, t_done)
+        ok = np.where(t > 0, t <= t_mot * (1 + 1e-9) + 1e-9,
+                      np.where(t < 0, (-t <= t_pump * (1 + 1e-9) + 1e-9) & (q < 0)
+                               & (v_gas > self.v_fill_min * (1 + 1e-12)), True))
+        return v_new, t_done, ok
+
+    def torque_range_array(self, w, v_gas):
+        """(largest pumping torque as a negative number, largest motoring torque) at speed
+        w from these gas volumes (at their pressures, through the port loss)."""
+        p = self.acc.pressure_array(v_gas)
+        t_mot, _ = self.pm.torque_limits_array(w, p * self.sqrt_eta - self.pm.reservoir_pressure)
+        _, t_pump = self.pm.torque_limits_array(w, p / self.sqrt_eta - self.pm.reservoir_pressure)
+        return -t_pump, t_mot
+
+    def energy_array(self, v_gas):
+        """Energy stored in the gas [J] at these gas volumes."""
+        return self.acc.stored_energy_array(v_gas)

@@ -23,6 +23,7 @@ from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.graph.model_graph import ModelGraph, SourcePath
 from hesbus_cli.simulation.drives import ElectricDrive, HydraulicDrive
 from hesbus_cli.simulation.forward_check import highest_first
+from hesbus_cli.simulation.parallel_step import ParallelStepModel, TractionStep
 from hesbus_cli.simulation.quasi_static import SimulationResult, wheel_demand
 from hesbus_cli.simulation.result import accumulator_trace, battery_trace
 from hesbus_cli.simulation.starts import (crank_energy, electric_crank_energy, fuel_crank_kg,
@@ -97,10 +98,12 @@ def lumped_shafts(graph: ModelGraph, ep: SourcePath, mp: SourcePath):
     return out
 
 
-def precompute(graph, ep, mp, lumped, v0, v1, dt, grade, states=None, start_gear=0):
+def precompute(graph, ep, mp, lumped, v0, v1, dt, grade, states=None, start_gear=0, model=None):
     """Everything of the intervals that does not depend on the storage level
     (the gears by the schedule over these intervals, on from ``start_gear``, the
-    gear of the interval before them, unless ``states`` gives them)."""
+    gear of the interval before them, unless ``states`` gives them); with a step
+    ``model`` (``parallel_step.ParallelStepModel``, for a strategy that weighs its
+    candidates) also the running engine's speed and torque coefficients."""
     ch = graph.chassis
     vm = 0.5 * (v0 + v1)
     if states is None:
@@ -132,9 +135,12 @@ def precompute(graph, ep, mp, lumped, v0, v1, dt, grade, states=None, start_gear
     eta_m = np.ones(len(vm))
     for e, s in zip(mp.elements, mst):
         eta_m = eta_m * e.efficiency_of(s)
-    return {"vm": vm, "dt": dt, "t_wheel": t_wheel, "w_wheel": w_wheel, "cap_e": cap_e,
-            "r_m": r_m, "eta_m": eta_m, "w_m": r_m * w_wheel, "w_in": w_in, "states": states,
-            "j_lumped": j_lumped}
+    out = {"vm": vm, "dt": dt, "t_wheel": t_wheel, "w_wheel": w_wheel, "cap_e": cap_e,
+           "r_m": r_m, "eta_m": eta_m, "w_m": r_m * w_wheel, "w_in": w_in, "states": states,
+           "j_lumped": j_lumped}
+    if model is not None:
+        out.update(model.engine_columns(v0, v1, dt, grade, states))
+    return out
 
 
 FREE_START = (0.0, 0.0, None, 0.0)      # a start that costs nothing (no inertia, no start fuel)
@@ -199,26 +205,46 @@ class ChainStarter:
         return e_gas + penalty, 0.0, v_after, self.start_fuel
 
 
-def step_decision(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m):
+def step_decision(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m, weigh=None):
     """One interval: (t_engine_wheel, t_machine_wheel, t_machine_shaft, t_brake_wheel, feasible, engine_on)."""
-    return decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m)[:6]
+    return decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m, weigh)[:6]
 
 
-def decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m):
+def _wheel(t_m, r_m, eta_m):
+    return t_m * r_m * eta_m if t_m > 0 else t_m * r_m / eta_m
+
+
+def decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m, weigh=None):
     """``step_decision`` and, for an accumulator, what ``HydraulicDrive.apply`` did with
-    the machine torque asked (None otherwise): the storage moves by that, once."""
+    the machine torque asked (None otherwise): the storage moves by that, once.
+
+    ``weigh``: for a strategy that weighs candidate controls (``needs_step_model``),
+    (step model, interval index, w_e, te0, te_slope, whether the engine ran in the
+    interval before): its ``split_traction`` is given
+    a ``parallel_step.TractionStep`` and may also have the machine generate while the
+    bus drives (a negative machine share: the engine charges the storage)."""
     level = drive.level_of(state)
     if demand > 0:
         machine_ok = strategy.machine_may_drive(level)
         cap_m = drive.traction_cap(w_m, state, dt) * r_m * eta_m if machine_ok else 0.0
-        t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, cap_m, machine_ok)
-        t_m = t_mw / (r_m * eta_m) if t_mw > 0 else 0.0
+        if weigh is None:
+            t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, cap_m, machine_ok)
+        else:
+            model, i, w_e, te0, slope, was_on = weigh
+            gen_cap = (drive.regen_cap(w_m, state, dt) * r_m / eta_m
+                       if w_m > 0 and strategy.regeneration_allowed(vm, level) else 0.0)
+            step = TractionStep(model, i, state, dt, demand, cap_e, cap_m, gen_cap, r_m, eta_m, w_m, w_e, te0,
+                                slope, was_on is not False)
+            t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, cap_m, machine_ok, step)
+        t_m = (t_mw / (r_m * eta_m) if t_mw > 0 else t_mw * eta_m / r_m) if t_mw != 0 else 0.0
         applied = _applied(drive, w_m, t_m, state, dt)
         if applied is not None and applied[5] != t_m:
-            # the accumulator runs empty within the step: the engine makes up the rest
+            # the accumulator runs empty (or, charging, full) within the step: the engine
+            # makes up the difference
             t_m = applied[5]
-            t_e += t_mw - t_m * r_m * eta_m
-            t_mw = t_m * r_m * eta_m
+            t_done = _wheel(t_m, r_m, eta_m)
+            t_e += t_mw - t_done
+            t_mw = t_done
         feasible = t_e <= cap_e * (1 + 1e-9) + TOL and t_e + t_mw >= demand - TOL
         return t_e, t_mw, t_m, 0.0, feasible, t_e > 0, applied
     if demand < 0 and vm > 0 and strategy.regeneration_allowed(vm, level):
@@ -234,20 +260,22 @@ def decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m,
 
 
 def decide_step(strategy, drive, starter, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m, w_in,
-                was_on):
+                was_on, weigh=None):
     """``decide_interval``, whether the engine runs this step (``strategy.engine_runs``)
     and, where it starts (on now, off in the interval before: ``was_on`` False), what
     the start costs (``start_step``): (t_engine_wheel, t_machine_wheel, t_machine_shaft,
     t_brake_wheel, feasible, engine_on, applied, start), ``start`` None where the engine
     does not start.  ``chain.ChainRun`` runs the same steps inline."""
-    res = decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m)
+    res = decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m, weigh)
     on = strategy.engine_runs(res[5], drive.level_of(state), starter.accessory_power, starter.electric)
     if not on or was_on:
         return res[:5] + (on, res[6], None)
-    return start_step(strategy, drive, starter, res, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m, w_in)
+    return start_step(strategy, drive, starter, res, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m, w_in,
+                      weigh)
 
 
-def start_step(strategy, drive, starter, res, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m, w_in):
+def start_step(strategy, drive, starter, res, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m, w_in,
+               weigh=None):
     """An interval in which the engine starts, from its decision ``res``
     (``decide_interval``): (t_engine_wheel, t_machine_wheel, t_machine_shaft,
     t_brake_wheel, feasible, True, applied, start), ``start`` = (energy charged J, extra
@@ -266,7 +294,7 @@ def start_step(strategy, drive, starter, res, state, vm, dt, demand, w_wheel, ca
         first = res
         drive.reserve = electric_crank_energy(drive.machine, w_e, e_mech, dt) / dt
         try:
-            res = decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m)
+            res = decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m, eta_m, w_m, weigh)
         finally:
             drive.reserve = 0.0
         start = starter.cost(res, state, dt, w_m, w_in)
@@ -285,7 +313,7 @@ def _applied(drive, w_m, t_m, state, dt):
     return drive.apply(w_m, t_m, state, dt, True)
 
 
-def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0):
+def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0, model=None):
     """``precompute`` of one interval from ``v0`` ending at each candidate speed; each
     candidate's gear follows from the gear before it (hysteresis), not from first gear.
     Row j is what the cycle's own precompute gives the interval if it ends at cand[j]."""
@@ -296,23 +324,76 @@ def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0):
         gearbox = ep.elements[gb]
         states[gb] = np.array([gearbox.next_gear(gear_before, x) for x in (0.5 * (v0 + cand)).tolist()],
                               np.intp)
-    return precompute(graph, ep, mp, lumped, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade), states)
+    return precompute(graph, ep, mp, lumped, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade), states,
+                      model=model)
 
 
 def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, dt, grade, gear_before=0,
-                       starter=None, was_on=True, rows=None):
+                       starter=None, was_on=True, rows=None, model=None, i=0):
     """Whether the interval could end at each candidate speed, from this storage state
     (``rows``: its ``candidate_rows``, computed here where not given); an engine that
     was off in the interval before (``was_on`` False) starts at the ``starter``'s cost
     where it runs."""
-    pre = rows if rows is not None else candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before)
+    pre = rows if rows is not None else candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before,
+                                                       model)
     cols = [pre[c].tolist() for c in ("vm", "t_wheel", "w_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_in")]
+    eng = [pre[c].tolist() for c in ("w_e", "te0", "te_slope")] if model is not None else None
 
     def feasible(j):
         vm, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (c[j] for c in cols)
+        weigh = (model, i, eng[0][j], eng[1][j], eng[2][j], was_on) if eng is not None else None
         if starter is None:
-            return step_decision(strategy, drive, state, vm, dt, dem, ww, cap_e, r_m, eta_m, w_m)[4]
+            return step_decision(strategy, drive, state, vm, dt, dem, ww, cap_e, r_m, eta_m, w_m, weigh)[4]
         return decide_step(strategy, drive, starter, state, vm, dt, dem, ww, cap_e, r_m, eta_m, w_m, w_in,
-                           was_on)[4]
+                           was_on, weigh)[4]
 
     return highest_first(feasible, len(cand))
+
+
+def trace_intervals(graph: ModelGraph, cycle, strategy):
+    """A parallel hybrid's step model and the precompute of every interval of ``cycle``
+    as its trace gives them (the gears by the schedule from first gear), what a run
+    evaluates where the forward check corrects nothing: for a strategy that plans
+    or tabulates before the loop (``core.Strategy.prepare``)."""
+    ep, mp = graph.engine_path, graph.machine_paths()[0]
+    drive = make_drive(graph, mp, strategy)
+    model = ParallelStepModel(graph, ep, mp, drive)
+    v = cycle.speed_mps.astype(float)
+    pre = precompute(graph, ep, mp, lumped_shafts(graph, ep, mp), v[:-1], v[1:], np.diff(cycle.time_s),
+                     0.5 * (cycle.grade[1:] + cycle.grade[:-1]), model=model)
+    return model, pre
+
+
+def braking_returns(graph: ModelGraph, strategy, deceleration_mps2: float, top_speed_mps: float,
+                    samples: int = 200):
+    """What a stop returns to the storage: the stored energy [J] a stop from each speed of
+    a grid (0 .. ``top_speed_mps``) at a steady ``deceleration_mps2`` on the level gives
+    the machine's storage, from the storage at the middle of the strategy's window
+    (the machine regenerating as much as it and the storage take, above the
+    strategy's regeneration speed; the road load and the friction brake the rest):
+    (speeds, energies), increasing.  Each interval is the run's own
+    (``precompute``, the drive's ``regen_cap`` and ``apply``)."""
+    ep, mp = graph.engine_path, graph.machine_paths()[0]
+    drive = make_drive(graph, mp, strategy)
+    speeds = np.linspace(0.0, top_speed_mps, samples)
+    dt = (speeds[1] - speeds[0]) / deceleration_mps2
+    v = speeds[::-1].copy()
+    pre = precompute(graph, ep, mp, lumped_shafts(graph, ep, mp), v[:-1], v[1:], np.full(samples - 1, dt),
+                     np.zeros(samples - 1))
+    mid = 0.5 * (strategy.machine_off_below + strategy.regeneration_off_above)
+    state = drive.state_of(mid)
+    e0 = float(drive.energy_array(state))
+    gained = np.zeros(samples - 1)
+    for i, (vm, dem, r_m, eta_m, w_m) in enumerate(zip(*(pre[k].tolist() for k in ("vm", "t_wheel", "r_m", "eta_m",
+                                                                                    "w_m")))):
+        if dem >= 0 or vm < strategy.regeneration_min_speed or w_m <= 0:
+            continue
+        cap = drive.regen_cap(w_m, state, dt)
+        t_m = max(dem, -cap * r_m / eta_m) * eta_m / r_m
+        if t_m >= 0:
+            continue
+        new = drive.apply(w_m, t_m, state, dt, False)[0]
+        gained[i] = float(drive.energy_array(new)) - e0
+    # a stop from speeds[k] runs the intervals below it: from the bottom up
+    energy = np.concatenate([[0.0], np.cumsum(gained[::-1])])
+    return speeds, np.maximum(energy, 0.0)

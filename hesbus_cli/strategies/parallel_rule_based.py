@@ -68,6 +68,7 @@ class ParallelRuleBased:
     type: ClassVar[str] = "parallel_rule_based"
     powertrains: ClassVar[tuple] = ("parallel_hybrid",)
     Spec: ClassVar[type] = ParallelStrategySpec
+    needs_step_model: ClassVar[bool] = False     # its rules need no candidates weighed
 
     machine: str
     machine_first_below: float        # m/s; math.inf: at every speed
@@ -138,7 +139,7 @@ class ParallelRuleBased:
                             "balancing on machine_first_below_kmh needs that threshold in the strategy")
         return strat
 
-    def prepare(self, cycle) -> "ParallelRuleBased":
+    def prepare(self, cycle, initial_levels: dict | None = None) -> "ParallelRuleBased":
         return self
 
     def machine_may_drive(self, level) -> bool:

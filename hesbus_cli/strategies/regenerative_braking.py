@@ -40,7 +40,7 @@ class RegenerativeBraking:
     def build(cls, spec: RegenerativeBrakingSpec, graph, doc) -> "RegenerativeBraking":
         return cls(regeneration_min_speed=spec.regeneration_min_speed_kmh * KMH)
 
-    def prepare(self, cycle) -> "RegenerativeBraking":
+    def prepare(self, cycle, initial_levels: dict | None = None) -> "RegenerativeBraking":
         return self
 
     def regeneration_allowed(self, speed_mps):

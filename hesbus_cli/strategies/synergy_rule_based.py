@@ -163,7 +163,7 @@ class SynergyRuleBased:
                                  "a synergy strategy", doc)
         return from_spec(spec, set(declared))
 
-    def prepare(self, cycle) -> "SynergyRuleBased":
+    def prepare(self, cycle, initial_levels: dict | None = None) -> "SynergyRuleBased":
         return self
 
     # where a band's mode cannot deliver: parallel mode 1 with the engine (all three

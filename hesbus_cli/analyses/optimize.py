@@ -1,0 +1,109 @@
+"""``hesbus optimize``: the dynamic-programming fuel optimum of a hybrid on a cycle, beside
+what its rule-based strategy and its ECMS burn there.
+
+The optimum is the dynamic programming strategy's (``strategies.dynamic_programming``):
+planned over the whole cycle, then replayed through the same ``simulate`` as any
+other strategy, so its run has every output a run has.  ``fuel_l_per_100km`` is the
+plan's own value (fuel with the storage back at its start level); the replay's
+equivalent fuel is beside it, and the two agree within a fraction of a percent
+(tests hold them within 0.5 %).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+from hesbus_cli import bundled
+from hesbus_cli.errors import InputError
+
+
+def dp_strategy(graph, name_or_path: str | None = None):
+    """The dynamic programming strategy for a bus: from a strategy file where given, else
+    the bundled ``<vehicle>_dp`` file, else one with the levels of the bus's own strategy."""
+    from hesbus_cli.loader.strategy_files import load_strategy
+    from hesbus_cli.strategies.dynamic_programming import DynamicProgramming
+
+    if graph.powertrain != "parallel_hybrid":
+        raise InputError(f"{graph.name}: dynamic programming is built for parallel hybrids (an engine and one "
+                         f"machine with its storage); this bus is a {graph.powertrain}")
+    if name_or_path is not None:
+        strat = load_strategy(name_or_path, graph)
+    elif f"{graph.name}_dp" in bundled.names("strategies"):
+        strat = load_strategy("dp", graph)
+    else:
+        own = graph.strategy
+        if own is None:
+            raise InputError(f"{graph.name}: no strategy section to take the storage window from; "
+                             "give a dynamic_programming strategy file with --strategy")
+        strat = DynamicProgramming(
+            machine=own.machine, grid=201, candidates=24, machine_off_below=own.machine_off_below,
+            regeneration_off_above=own.regeneration_off_above,
+            regeneration_min_speed=own.regeneration_min_speed,
+            equivalent_fuel_conversion_efficiency=own.equivalent_fuel_conversion_efficiency,
+            level_kind=own.level_kind, band=0.1 if own.level_kind == "soc" else None, graph=graph)
+    if not isinstance(strat, DynamicProgramming):
+        raise InputError(f"--strategy: {name_or_path!r} is a {strat.type} strategy; optimize needs a "
+                         "dynamic_programming one")
+    return strat
+
+
+def ecms_strategy(graph):
+    """The bus's bundled ECMS (``<vehicle>_ecms``), or None where it has none."""
+    from hesbus_cli.loader.strategy_files import load_strategy
+
+    if f"{graph.name}_ecms" not in bundled.names("strategies"):
+        return None
+    return load_strategy("ecms", graph)
+
+
+def optimize(graph, cycle, *, grid: int | None = None, strategy: str | None = None,
+             compare: bool = True) -> tuple[dict, object]:
+    """The DP optimum (its summary keys as ``hesbus optimize --json`` prints them) and the
+    replayed run's result; with ``compare`` also the rule-based and ECMS runs' fuel."""
+    from hesbus_cli.analyses.compare import run_or_single_pass
+    from hesbus_cli.analyses.fuel import summary
+    from hesbus_cli.simulation import run
+
+    dp = dp_strategy(graph, strategy)
+    if grid is not None:
+        dp = dataclasses.replace(dp, grid=grid)
+    t0 = time.perf_counter()
+    result = run(dataclasses.replace(graph, strategy=dp), cycle, balance=False)
+    runtime = time.perf_counter() - t0
+    plan = result.strategy.plan
+    s = summary(result)
+    _, rho = result.fuel_properties
+    per_100km = 1000.0 / rho / (result.distance_m / 1e5)
+    doc = {
+        "vehicle": graph.name,
+        "cycle": cycle.name,
+        "method": "dp",
+        "fuel_l_per_100km": plan.fuel_kg * per_100km,
+        "replay_fuel_l_per_100km": s["equivalent_fuel_l_per_100km"],
+        "replay_engine_fuel_l_per_100km": s["fuel_l_per_100km"],
+        "grid": {"levels": int(len(plan.states)), "candidates": dp.candidates + 2,
+                 "level_min": float(plan.levels[0]) if dp.level_kind == "soc" else plan.levels[0] / 1e5,
+                 "level_max": float(plan.levels[-1]) if dp.level_kind == "soc" else plan.levels[-1] / 1e5,
+                 "level_unit": "soc" if dp.level_kind == "soc" else "bar",
+                 "engine_state": "on/off in the interval before (starts cost what simulate counts)"},
+        "runtime_s": runtime,
+        "sweep_runtime_s": plan.runtime_s,
+    }
+    for key in ("soc_initial", "soc_final", "pressure_initial_bar", "pressure_final_bar"):
+        if key in s:
+            doc[key] = s[key]
+    doc.update({"rule_based_fuel_l_per_100km": None, "ecms_fuel_l_per_100km": None,
+                "rule_based_gap_pct": None, "ecms_gap_pct": None})
+    if compare:
+        best = doc["fuel_l_per_100km"]
+        if graph.strategy is not None:
+            rule, _ = run_or_single_pass(graph, cycle)
+            doc["rule_based_fuel_l_per_100km"] = summary(rule)["equivalent_fuel_l_per_100km"]
+            doc["rule_based_gap_pct"] = 100.0 * (doc["rule_based_fuel_l_per_100km"] - best) / best
+        ecms = ecms_strategy(graph)
+        if ecms is not None:
+            e = run(dataclasses.replace(graph, strategy=ecms), cycle)
+            doc["ecms_fuel_l_per_100km"] = summary(e)["equivalent_fuel_l_per_100km"]
+            doc["ecms_gap_pct"] = 100.0 * (doc["ecms_fuel_l_per_100km"] - best) / best
+    return doc, result

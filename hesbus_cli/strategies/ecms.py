@@ -1,0 +1,260 @@
+"""Equivalent consumption minimisation (ECMS), adaptive, for a parallel hybrid.
+
+Paganelli et al. (2002); the adaptation by feedback on the storage level after
+Onori, Serrao and Rizzoni, *Hybrid Electric Vehicles: Energy Management
+Strategies* (Springer 2016), ch. 5.  Each traction interval it weighs the
+candidate machine torques (from the largest generating one, the engine charging
+the storage, to the largest driving one; the engine alone; the machine alone)
+by
+
+    fuel power + s · storage power,   s = s0 + k · (E_target − E − R(v)) / (E_high − E_low)
+
+with the fuel power the engine's fuel rate × its lower heating value and the
+storage power the rate at which the storage's energy E falls (a battery's
+open-circuit voltage × current; an accumulator's gas energy), and takes the
+cheapest.  s0 is the fuel energy a unit of stored energy stands for (about
+1 / (engine × path efficiency)); the feedback raises s as the storage falls
+below its target and lowers it above, so the same parameters hold the charge on
+every cycle without tuning.  The feedback counts R(v), the energy a stop
+from the present speed v would return to the storage (after Ambühl and
+Guzzella, "Predictive reference signal generator for hybrid electric vehicles",
+IEEE Trans. Veh. Technol. 58, 2009): at speed the storage is held lower by what
+the next stop brings back, and a cycle, ending at standstill, ends with the
+storage near its target.  R(v) is computed once from the bus itself
+(``hybrid.braking_returns``: a stop at ``stop_deceleration_mps2`` through the
+run's own intervals, the machine's and the storage's limits included), so a
+small battery, a power-limited machine or an accumulator each get their own.  The candidates are evaluated as arrays by the
+run's own step model (``simulation.parallel_step``).
+
+Braking is as in the rule-based strategy: the machine regenerates as much as it
+and its storage take (above ``regeneration_min_speed_kmh``, below
+``regeneration_off_above``), the friction brake does the rest.  The feedback
+carries no state of its own (a proportional term on the level), so the forward
+check may run an interval again and get the same decision.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import ClassVar, Literal, Optional
+
+import numpy as np
+from pydantic import Field
+
+from hesbus_cli.components.electric import ElectricMachine
+from hesbus_cli.components.hydraulic import PumpMotor
+from hesbus_cli.io.schema import Spec
+from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, Positive, StorageThreshold
+from hesbus_cli.simulation.hybrid import braking_returns, trace_intervals
+from hesbus_cli.simulation.parallel_step import traction_table, window_ok
+
+
+STOP_TOP_SPEED_MPS = 130 / 3.6      # the feedback's table of what a stop returns goes up to this speed
+
+
+class EcmsSpec(Spec):
+    """Adaptive ECMS of a parallel hybrid: equivalence factor with feedback on the storage level."""
+
+    type: Literal["ecms"]
+    machine: str
+    equivalence_factor: Positive = Field(
+        description="s0: fuel energy per unit of storage energy at the target level (about "
+                    "1 / (engine efficiency x path efficiency), 2-4)")
+    feedback_gain: NonNegative = Field(
+        description="k: how much s rises per unit of level error, the error as a share of the window "
+                    "machine_off_below .. regeneration_off_above")
+    integral_gain_per_s: NonNegative = Field(
+        default=0.0, description="k_i: how much s rises per second the level error lasts (the integral "
+                                 "term of a PI feedback: it removes the offset a proportional term leaves)")
+    target: Optional[StorageThreshold] = Field(
+        default=None, description="the level the feedback holds; omitted: the vehicle's initial level")
+    stop_deceleration_mps2: Positive = Field(
+        default=1.0, le=5.0,
+        description="the deceleration of a typical stop: the feedback holds the storage's energy plus what a "
+                    "stop at it from the present speed would return at the target, so the storage is low "
+                    "while the bus is fast and ends at the target when it stops")
+    machine_off_below: StorageThreshold
+    regeneration_off_above: StorageThreshold
+    regeneration_min_speed_kmh: NonNegative = 5.0
+    start_cost_horizon_s: Positive = Field(
+        default=10.0, description="a start's cost is spread over this long (how long the engine runs once "
+                                  "started): weighed in one step it would keep a stopped engine off too long")
+    candidates: int = Field(default=24, ge=4, le=400, description="machine torques weighed per step, "
+                            "besides the engine alone and the machine alone")
+    equivalent_fuel_conversion_efficiency: Efficiency
+    notes: Notes = None
+
+
+@dataclass(frozen=True)
+class Ecms:
+    type: ClassVar[str] = "ecms"
+    powertrains: ClassVar[tuple] = ("parallel_hybrid",)
+    Spec: ClassVar[type] = EcmsSpec
+    needs_step_model: ClassVar[bool] = True      # its split weighs candidates (``parallel_step``)
+
+    machine: str
+    equivalence_factor: float
+    feedback_gain: float
+    integral_gain: float
+    target: float                     # storage level (SOC [-] or pressure [Pa])
+    machine_off_below: float
+    regeneration_off_above: float
+    regeneration_min_speed: float     # m/s
+    candidates: int
+    equivalent_fuel_conversion_efficiency: float
+    level_kind: str                   # "soc" or "pressure"
+    stop_deceleration: float = 1.0    # m/s²
+    start_cost_horizon: float = 10.0  # s
+    stop_speeds: tuple = ()           # m/s, and what a stop from each returns to the storage [J]
+    stop_returns: tuple = ()
+    energy_target: float = 0.0        # stored energy [J] at the target level
+    energy_window: float = 1.0        # stored energy at regeneration_off_above less at machine_off_below [J]
+    balance: object = None            # it holds the charge by feedback: nothing to search
+    graph: object = field(default=None, repr=False, compare=False)
+    table: object = field(default=None, repr=False, compare=False)   # prepare's candidates (a battery)
+    integral: object = field(default=None, repr=False, compare=False)  # prepare's ``ErrorIntegral``
+
+    @classmethod
+    def build(cls, spec: EcmsSpec, graph, doc) -> "Ecms":
+        where = ["strategy"]
+        machine = graph.components.get(spec.machine)
+        if not isinstance(machine, (ElectricMachine, PumpMotor)):
+            machines = [n for n, c in graph.components.items() if isinstance(c, (ElectricMachine, PumpMotor))]
+            raise doc.error(where + ["machine"], f"{spec.machine!r} is not an electric machine or pump/motor "
+                            f"of this vehicle (machines: {', '.join(machines) or 'none'})")
+        if len(graph.machine_paths()) != 1:
+            raise doc.error(where, f"ecms drives one machine beside the engine; this vehicle has "
+                            f"{len(graph.machine_paths())}")
+        kind = "soc" if isinstance(machine, ElectricMachine) else "pressure"
+        want = "soc" if kind == "soc" else "pressure_bar"
+        for key in ("machine_off_below", "regeneration_off_above", "target"):
+            th = getattr(spec, key)
+            if th is not None and (kind == "soc") != (th.soc is not None):
+                raise doc.error(where + [key], f"the machine's storage is a "
+                                f"{'battery' if kind == 'soc' else 'hydraulic accumulator'}: give {want}")
+
+        def level(th):
+            return th.soc if kind == "soc" else th.pressure_bar * 1e5
+        lo, hi = level(spec.machine_off_below), level(spec.regeneration_off_above)
+        if lo >= hi:
+            raise doc.error(where + ["machine_off_below"], "machine_off_below must be below regeneration_off_above")
+        target = level(spec.target) if spec.target is not None else graph.initial_levels.get(machine.storage)
+        if target is None or not (lo <= target <= hi):
+            raise doc.error(where + ["target"], f"the target level must lie between machine_off_below and "
+                            f"regeneration_off_above ({_fmt(lo, kind)} .. {_fmt(hi, kind)}), "
+                            f"not {_fmt(target, kind) if target is not None else 'missing'}")
+        storage = graph.storages[machine.storage]
+        energy = (lambda x: storage.energy_j * x) if kind == "soc" else \
+            (lambda p: storage.stored_energy(storage.gas_volume(p)))
+        strat = cls(machine=spec.machine, equivalence_factor=spec.equivalence_factor,
+                   feedback_gain=spec.feedback_gain, integral_gain=spec.integral_gain_per_s, target=target, machine_off_below=lo,
+                   regeneration_off_above=hi, regeneration_min_speed=spec.regeneration_min_speed_kmh / 3.6,
+                   candidates=spec.candidates,
+                   equivalent_fuel_conversion_efficiency=spec.equivalent_fuel_conversion_efficiency,
+                   level_kind=kind, stop_deceleration=spec.stop_deceleration_mps2,
+                   start_cost_horizon=spec.start_cost_horizon_s,
+                   energy_target=energy(target), energy_window=energy(hi) - energy(lo), graph=graph)
+        speeds, returns = braking_returns(graph, strat, spec.stop_deceleration_mps2, STOP_TOP_SPEED_MPS)
+        return replace(strat, stop_speeds=tuple(speeds.tolist()), stop_returns=tuple(returns.tolist()))
+
+    def prepare(self, cycle, initial_levels: dict | None = None) -> "Ecms":
+        """A fresh integral of the feedback's error over this cycle's run and, for a
+        battery, every interval's candidates at once on the cycle's trace (a battery's
+        outcome of a torque does not depend on its SOC): each step then weighs its row,
+        where the forward check has not changed the interval."""
+        integral = ErrorIntegral(cycle.time_s)
+        if self.level_kind != "soc" or self.graph is None:
+            return replace(self, integral=integral)
+        model, pre = trace_intervals(self.graph, cycle, self)
+        battery = model.drive.battery
+        mid = 0.5 * (battery.soc_min + battery.soc_max)
+        return replace(self, table=traction_table(model, pre, self.candidates, mid), integral=integral)
+
+    # ------------------------------------------------------------------ what the runs ask
+    def equivalence(self, stored_energy_j: float, speed: float, i: int | None = None) -> float:
+        """s with this much energy stored at this speed at the start of interval i (never
+        below 0); the integral term counts where the run has an integral (``prepare``)."""
+        coming = float(np.interp(speed, self.stop_speeds, self.stop_returns))
+        error = (self.energy_target - stored_energy_j - coming) / self.energy_window
+        s = self.equivalence_factor + self.feedback_gain * error
+        if self.integral is not None and i is not None and self.integral_gain > 0:
+            s += self.integral_gain * self.integral.at(i, error)
+        return max(0.0, s)
+
+    def split_traction(self, speed, demand, wheel_speed, engine_cap, machine_cap, machine_ok, step=None):
+        """(engine share, machine share) of a positive wheel torque demand: the cheapest
+        candidate by fuel power + s · storage power (``step``: ``parallel_step.TractionStep``)."""
+        model, state, dt, i = step.model, step.state, step.dt, step.i
+        level = model.drive.level_of(state)
+        s = self.equivalence(model.stored_energy(state), speed, i)
+        tab = self.table
+        if tab is not None and i < len(tab["demand"]) and tab["demand"][i] == demand \
+                and tab["w_m"][i] == step.w_m and tab["dt"][i] == dt:
+            t_m, fuel, t_mw, t_e = tab["t_m"][i], tab["fuel"][i], tab["t_mw"][i], tab["t_e"][i]
+            state_new = state - tab["dsoc"][i]
+            ok = tab["ok"][i] & window_ok(model.drive.battery, state, state_new)
+            p_storage = model.drive.battery.energy_j * tab["dsoc"][i] / dt
+        else:
+            t_m = step.candidates(self.candidates)
+            fuel, state_new, ok, t_mw, t_e, _ = step.evaluate(t_m)
+            p_storage = (model.stored_energy(state) - model.stored_energy(state_new)) / dt
+        if not machine_ok:
+            ok = ok & (t_m <= 0)
+        if not self.regeneration_allowed(speed, level):
+            ok = ok & (t_m >= 0)
+        cost = fuel * model.lhv + s * p_storage
+        if not step.was_on:
+            # an engine that was stopped must start to run: its cost, as stored energy
+            cost = cost + np.where(t_e > 1e-6, s * step.start_cost_j() / self.start_cost_horizon, 0.0)
+        cost = np.where(ok, cost, np.inf)
+        j = int(np.argmin(cost))
+        if not np.isfinite(cost[j]):
+            # nothing weighed can do it: the engine as far as it can, the machine the rest
+            te = min(demand, engine_cap)
+            return te, min(demand - te, machine_cap)
+        return float(t_e[j]), float(t_mw[j])
+
+    def machine_may_drive(self, level) -> bool:
+        return level > self.machine_off_below
+
+    def engine_runs(self, needed: bool, level, accessory_power_w: float, electric: bool) -> bool:
+        """Where the split gives the engine work, and where the accessories need it (an
+        accumulator cannot power them; a battery not at or below machine_off_below)."""
+        return needed or (accessory_power_w > 0 and (not electric or level <= self.machine_off_below))
+
+    def regeneration_allowed(self, speed, level) -> bool:
+        return speed >= self.regeneration_min_speed and level < self.regeneration_off_above
+
+
+def _fmt(level, kind):
+    return f"SOC {level:.3f}" if kind == "soc" else f"{level / 1e5:.1f} bar"
+
+
+class ErrorIntegral:
+    """∫ e dt of the feedback's error over a run, kept by interval: the error seen at
+    each traction interval holds until the next one, and where the forward check runs
+    intervals again from k, the integral is taken up from the last interval before k
+    (what came after is discarded), so a run gets the same decisions however often
+    the check goes back."""
+
+    def __init__(self, time_s):
+        self.t = np.asarray(time_s, dtype=float).tolist()
+        n = len(self.t)
+        self.value = [0.0] * n      # the integral at the start of interval i
+        self.error = [0.0] * n      # the error seen there
+        self.seen = [False] * n
+        self.last = -1
+
+    def at(self, i: int, error: float) -> float:
+        """The integral at the start of interval i, from the intervals before it; records
+        ``error`` as the error from i on."""
+        j = self.last
+        while j >= i:
+            self.seen[j] = False
+            j -= 1
+        while j >= 0 and not self.seen[j]:
+            j -= 1
+        value = 0.0 if j < 0 else self.value[j] + self.error[j] * (self.t[i] - self.t[j])
+        self.value[i], self.error[i], self.seen[i] = value, error, True
+        self.last = i
+        return value
