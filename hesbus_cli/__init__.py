@@ -24,7 +24,7 @@ __version__ = "0.1.0"
 
 # the Python API, forwarded on first use (``hesbus_cli.api``)
 API = ("Run", "load_vehicle", "load_vehicles", "load_cycle", "simulate", "performance", "compare",
-       "sweep", "sensitivity", "parse_sets")
+       "optimize", "sweep", "sensitivity", "parse_sets")
 __all__ = ["__version__", *API]
 
 

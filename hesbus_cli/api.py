@@ -24,7 +24,7 @@ from functools import cached_property
 from hesbus_cli.errors import InputError, warn
 
 __all__ = ["Run", "load_vehicle", "load_vehicles", "load_cycle", "simulate", "performance", "compare",
-           "sweep", "sensitivity", "parse_sets"]
+           "optimize", "sweep", "sensitivity", "parse_sets"]
 
 
 def parse_sets(items) -> dict:
@@ -47,7 +47,7 @@ def _profile(profile):
     return load_profile(profile)[0]
 
 
-def load_vehicle(vehicle, *, set: dict | None = None, profile=None):
+def load_vehicle(vehicle, *, set: dict | None = None, profile=None, strategy: str | None = None):
     """A bus: a bundled short name (``"hev"``), a path to a vehicle file, or an already
     loaded bus (returned as it is, which ``set`` and ``profile`` cannot change).
 
@@ -55,23 +55,35 @@ def load_vehicle(vehicle, *, set: dict | None = None, profile=None):
     (``{"chassis.mass_kg": 18000}``), ``profile`` is an assumption profile (a bundled
     name, a path or a loaded profile); both are applied before the file is validated,
     so the result is checked exactly as a file would be: a misspelt path or a value of
-    the wrong type raises ``InputError`` naming the path (and the closest valid names)."""
+    the wrong type raises ``InputError`` naming the path (and the closest valid names).
+
+    ``strategy`` swaps the bus's strategy as ``--strategy`` does: ``"rule"`` (the file's
+    own), a bundled name (``"ecms"``: the bus's ``<vehicle>_ecms`` file) or a path to a
+    strategy file; it applies to a loaded bus too."""
     if not _named(vehicle):
         if set or profile is not None:
             raise InputError("set/profile apply to a vehicle file: give its name or path, not a loaded bus")
-        return vehicle
-    from hesbus_cli.loader.vehicle_files import load_vehicle as load
+        graph = vehicle
+    else:
+        from hesbus_cli.loader.vehicle_files import load_vehicle as load
 
-    return load(str(vehicle), dict(set or {}), profile=_profile(profile))
+        graph = load(str(vehicle), dict(set or {}), profile=_profile(profile))
+    if strategy is None:
+        return graph
+    from hesbus_cli.loader.strategy_files import with_strategy
+
+    return with_strategy(graph, strategy)
 
 
-def load_vehicles(vehicles, *, set: dict | None = None, profile=None) -> list[tuple[str, object]]:
+def load_vehicles(vehicles, *, set: dict | None = None, profile=None,
+                  strategy: str | None = None) -> list[tuple[str, object]]:
     """Several buses as (label, bus) pairs, every one loaded before any work, none twice.
 
     ``set`` applies to every bus given by name or path that has the section the key path
     leads into; a bus without it (``components.battery.capacity_kwh`` on the diesel
     ``tv``) is left as its file says, with the warning ``set_not_applicable``.  A path
-    that fits none of the buses is an error, with the closest valid names."""
+    that fits none of the buses is an error, with the closest valid names.  ``strategy``
+    as ``load_vehicle``'s, for every bus that has a strategy."""
     # (label, bus) pairs, as this function returns them, pass through
     pairs = [v for v in vehicles if isinstance(v, tuple)]
     if pairs:
@@ -108,8 +120,10 @@ def load_vehicles(vehicles, *, set: dict | None = None, profile=None) -> list[tu
                 warn("set_not_applicable", f"bus {label!r} has no {key_path.rpartition('.')[0]}: "
                      "this --set leaves it as its file says", where=key_path,
                      file=bundled.resolve("vehicles", label, what="vehicle"))
-        out.append((label, load_vehicle(v, set=own if _named(v) else None,
-                                        profile=profile if _named(v) else None)))
+        graph = load_vehicle(v, set=own if _named(v) else None, profile=profile if _named(v) else None)
+        if strategy is not None and graph.strategy is not None:
+            graph = load_vehicle(graph, strategy=strategy)
+        out.append((label, graph))
     return _no_repeats(out)
 
 
@@ -152,7 +166,8 @@ class Run:
 
 
 def simulate(vehicle, cycle, *, balance: bool | None = None, initial_soc: float | None = None,
-             initial_pressure_bar: float | None = None, set: dict | None = None, profile=None) -> Run:
+             initial_pressure_bar: float | None = None, set: dict | None = None, profile=None,
+             strategy: str | None = None) -> Run:
     """``hesbus simulate``: a bus (name, path or loaded) over a cycle (name, path or loaded).
 
     ``balance`` as ``--balance/--no-balance`` (default: as the vehicle file's
@@ -163,7 +178,7 @@ def simulate(vehicle, cycle, *, balance: bool | None = None, initial_soc: float 
     from hesbus_cli.analyses.plausibility import result_warnings
 
     label = str(vehicle) if _named(vehicle) else vehicle.name
-    graph = load_vehicle(vehicle, set=set, profile=profile)
+    graph = load_vehicle(vehicle, set=set, profile=profile, strategy=strategy)
     cyc = load_cycle(cycle)
     level = initial_level(graph, label, initial_soc, initial_pressure_bar)
     if graph.powertrain == "conventional" and balance:
@@ -212,24 +227,40 @@ def initial_level(graph, vehicle: str, soc, pressure_bar):
     return pressure_bar * 1e5
 
 
-def performance(vehicle, *, set: dict | None = None, profile=None) -> dict:
+def performance(vehicle, *, set: dict | None = None, profile=None, strategy: str | None = None) -> dict:
     """``hesbus performance`` of one bus (name, path or loaded): 0-40 km/h time, maximum
     grade at 15 km/h, top speed, as the keys of its ``--json``."""
     from hesbus_cli.analyses.performance import performance as perf
 
-    return perf(load_vehicle(vehicle, set=set, profile=profile)).as_dict()
+    return perf(load_vehicle(vehicle, set=set, profile=profile, strategy=strategy)).as_dict()
 
 
 def compare(vehicles, cycle="ccbc", *, reference: str | None = None, balance: bool | None = None,
-            set: dict | None = None) -> dict:
+            set: dict | None = None, strategies=None) -> dict:
     """``hesbus compare``: the paper's Table 5 for the buses (names, paths or loaded)
     on a cycle, as the results document of its ``--json`` (``doc["vehicles"]``, one row
-    each).  ``set`` applies to each bus as ``load_vehicles`` says."""
+    each).  ``set`` applies to each bus as ``load_vehicles`` says.  ``strategies``
+    (``["rule", "ecms", "dp"]``, as ``--strategy rule,ecms,dp``): each bus under each
+    strategy it has, side by side (a row per bus and strategy)."""
     from hesbus_cli.analyses.compare import compare as run_compare
 
     graphs = load_vehicles(vehicles, set=set)
-    doc, _ = run_compare(graphs, load_cycle(cycle), reference=reference, balance=balance)
+    doc, _ = run_compare(graphs, load_cycle(cycle), reference=reference, balance=balance,
+                         strategies=strategies)
     return doc
+
+
+def optimize(vehicle, cycle, *, grid: int | None = None, strategy: str | None = None, set: dict | None = None,
+             compare: bool = True) -> Run:
+    """``hesbus optimize``: the dynamic-programming fuel optimum of a parallel hybrid on a
+    cycle, replayed through ``simulate`` (``Run.summary`` holds the keys of
+    ``hesbus optimize --json``; ``Run.columns`` the replay's time series).  ``strategy``:
+    a dynamic_programming strategy file (default: the bus's bundled ``<vehicle>_dp``)."""
+    from hesbus_cli.analyses.optimize import optimize as opt
+
+    doc, result = opt(load_vehicle(vehicle, set=set), load_cycle(cycle), grid=grid, strategy=strategy,
+                      compare=compare)
+    return Run(result, doc)
 
 
 def sweep(spec, out=None, *, workers: int | None = None, dask=None, resume: bool = False):

@@ -105,7 +105,7 @@ class ErrorCollector:
 # the stable codes (README, "Plausibility warnings")
 WARNING_CODES = ("mass_out_of_range", "accessory_power_zero", "default_applied",
                  "cycle_step_long", "speed_not_followed", "storage_end_differs", "balance_not_reached",
-                 "set_not_applicable")
+                 "set_not_applicable", "strategy_not_available")
 
 
 @dataclass(frozen=True)

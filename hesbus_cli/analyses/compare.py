@@ -95,12 +95,43 @@ def run_or_single_pass(graph, cycle, *, balance: bool | None = None, **kwargs):
         return run(graph, cycle, balance=False, **kwargs), note
 
 
+def strategy_variants(vehicles: list[tuple[str, object]], strategies) -> list[tuple[str, object, str | None]]:
+    """(label, graph, strategy name) for each bus under each of ``strategies`` it has
+    (``rule``: its file's own; ``ecms``, ``dp``: its bundled ``<vehicle>_ecms`` or
+    ``<vehicle>_dp`` file; or a strategy file's path).  A bus without one of them (the
+    diesel bus has no strategy; the HESV no dynamic programming) is left out of that
+    one, with the warning ``strategy_not_available``."""
+    from hesbus_cli import bundled
+    from hesbus_cli.loader.strategy_files import RULE, with_strategy
+
+    if not strategies:
+        return [(label, g, None) for label, g in vehicles]
+    out = []
+    for label, g in vehicles:
+        for name in strategies:
+            if name == RULE or g.strategy is None:
+                if g.strategy is None and name != strategies[0]:
+                    continue        # a bus with no strategy: one row, under the first asked
+                out.append((label, g, name if g.strategy is not None else None))
+                continue
+            if not bundled.looks_like_path(name) and f"{g.name}_{name}" not in bundled.names("strategies") \
+                    and name not in bundled.names("strategies"):
+                warn("strategy_not_available", f"bus {g.name!r} has no bundled {name} strategy "
+                     f"(strategies/{g.name}_{name}.yaml): its row under {name} is left out",
+                     where=f"{g.name}.strategy")
+                continue
+            out.append((label, with_strategy(g, name), name))
+    return out
+
+
 def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None = None,
-            balance: bool | None = None) -> dict:
+            balance: bool | None = None, strategies=None) -> dict:
     """Run every (label, graph) on ``cycle`` and tabulate (balanced as each file asks,
     or as ``balance`` says for all hybrids).  A hybrid that cannot be balanced on the
     cycle gets its single pass, with ``balanced: false`` and the reason in
-    ``balance_note`` (its equivalent fuel counts the storage's change)."""
+    ``balance_note`` (its equivalent fuel counts the storage's change).  With
+    ``strategies`` each bus is run under each of them it has (``strategy_variants``), a
+    row each, the improvement measured from the reference bus's first one."""
     from hesbus_cli.analyses.cycles import cycle_stats
     from hesbus_cli.analyses.plausibility import result_warnings
 
@@ -115,7 +146,7 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
         raise InputError(f"cycle {cycle.name!r} covers no distance: fuel per 100 km has no meaning on it")
     rows = []
     results = {}
-    for label, g in vehicles:
+    for label, g, strategy_name in strategy_variants(vehicles, strategies):
         # balanced where the file says how (a balance section) unless --no-balance;
         # --balance cannot balance a hybrid whose file gives no threshold to search
         can = can_balance(g)
@@ -127,8 +158,10 @@ def compare(vehicles: list[tuple[str, object]], cycle, *, reference: str | None 
         # its row is the single pass with its file's thresholds, and says so
         res, note = run_or_single_pass(g, cycle, balance=wanted)
         result_warnings(res)
-        results[g.name] = res
+        results[g.name if strategy_name in (None, "rule") else f"{g.name}:{strategy_name}"] = res
         row = result_row(label, g, res)
+        if strategies:
+            row["strategy"] = strategy_name
         if asked:
             row["balanced"] = note is None
             row["balance_note"] = note

@@ -134,6 +134,13 @@ def fuel_of(result, basis: str) -> float:
 def cost_lines(parts: list[BusParts], results, costs, *, costs_file=None, results_file=None) -> list[CostLine]:
     """One cost line per bus.  ``results`` is a ``ResultsSpec`` (or the same shape)
     with a row for every bus in ``parts``; the file names are for messages."""
+    names = [r.vehicle for r in results.vehicles]
+    several = sorted({n for n in names if names.count(n) > 1})
+    if several:
+        raise InputError(f"the results hold {several[0]!r} under several strategies "
+                         f"({', '.join(str(r.strategy) for r in results.vehicles if r.vehicle == several[0])}); "
+                         "a cost compares one row per bus: run hesbus compare with one --strategy",
+                         file=results_file, where="vehicles")
     rows = {r.vehicle: r for r in results.vehicles}
     missing = [p.vehicle for p in parts if p.vehicle not in rows]
     if missing:

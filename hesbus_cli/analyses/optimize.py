@@ -65,13 +65,29 @@ def optimize(graph, cycle, *, grid: int | None = None, strategy: str | None = No
     from hesbus_cli.analyses.fuel import summary
     from hesbus_cli.simulation import run
 
+    from hesbus_cli.simulation.powertrains import powertrain_of
+
     dp = dp_strategy(graph, strategy)
     if grid is not None:
         dp = dataclasses.replace(dp, grid=grid)
+    rule = None
+    start_note = "the vehicle file's initial level"
+    levels = None
+    pt = powertrain_of(graph)
+    if pt.cyclic_storage is not None and graph.strategy is not None:
+        # an accumulator starts where the rule-based strategy's run is in cyclic steady state
+        # (its file's 150 bar is where that strategy drains it to, too low to launch on)
+        rule, _ = run_or_single_pass(graph, cycle)
+        levels = {pt.cyclic_storage: float(rule.storages[pt.cyclic_storage].level[0])}
+        start_note = "the rule-based run's cyclic steady state"
     t0 = time.perf_counter()
-    result = run(dataclasses.replace(graph, strategy=dp), cycle, balance=False)
+    result = run(dataclasses.replace(graph, strategy=dp), cycle, balance=False, initial_levels=levels)
     runtime = time.perf_counter() - t0
     plan = result.strategy.plan
+    if plan.fuel_kg >= 1e13:
+        raise InputError(f"{graph.name} on {cycle.name}: from {start_note} no sequence of controls follows "
+                         "the cycle within the storage's window (the engine alone cannot launch the bus and "
+                         "the machine may not drive at that level); start from a higher level")
     s = summary(result)
     _, rho = result.fuel_properties
     per_100km = 1000.0 / rho / (result.distance_m / 1e5)
@@ -83,10 +99,11 @@ def optimize(graph, cycle, *, grid: int | None = None, strategy: str | None = No
         "replay_fuel_l_per_100km": s["equivalent_fuel_l_per_100km"],
         "replay_engine_fuel_l_per_100km": s["fuel_l_per_100km"],
         "grid": {"levels": int(len(plan.states)), "candidates": dp.candidates + 2,
-                 "level_min": float(plan.levels[0]) if dp.level_kind == "soc" else plan.levels[0] / 1e5,
-                 "level_max": float(plan.levels[-1]) if dp.level_kind == "soc" else plan.levels[-1] / 1e5,
+                 "level_min": float(plan.levels.min()) / (1.0 if dp.level_kind == "soc" else 1e5),
+                 "level_max": float(plan.levels.max()) / (1.0 if dp.level_kind == "soc" else 1e5),
                  "level_unit": "soc" if dp.level_kind == "soc" else "bar",
                  "engine_state": "on/off in the interval before (starts cost what simulate counts)"},
+        "start_level": start_note,
         "runtime_s": runtime,
         "sweep_runtime_s": plan.runtime_s,
     }
@@ -98,7 +115,8 @@ def optimize(graph, cycle, *, grid: int | None = None, strategy: str | None = No
     if compare:
         best = doc["fuel_l_per_100km"]
         if graph.strategy is not None:
-            rule, _ = run_or_single_pass(graph, cycle)
+            if rule is None:
+                rule, _ = run_or_single_pass(graph, cycle)
             doc["rule_based_fuel_l_per_100km"] = summary(rule)["equivalent_fuel_l_per_100km"]
             doc["rule_based_gap_pct"] = 100.0 * (doc["rule_based_fuel_l_per_100km"] - best) / best
         ecms = ecms_strategy(graph)

@@ -63,6 +63,8 @@ CYCLE_HELP = "bundled cycle name (ccbc, manhattan_bus, ...) or path to a cycle C
 PAPER_BUSES = ("tv", "hhv", "hev", "hesv")
 SET_HELP = ("set a value of the vehicle file by dotted key path before it is validated, PATH=VALUE "
             "(VALUE read as YAML), e.g. components.battery.capacity_kwh=20; repeatable")
+STRATEGY_HELP = ("swap the bus's strategy: rule (its file's own), ecms (its bundled <vehicle>_ecms file), "
+                 "dp (its bundled <vehicle>_dp: the dynamic-programming optimum), or a strategy file's path")
 SET_MANY_HELP = SET_HELP + ("; with several buses it applies to each that has the section the path "
                             "leads into (the others are left as their files say, warning set_not_applicable)")
 
@@ -93,6 +95,7 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
              plot: Optional[Path] = typer.Option(None, "--plot", help="write a figure of the run as PNG"),
              profile: Optional[str] = typer.Option(None, "--profile", help="assumption profile applied to every bus alike: a bundled name (paper_idealised) or a path"),
              sets: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
+             strategy: Optional[str] = typer.Option(None, "--strategy", help=STRATEGY_HELP),
              strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """Fuel consumption of a vehicle over a drive cycle, with energy audit."""
     from hesbus_cli import api
@@ -105,9 +108,12 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
     prof = _profile(profile)
     overrides = _sets(sets)
     run = api.simulate(vehicle, cycle, balance=balance, initial_soc=initial_soc,
-                       initial_pressure_bar=initial_pressure_bar, set=overrides, profile=prof)
+                       initial_pressure_bar=initial_pressure_bar, set=overrides, profile=prof,
+                       strategy=strategy)
     gate(strict)
     summ = dict(run.summary)
+    if strategy is not None:
+        summ["strategy"] = strategy
     if prof is not None:
         summ["profile"] = prof.name
     if overrides:
@@ -133,6 +139,7 @@ def performance(vehicles: list[str] = typer.Argument(..., help=VEHICLE_HELP + ";
                 out: Optional[Path] = typer.Option(None, "--out", help="write the table as CSV"),
                 profile: Optional[str] = typer.Option(None, "--profile", help="assumption profile applied to every bus alike: a bundled name (paper_idealised) or a path"),
                 sets: Optional[list[str]] = typer.Option(None, "--set", help=SET_MANY_HELP),
+                strategy: Optional[str] = typer.Option(None, "--strategy", help=STRATEGY_HELP),
                 strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """Table 3 checks: 0-40 km/h time, maximum grade at 15 km/h, top speed."""
     from hesbus_cli import api
@@ -140,7 +147,7 @@ def performance(vehicles: list[str] = typer.Argument(..., help=VEHICLE_HELP + ";
 
     check_writable(out, "--out file")
     prof = _profile(profile)
-    graphs = api.load_vehicles(vehicles, set=_sets(sets), profile=prof)
+    graphs = api.load_vehicles(vehicles, set=_sets(sets), profile=prof, strategy=strategy)
     gate(strict)
     rows = [api.performance(g) for _, g in graphs]
     if prof is not None:
@@ -179,6 +186,9 @@ def compare(vehicles: Optional[list[str]] = typer.Argument(
                                           "(hesbus cost --results reads it)"),
             out: Optional[Path] = typer.Option(None, "--out", help="write the table as CSV"),
             sets: Optional[list[str]] = typer.Option(None, "--set", help=SET_MANY_HELP),
+            strategy: Optional[str] = typer.Option(
+                None, "--strategy", help=STRATEGY_HELP + "; several, comma-separated (rule,ecms,dp), for each "
+                                         "bus under each side by side"),
             strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """The paper's Table 5 for any buses on any cycle: engine and equivalent fuel, battery life, improvement."""
     from hesbus_cli import api
@@ -186,7 +196,8 @@ def compare(vehicles: Optional[list[str]] = typer.Argument(
 
     check_writable(out, "--out file")
     graphs = api.load_vehicles(vehicles or list(PAPER_BUSES), set=_sets(sets))
-    doc = api.compare(graphs, api.load_cycle(cycle), reference=reference, balance=balance)
+    strategies = [x.strip() for x in strategy.split(",") if x.strip()] if strategy else None
+    doc = api.compare(graphs, api.load_cycle(cycle), reference=reference, balance=balance, strategies=strategies)
     gate(strict)
     if out is not None:
         write_atomic(out, csv_text(rows_to_columns(doc["vehicles"])))
@@ -438,6 +449,8 @@ from hesbus_cli.cli import sweep_command  # noqa: E402  (sweep)
 sweep_command.register(app)
 from hesbus_cli.cli import sensitivity_command  # noqa: E402  (sensitivity)
 sensitivity_command.register(app)
+from hesbus_cli.cli import optimize_command  # noqa: E402  (optimize)
+optimize_command.register(app)
 
 
 def main() -> None:

@@ -183,23 +183,47 @@ def compare_table(doc: dict) -> None:
     t = Table(title=f"buses on {doc['cycle']} ({doc['cycle_distance_km']:.3f} km), paper Table 5",
               header_style="bold")
     electric = any(r.get("electricity_kwh_per_100km") is not None for r in doc["vehicles"])
-    cols = ["vehicle", "engine fuel L/100 km", "equivalent fuel L/100 km"]
+    by_strategy = any("strategy" in r for r in doc["vehicles"])
+    cols = ["vehicle"] + (["strategy"] if by_strategy else []) + ["engine fuel L/100 km", "equivalent fuel L/100 km"]
     if electric:
         cols += ["electricity kWh/100 km", "diesel equivalent L/100 km (energy content)"]
     # the threshold searched is a name a user types back (into the vehicle file): kept whole
     thresholds = [r["balance_threshold"] for r in doc["vehicles"] if r.get("balance_threshold")]
     _columns(t, cols + ["battery life cycles", f"improvement over {doc['reference']} %", "balanced by",
-                        "at"], {"vehicle": [r["vehicle"] for r in doc["vehicles"]], "balanced by": thresholds},
+                        "at"], {"vehicle": [r["vehicle"] for r in doc["vehicles"]], "balanced by": thresholds,
+                                "strategy": [str(r.get("strategy") or "-") for r in doc["vehicles"]]},
              left=("balanced by",))
     for r in doc["vehicles"]:
         by, at = ((r["balance_threshold"], f"{r['balance_value']:.2f}") if r.get("balance_threshold") else
                   ("not reached", "single pass") if r.get("balanced") is False else ("-", "-"))
         extra = ([_num(r.get("electricity_kwh_per_100km"), ".1f"), _num(r.get("diesel_equivalent_l_per_100km"), ".2f")]
                  if electric else [])
-        t.add_row(r["vehicle"], f"{r['engine_fuel_l_per_100km']:.2f}", _num(r["equivalent_fuel_l_per_100km"], ".2f"),
+        strat = [str(r.get("strategy") or "-")] if by_strategy else []
+        t.add_row(r["vehicle"], *strat, f"{r['engine_fuel_l_per_100km']:.2f}",
+                  _num(r["equivalent_fuel_l_per_100km"], ".2f"),
                   *extra, _num(r["battery_life_cycles"], ",.0f"), _num(r["fuel_economy_improvement_pct"], ".1f"),
                   by, at)
     console.print(t)
+
+
+def optimize_table(doc: dict) -> None:
+    """``hesbus optimize``: the optimum beside the rule-based strategy and the ECMS."""
+    t = Table(title=f"{doc['vehicle']} on {doc['cycle']}: fuel optimum (dynamic programming)", header_style="bold")
+    for col in ("strategy", "equivalent fuel L/100 km", "above the optimum %"):
+        t.add_column(col)
+    t.add_row("dynamic programming (optimum)", f"{doc['fuel_l_per_100km']:.2f}", "0")
+    t.add_row("  its replay through simulate", f"{doc['replay_fuel_l_per_100km']:.2f}",
+              _num(100 * (doc['replay_fuel_l_per_100km'] / doc['fuel_l_per_100km'] - 1), ".2f"))
+    if doc.get("rule_based_fuel_l_per_100km") is not None:
+        t.add_row("rule-based (the vehicle file's)", f"{doc['rule_based_fuel_l_per_100km']:.2f}",
+                  _num(doc["rule_based_gap_pct"], ".2f"))
+    if doc.get("ecms_fuel_l_per_100km") is not None:
+        t.add_row("ECMS (bundled)", f"{doc['ecms_fuel_l_per_100km']:.2f}", _num(doc["ecms_gap_pct"], ".2f"))
+    console.print(t)
+    g = doc["grid"]
+    console.print(f"grid: {g['levels']} levels {g['level_min']:g}-{g['level_max']:g} {g['level_unit']} x "
+                  f"{g['candidates']} controls, engine on/off; start: {doc['start_level']}; "
+                  f"{doc['runtime_s']:.2f} s")
 
 
 def cost_table(rep: dict) -> None:

@@ -24,6 +24,8 @@ class BusResult(Spec):
     vehicle: str
     vehicle_file: str | None = None
     powertrain: str | None = None
+    # the strategy of this row, where a comparison ran several (``hesbus compare --strategy rule,ecms``)
+    strategy: str | None = None
     engine_fuel_l_per_100km: NonNegative
     # below zero where a cycle downhill leaves the storages fuller than they began
     equivalent_fuel_l_per_100km: float | None = None
@@ -70,10 +72,11 @@ class ResultsSpec(Spec):
 
     @model_validator(mode="after")
     def _distinct_vehicles(self):
-        names = [v.vehicle for v in self.vehicles]
-        dup = sorted({n for n in names if names.count(n) > 1})
+        names = [(v.vehicle, v.strategy) for v in self.vehicles]
+        dup = sorted({n for n in names if names.count(n) > 1}, key=str)
         if dup:
-            raise ValueError(f"vehicle {dup[0]!r} appears more than once")
+            who = dup[0][0] if dup[0][1] is None else f"{dup[0][0]} under strategy {dup[0][1]}"
+            raise ValueError(f"vehicle {who!r} appears more than once")
         return self
 
 

@@ -127,7 +127,9 @@ class ChainRun:
         self.pre_end = 0
         self.rows_cache = []            # the forward check's latest candidate rows (``_candidate_rows``)
         # a strategy that weighs candidate controls sees them through the step model
-        self.model = ParallelStepModel(graph, self.path, mp, self.drive) if strategy.needs_step_model else None
+        self.model = (ParallelStepModel(graph, self.path, mp, self.drive,
+                                        strategy.equivalent_fuel_conversion_efficiency)
+                      if strategy.needs_step_model else None)
         self.columns = self.COLUMNS + (self.ENGINE_COLUMNS if self.model is not None else ())
         self.cols = [[0.0] * self.n for _ in self.columns]
 

@@ -57,6 +57,10 @@ class ElectricDrive:
         # only worth it where it returns energy
         return cap if self.machine.electric_power(w, -cap) < 0 else 0.0
 
+    def returns_power(self, w: float, t: float) -> bool:
+        """Whether braking torque t gives the battery power (more than the machine's losses)."""
+        return self.machine.electric_power(w, t) < 0
+
     def apply(self, w: float, t: float, soc: float, dt: float, engine_on: bool, extra: float = 0.0):
         """New SOC and the step's record (current A, machine electric power W,
         terminal power W); ``extra``: terminal power drawn besides (an engine start's

@@ -236,6 +236,9 @@ def decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m,
             step = TractionStep(model, i, state, dt, demand, cap_e, cap_m, gen_cap, r_m, eta_m, w_m, w_e, te0,
                                 slope, was_on is not False)
             t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, cap_m, machine_ok, step)
+            if t_e <= TOL:
+                # the machine alone (the candidate's engine share is round-off): the engine stays off
+                t_e, t_mw = 0.0, t_mw + t_e
         t_m = (t_mw / (r_m * eta_m) if t_mw > 0 else t_mw * eta_m / r_m) if t_mw != 0 else 0.0
         applied = _applied(drive, w_m, t_m, state, dt)
         if applied is not None and applied[5] != t_m:
@@ -254,8 +257,12 @@ def decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m,
         applied = _applied(drive, w_m, t_m, state, dt)
         if applied is not None:
             t_m = applied[5]                  # a full accumulator takes less
-        t_mw = t_m * r_m / eta_m
-        return 0.0, t_mw, t_m, demand - t_mw, True, False, applied
+        # only where this torque returns energy: at a small braking torque the machine's
+        # own losses (a pump's leakage, a motor's no-load loss) can exceed what it takes in
+        returns = (applied[1] < 0) if applied is not None else (t_m < 0 and drive.returns_power(w_m, t_m))
+        if returns:
+            t_mw = t_m * r_m / eta_m
+            return 0.0, t_mw, t_m, demand - t_mw, True, False, applied
     return 0.0, 0.0, 0.0, min(demand, 0.0), True, False, None
 
 
@@ -357,7 +364,7 @@ def trace_intervals(graph: ModelGraph, cycle, strategy):
     or tabulates before the loop (``core.Strategy.prepare``)."""
     ep, mp = graph.engine_path, graph.machine_paths()[0]
     drive = make_drive(graph, mp, strategy)
-    model = ParallelStepModel(graph, ep, mp, drive)
+    model = ParallelStepModel(graph, ep, mp, drive, strategy.equivalent_fuel_conversion_efficiency)
     v = cycle.speed_mps.astype(float)
     pre = precompute(graph, ep, mp, lumped_shafts(graph, ep, mp), v[:-1], v[1:], np.diff(cycle.time_s),
                      0.5 * (cycle.grade[1:] + cycle.grade[:-1]), model=model)

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from hesbus_cli.simulation.quasi_static import evaluate
-from hesbus_cli.simulation.starts import crank_energy, electric_crank_energy, hydraulic_crank_energy
+from hesbus_cli.simulation.starts import crank_energy, electric_crank_energy, fuel_crank_kg
 
 TOL = 1e-6
 SHARES = (500.0, 1500.0)        # two positive engine wheel torques [N·m] the affine fit goes through
@@ -34,13 +34,18 @@ SHARES = (500.0, 1500.0)        # two positive engine wheel torques [N·m] the a
 class ParallelStepModel:
     """The interval physics of one parallel hybrid, on arrays."""
 
-    def __init__(self, graph, ep, mp, drive):
+    def __init__(self, graph, ep, mp, drive, fuel_crank_efficiency: float = 0.3):
+        """``fuel_crank_efficiency``: the strategy's fuel -> stored energy conversion, at
+        which a start the storage cannot crank costs fuel (``simulation.starts``)."""
         self.graph = graph
         self.ep = ep
         self.mp = mp
         self.drive = drive
         self.engine = ep.source
         self.lhv = self.engine.model.lhv_j_per_kg
+        self.fuel_crank_efficiency = fuel_crank_efficiency
+        self.inertia = graph.shaft_inertia.get(self.engine.shaft, 0.0)
+        self.declared_start_fuel = getattr(self.engine, "start_fuel_kg", 0.0)
 
     # ------------------------------------------------------------------ per interval, once
     def engine_columns(self, v0, v1, dt, grade, states) -> dict:
@@ -68,16 +73,25 @@ class ParallelStepModel:
         t = np.minimum(np.maximum(t, eng.closed_throttle_torque(w_e)), eng.max_torque(w_e))
         return eng.fuel_rate(np.minimum(w_e, eng.speed_max), t)
 
-    def traction(self, state, dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope, t_m):
+    def traction(self, state, dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope, t_m, starting=False):
         """For candidate shaft torques ``t_m`` (broadcast against ``state``) of an interval
         with a positive wheel torque demand: (fuel rate kg/s, state after, feasible, the
-        machine's wheel torque, the engine's wheel share, engine on)."""
+        machine's wheel torque, the engine's wheel share, engine on, start fuel kg).
+
+        ``starting``: the engine was stopped in the interval before, so a candidate that
+        runs it starts it, as the run does (``hybrid.start_step``): a battery gives the
+        crank's electric power on top of the machine's, within its discharge limit; an
+        accumulator's gas gives the crank energy after the machine's step, or, where it
+        cannot, fuel cranks; the declared start fuel burns in either case."""
         drive = self.drive
         if drive.kind == "soc":
             # the torque asked is the torque done (the battery's limits are feasibility);
             # a stopped engine leaves the accessories to the battery
             t_e = demand - self.wheel_torque(t_m, r_m, eta_m)
-            extra = np.where(t_e > TOL, 0.0, self.graph.chassis.accessory_power_w)
+            running = t_e > TOL
+            extra = np.where(running, 0.0, self.graph.chassis.accessory_power_w)
+            if starting:
+                extra = extra + np.where(running, self.crank_power_w(w_e, dt), 0.0)
             state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt, extra)
         else:
             state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt)
@@ -86,7 +100,24 @@ class ParallelStepModel:
         on = t_e > TOL
         ok = ok_s & (t_e >= -TOL) & (t_e <= cap_e * (1 + 1e-9) + TOL)
         fuel = np.where(on, self.engine_fuel_rate(w_e, te0, slope, np.maximum(t_e, 0.0)), 0.0)
-        return fuel, state_new, ok, t_mw, t_e, on
+        start_fuel = 0.0
+        if starting:
+            start_fuel = np.where(on, self.declared_start_fuel, 0.0)
+            if drive.kind != "soc":
+                after = self.state_after_start(w_e, dt, state_new)
+                cranked = after != state_new
+                start_fuel = start_fuel + np.where(on & ~cranked, self.crank_fuel_kg(w_e), 0.0)
+                state_new = np.where(on, after, state_new)
+        return fuel, state_new, ok, t_mw, t_e, on, start_fuel
+
+    def crank_power_w(self, w_e: float, dt: float) -> float:
+        """The electric power [W] a battery gives over an interval to crank the engine to w_e."""
+        e_mech = crank_energy(self.inertia, w_e)
+        return electric_crank_energy(self.drive.machine, w_e, e_mech, dt) / dt if e_mech > 0 else 0.0
+
+    def crank_fuel_kg(self, w_e: float) -> float:
+        """Fuel [kg] cranking from the engine's own fuel (``starts.fuel_crank_kg``)."""
+        return fuel_crank_kg(crank_energy(self.inertia, w_e), self.lhv, self.fuel_crank_efficiency)
 
     def braking(self, state, dt, demand, r_m, eta_m, w_m, t_m):
         """Candidate generating torques ``t_m`` <= 0 of an interval with a braking demand
@@ -97,19 +128,31 @@ class ParallelStepModel:
         ok = ok_s & (t_mw >= demand - TOL)
         return state_new, ok, t_mw
 
-    def start_cost_j(self, w_e: float, dt: float, state) -> float:
-        """A start's cost at running speed ``w_e`` (``simulation.starts``): the energy the
-        cranking storage gives up (at the battery terminals, from the gas) plus the
-        declared start fuel's energy [J]; an optimiser weighs it like stored energy."""
-        eng, drive = self.engine, self.drive
-        e_mech = crank_energy(self.graph.shaft_inertia.get(eng.shaft, 0.0), w_e)
-        fuel = getattr(eng, "start_fuel_kg", 0.0) * self.lhv
-        if e_mech <= 0.0:
-            return fuel
-        if drive.kind == "soc":
-            return fuel + electric_crank_energy(drive.machine, w_e, e_mech, dt)
-        e_gas = hydraulic_crank_energy(drive.pm, drive.acc, float(state), w_e, e_mech, dt)
-        return fuel + (e_gas if e_gas is not None else e_mech / 0.3)
+    def state_after_start(self, w_e: float, dt: float, state):
+        """An accumulator's gas volume after it cranks the engine to ``w_e`` from gas
+        volumes ``state`` (``starts.hydraulic_crank_energy`` and ``gas_volume_after_draw``
+        on arrays); unchanged where it cannot (too little pressure to motor, or holds
+        too little), where fuel cranks instead."""
+        drive = self.drive
+        state = np.asarray(state, dtype=float)
+        e_mech = crank_energy(self.inertia, w_e)
+        if e_mech <= 0.0 or drive.kind == "soc":
+            return state
+        acc, pm = drive.acc, drive.pm
+        p = acc.pressure_array(state)
+        dp = p * drive.sqrt_eta - pm.reservoir_pressure
+        t_mot, _ = pm.torque_limits_array(w_e, dp)
+        t = np.minimum(e_mech / (w_e * dt) if w_e > 0 and dt > 0 else 0.0, t_mot)
+        _, q = pm.operate_array(w_e, t, dp)
+        can = (t_mot > 0) & (dp > 0) & (t > 0) & (q > 0)
+        e_gas = np.where(can, e_mech * q * p / np.where(can, t * w_e, 1.0), 0.0)
+        n = acc.polytropic_index
+        p0v0 = acc.precharge_pressure * acc.gas_volume_max
+        pv = p * state - (n - 1.0) * e_gas
+        c = p0v0 * acc.gas_volume_max ** (n - 1.0)
+        holds = can & (pv >= p0v0)
+        after = np.minimum(acc.gas_volume_max, (np.maximum(pv, p0v0) / c) ** (1.0 / (1.0 - n)))
+        return np.where(holds, after, state)
 
     def stored_energy(self, state):
         """Energy in the storage [J] at these states (for an equivalence factor)."""
@@ -143,39 +186,55 @@ class TractionStep:
         self.cap_e, self.cap_m, self.gen_cap = cap_e, cap_m, gen_cap
         self.r_m, self.eta_m, self.w_m, self.w_e, self.te0, self.slope = r_m, eta_m, w_m, w_e, te0, slope
 
-    def start_cost_j(self) -> float:
-        """What starting the engine in this interval would cost, as stored energy and
-        fuel energy [J] (0 where it ran in the interval before)."""
-        return 0.0 if self.was_on else self.model.start_cost_j(self.w_e, self.dt, self.state)
-
     def candidates(self, n: int) -> np.ndarray:
         """``candidate_torques`` between the machine's limits at this speed and storage state."""
         lo, hi = self.model.drive.torque_range_array(self.w_m, self.state)
         return candidate_torques(lo, hi, self.demand / (self.r_m * self.eta_m), n)
 
-    def evaluate(self, t_m):
+    def evaluate(self, t_m, starting: bool | None = None):
+        """``ParallelStepModel.traction`` of these candidates from this step's state; a
+        start where the engine was stopped in the interval before (unless ``starting``
+        says otherwise)."""
         return self.model.traction(self.state, self.dt, self.demand, self.cap_e, self.r_m, self.eta_m, self.w_m,
-                                   self.w_e, self.te0, self.slope, t_m)
+                                   self.w_e, self.te0, self.slope, t_m,
+                                   starting=not self.was_on if starting is None else starting)
 
 
-def traction_table(model: ParallelStepModel, pre: dict, n: int, state) -> dict:
+def traction_table(model: ParallelStepModel, pre: dict, n: int, state, starting: bool = False) -> dict:
     """Every interval's traction candidates at once, from a battery state ``state`` where
     its window does not bind (the battery's outcome of a torque is the same at any SOC;
     only the window's bounds are not: ``window_ok`` checks them for a run's SOC):
     the candidates (intervals × n + 2), the fuel rate, the SOC a candidate takes
-    (``dsoc``), feasibility apart from the window, and the wheel shares."""
+    (``dsoc``), feasibility apart from the window, the wheel shares and the start fuel,
+    for an engine that ran in the interval before or (``starting``) did not."""
     if model.drive.kind != "soc":
         raise ValueError("a table of traction candidates holds for a battery only")
     col = {k: np.asarray(pre[k], dtype=float)[:, None] for k in ("dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m",
                                                                   "w_e", "te0", "te_slope")}
     lo, hi = model.drive.torque_range_array(pre["w_m"], state)
     t_m = candidate_torques(lo, hi, pre["t_wheel"] / (pre["r_m"] * pre["eta_m"]), n)
-    fuel, state_new, ok, t_mw, t_e, on = model.traction(state, col["dt"], col["t_wheel"], col["cap_e"], col["r_m"],
-                                                        col["eta_m"], col["w_m"], col["w_e"], col["te0"],
-                                                        col["te_slope"], t_m)
+    if starting:
+        # each interval's crank power differs: evaluated interval by interval
+        rows = [model.traction(state, col["dt"][i, 0], col["t_wheel"][i, 0], col["cap_e"][i, 0], col["r_m"][i, 0],
+                               col["eta_m"][i, 0], col["w_m"][i, 0], col["w_e"][i, 0], col["te0"][i, 0],
+                               col["te_slope"][i, 0], t_m[i], starting=True) if col["t_wheel"][i, 0] > 0 else None
+                for i in range(len(t_m))]
+        shape = t_m.shape
+        parts = [np.zeros(shape) for _ in range(7)]
+        for i, r in enumerate(rows):
+            if r is not None:
+                for k in range(7):
+                    parts[k][i] = r[k]
+        fuel, state_new, ok, t_mw, t_e, on, start_fuel = parts
+        ok = ok.astype(bool)
+    else:
+        fuel, state_new, ok, t_mw, t_e, on, start_fuel = model.traction(
+            state, col["dt"], col["t_wheel"], col["cap_e"], col["r_m"], col["eta_m"], col["w_m"], col["w_e"],
+            col["te0"], col["te_slope"], t_m)
+        start_fuel = np.zeros(t_m.shape)
     return {"t_m": t_m, "fuel": fuel, "dsoc": state - state_new, "ok": ok, "t_mw": t_mw, "t_e": t_e,
-            "demand": np.asarray(pre["t_wheel"], dtype=float), "w_m": np.asarray(pre["w_m"], dtype=float),
-            "dt": np.asarray(pre["dt"], dtype=float)}
+            "start_fuel": start_fuel, "demand": np.asarray(pre["t_wheel"], dtype=float),
+            "w_m": np.asarray(pre["w_m"], dtype=float), "dt": np.asarray(pre["dt"], dtype=float)}
 
 
 def window_ok(battery, soc, soc_new):

@@ -36,7 +36,6 @@ and the forward check still applies.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from typing import ClassVar, Literal, Optional
 
@@ -128,13 +127,11 @@ class DynamicProgramming:
         """The Bellman choice at the run's own state: fuel now plus the cost-to-go after."""
         plan = self.plan
         t_m = step.candidates(self.candidates)
-        fuel, state_new, ok, t_mw, t_e, on = step.evaluate(t_m)
+        # with a start where the engine was stopped (the crank drawn from the storage, or fuel)
+        fuel, state_new, ok, t_mw, t_e, on, start_fuel = step.evaluate(t_m)
         level = step.model.drive.level_of(step.state)
         ok = ok & (machine_ok | (t_m <= 0)) & (self.regeneration_allowed(speed, level) | (t_m >= 0))
-        cost = fuel * step.dt
-        if not step.was_on:
-            state_new = np.where(on, plan.after_start(step, state_new), state_new)
-        cost = cost + plan.cost_to_go(step.i + 1, state_new, on)
+        cost = fuel * step.dt + start_fuel + plan.cost_to_go(step.i + 1, state_new, on)
         cost = np.where(ok, cost, np.inf)
         j = int(np.argmin(cost))
         if not np.isfinite(cost[j]):
@@ -165,7 +162,6 @@ class Plan:
     state0: float
     fuel_kg: float              # the optimum from the initial state
     runtime_s: float
-    start_state_drop: np.ndarray  # per interval: the storage state a start takes (battery: SOC; accumulator: m³)
 
     def cost_to_go(self, i: int, state_new, on):
         """J[i] at the states after a step, for the engine's state in it (linear in the state)."""
@@ -173,9 +169,6 @@ class Plan:
         j_off = np.interp(state_new, self.states, self.cost[i, 0], left=BIG, right=BIG)
         return np.where(on, j_on, j_off)
 
-    def after_start(self, step, state_new):
-        """The state after a step in which the engine starts (the crank drawn from it)."""
-        return state_new - self.start_state_drop[step.i]
 
 
 def state_grid(strategy, drive, level0: float, n: int) -> tuple:
@@ -216,12 +209,6 @@ def backward_sweep(strategy, cycle, level0: float) -> Plan:
     cost[n_int, 0] = cost[n_int, 1] = final
     col = {k: np.asarray(pre[k], dtype=float) for k in ("vm", "dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m",
                                                          "w_e", "te0", "te_slope")}
-    # what a start takes from the storage, per interval (at the initial level for an accumulator)
-    drop = np.zeros(n_int)
-    for i in range(n_int):
-        if col["t_wheel"][i] > 0:
-            e = model.start_cost_j(col["w_e"][i], col["dt"][i], state0)
-            drop[i] = _state_drop(drive, state0, e)
     acc_w = graph.chassis.accessory_power_w if drive.kind == "soc" else 0.0
     machine_ok = levels > strategy.machine_off_below
     regen_level_ok = levels < strategy.regeneration_off_above
@@ -232,22 +219,17 @@ def backward_sweep(strategy, cycle, level0: float) -> Plan:
         if dem > 0 and vm > 0:
             lo, hi = drive.torque_range_array(w_m, states)
             t_m = candidate_torques(lo, hi, np.full(ng, dem / (r_m * eta_m)), strategy.candidates)
-            fuel, s_new, ok, t_mw, t_e, on = model.traction(states[:, None], dt, dem, col["cap_e"][i], r_m, eta_m,
-                                                            w_m, col["w_e"][i], col["te0"][i], col["te_slope"][i],
-                                                            t_m)
+            args = (states[:, None], dt, dem, col["cap_e"][i], r_m, eta_m, w_m, col["w_e"][i], col["te0"][i],
+                    col["te_slope"][i], t_m)
             regen_ok = regen_level_ok & (vm >= strategy.regeneration_min_speed)
-            ok = ok & (machine_ok[:, None] | (t_m <= 0)) & (regen_ok[:, None] | (t_m >= 0))
-            base = fuel * dt
-            j_on = np.interp(s_new, states, nxt[1], left=BIG, right=BIG)
-            j_off = np.interp(s_new, states, nxt[0], left=BIG, right=BIG)
-            s_start = s_new - drop[i]
-            j_start = np.interp(s_start, states, nxt[1], left=BIG, right=BIG)
-            stay = np.where(on, j_on, j_off)
+            allowed = (machine_ok[:, None] | (t_m <= 0)) & (regen_ok[:, None] | (t_m >= 0))
             # was on (1): no start; was off (0): a start where the engine runs
-            c_was_on = np.where(ok, base + stay, BIG)
-            c_was_off = np.where(ok, base + np.where(on, j_start, j_off), BIG)
-            cost[i, 1] = np.minimum(c_was_on.min(axis=1), BIG)
-            cost[i, 0] = np.minimum(c_was_off.min(axis=1), BIG)
+            for was, starting in ((1, False), (0, True)):
+                fuel, s_new, ok, _, _, on, start_fuel = model.traction(*args, starting=starting)
+                j_on = np.interp(s_new, states, nxt[1], left=BIG, right=BIG)
+                j_off = np.interp(s_new, states, nxt[0], left=BIG, right=BIG)
+                c = np.where(ok & allowed, fuel * dt + start_fuel + np.where(on, j_on, j_off), BIG)
+                cost[i, was] = np.minimum(c.min(axis=1), BIG)
             continue
         if dem < 0 and vm > 0 and w_m > 0:
             lo, _ = drive.torque_range_array(w_m, states)
@@ -264,20 +246,4 @@ def backward_sweep(strategy, cycle, level0: float) -> Plan:
     k0 = int(np.argmin(np.abs(states - state0)))
     fuel = float(cost[0, 1, k0])
     return Plan(states=states, levels=levels, cost=cost, level0=level0, state0=state0, fuel_kg=fuel,
-                runtime_s=time.perf_counter() - t0, start_state_drop=drop)
-
-
-def _state_drop(drive, state, energy_j: float) -> float:
-    """The storage state a draw of ``energy_j`` takes (SOC; gas volume, negative: it grows)."""
-    if energy_j <= 0:
-        return 0.0
-    if drive.kind == "soc":
-        return energy_j / drive.battery.energy_j
-    acc = drive.acc
-    n = acc.polytropic_index
-    pv = acc.pressure(state) * state - (n - 1.0) * energy_j
-    p0v0 = acc.precharge_pressure * acc.gas_volume_max
-    if pv <= p0v0:
-        return -math.inf
-    c = p0v0 * acc.gas_volume_max ** (n - 1.0)
-    return state - min(acc.gas_volume_max, (pv / c) ** (1.0 / (1.0 - n)))
+                runtime_s=time.perf_counter() - t0)

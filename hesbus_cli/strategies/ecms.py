@@ -168,7 +168,8 @@ class Ecms:
         model, pre = trace_intervals(self.graph, cycle, self)
         battery = model.drive.battery
         mid = 0.5 * (battery.soc_min + battery.soc_max)
-        return replace(self, table=traction_table(model, pre, self.candidates, mid), integral=integral)
+        tables = tuple(traction_table(model, pre, self.candidates, mid, starting) for starting in (False, True))
+        return replace(self, table=tables, integral=integral)
 
     # ------------------------------------------------------------------ what the runs ask
     def equivalence(self, stored_energy_j: float, speed: float, i: int | None = None) -> float:
@@ -183,29 +184,40 @@ class Ecms:
 
     def split_traction(self, speed, demand, wheel_speed, engine_cap, machine_cap, machine_ok, step=None):
         """(engine share, machine share) of a positive wheel torque demand: the cheapest
-        candidate by fuel power + s · storage power (``step``: ``parallel_step.TractionStep``)."""
+        candidate by fuel power + s · storage power (``step``: ``parallel_step.TractionStep``),
+        where the engine was stopped a start's cost spread over ``start_cost_horizon_s``."""
         model, state, dt, i = step.model, step.state, step.dt, step.i
         level = model.drive.level_of(state)
         s = self.equivalence(model.stored_energy(state), speed, i)
-        tab = self.table
-        if tab is not None and i < len(tab["demand"]) and tab["demand"][i] == demand \
-                and tab["w_m"][i] == step.w_m and tab["dt"][i] == dt:
-            t_m, fuel, t_mw, t_e = tab["t_m"][i], tab["fuel"][i], tab["t_mw"][i], tab["t_e"][i]
-            state_new = state - tab["dsoc"][i]
-            ok = tab["ok"][i] & window_ok(model.drive.battery, state, state_new)
-            p_storage = model.drive.battery.energy_j * tab["dsoc"][i] / dt
+        tables = self.table
+        if tables is not None and i < len(tables[0]["demand"]) and tables[0]["demand"][i] == demand \
+                and tables[0]["w_m"][i] == step.w_m and tables[0]["dt"][i] == dt:
+            run_on, start = tables[0], tables[1]
+            t_m, fuel, t_mw, t_e = run_on["t_m"][i], run_on["fuel"][i], run_on["t_mw"][i], run_on["t_e"][i]
+            battery = model.drive.battery
+            dsoc = (start if not step.was_on else run_on)["dsoc"][i]
+            ok = (start if not step.was_on else run_on)["ok"][i] & window_ok(battery, state, state - dsoc)
+            p_storage = battery.energy_j * run_on["dsoc"][i] / dt
+            start_j = battery.energy_j * (dsoc - run_on["dsoc"][i]) + start["start_fuel"][i] * model.lhv \
+                if not step.was_on else 0.0
         else:
             t_m = step.candidates(self.candidates)
-            fuel, state_new, ok, t_mw, t_e, _ = step.evaluate(t_m)
-            p_storage = (model.stored_energy(state) - model.stored_energy(state_new)) / dt
+            fuel, plain_new, ok, t_mw, t_e, _, _ = step.evaluate(t_m, starting=False)
+            e0 = model.stored_energy(state)
+            p_storage = (e0 - model.stored_energy(plain_new)) / dt
+            start_j = 0.0
+            if not step.was_on:
+                # feasible and what it costs with the start (the crank drawn, or fuel)
+                _, start_new, ok, _, _, _, start_fuel = step.evaluate(t_m, starting=True)
+                start_j = model.stored_energy(plain_new) - model.stored_energy(start_new) + start_fuel * model.lhv
         if not machine_ok:
             ok = ok & (t_m <= 0)
         if not self.regeneration_allowed(speed, level):
             ok = ok & (t_m >= 0)
         cost = fuel * model.lhv + s * p_storage
         if not step.was_on:
-            # an engine that was stopped must start to run: its cost, as stored energy
-            cost = cost + np.where(t_e > 1e-6, s * step.start_cost_j() / self.start_cost_horizon, 0.0)
+            # an engine that was stopped must start to run: its cost spread over how long it then runs
+            cost = cost + np.where(t_e > 1e-6, s * start_j / self.start_cost_horizon, 0.0)
         cost = np.where(ok, cost, np.inf)
         j = int(np.argmin(cost))
         if not np.isfinite(cost[j]):

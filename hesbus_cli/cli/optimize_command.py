@@ -1,0 +1,51 @@
+"""``hesbus optimize VEHICLE --cycle C``: the dynamic-programming fuel optimum of a parallel
+hybrid, beside its rule-based strategy and its ECMS (``analyses.optimize``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from hesbus_cli.cli.plausibility import STRICT_HELP, emit_document, gate, warned
+
+
+@warned
+def optimize(vehicle: str = typer.Argument(..., help="bundled parallel hybrid (hev, hhv) or path to a vehicle "
+                                                     "YAML file"),
+             cycle: str = typer.Option(..., "--cycle", "-c", help="bundled cycle name or path to a cycle CSV/YAML"),
+             grid: Optional[int] = typer.Option(None, "--grid", min=5, max=5001,
+                                                help="storage levels on the grid (default: the strategy "
+                                                     "file's, 401 for the HEV's SOC, 201 for the HHV's pressure)"),
+             strategy: Optional[str] = typer.Option(
+                 None, "--strategy", help="a dynamic_programming strategy file (default: the bus's bundled "
+                                          "<vehicle>_dp, else one with its own strategy's storage window)"),
+             json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
+             out: Optional[Path] = typer.Option(None, "--out", help="write the optimum's time series as CSV"),
+             no_compare: bool = typer.Option(False, "--no-compare", help="skip the rule-based and ECMS runs "
+                                             "beside the optimum"),
+             sets: Optional[list[str]] = typer.Option(None, "--set", help="set a value of the vehicle file by "
+                                                      "dotted key path, PATH=VALUE; repeatable"),
+             strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
+    """The least fuel the bus can burn on the cycle with its storage back where it began
+    (dynamic programming over the storage level and the engine's on/off state), and how far
+    the rule-based strategy and the ECMS are from it."""
+    from hesbus_cli import api
+    from hesbus_cli.io.output_files import check_writable, csv_text, write_atomic
+
+    check_writable(out, "--out file")
+    run = api.optimize(vehicle, cycle, grid=grid, strategy=strategy, set=api.parse_sets(sets),
+                       compare=not no_compare)
+    gate(strict)
+    if out is not None:
+        write_atomic(out, csv_text(run.columns))
+    if json_out:
+        emit_document(dict(run.summary))
+    else:
+        from hesbus_cli.cli.render import optimize_table
+        optimize_table(run.summary)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("optimize")(optimize)
