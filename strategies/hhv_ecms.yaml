@@ -10,11 +10,11 @@ description: >
 strategy:
   type: ecms
   machine: pump_motor
-  equivalence_factor: 2.5
-  feedback_gain: 3
-  integral_gain_per_s: 0.01
-  stop_deceleration_mps2: 1.5
-  target: {pressure_bar: 150}
+  equivalence_factor: 2.0            # s0 ~ fuel energy per unit of gas energy (engine ~40 %, pump/motor ~85 %)
+  feedback_gain: 3                   # the accumulator's energy is small: a gentle feedback holds it
+  integral_gain_per_s: 0
+  stop_deceleration_mps2: 1.5        # the feedback counts what a stop at 1.5 m/s2 returns
+  target: {pressure_bar: 250}        # where the pump/motor works efficiently and a stop still fits in
   machine_off_below: {pressure_bar: 150}
   regeneration_off_above: {pressure_bar: 325}
   regeneration_min_speed_kmh: 5

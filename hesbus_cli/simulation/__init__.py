@@ -52,7 +52,7 @@ def run(graph, cycle, *, balance: bool | None = None, initial_levels: dict | Non
         r.accumulator_cycle = record
         return r, record["initial_pressure_bar"] * 1e5
 
-    r, p0 = cyclic(strategy, graph.initial_levels[name])
+    r, p0 = cyclic(strategy, strategy.cyclic_start(graph.initial_levels[name]))
     if not balance:
         return r
     # both storages at once, by turns: the battery's threshold with the accumulator's start

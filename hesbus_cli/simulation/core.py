@@ -116,6 +116,10 @@ class Strategy(Protocol):
         (storage name -> level; the vehicle's own where a storage is not named):
         itself for rules, a plan for dynamic programming."""
 
+    def cyclic_start(self, level: float) -> float:
+        """Where a search for an accumulator's cyclic steady state starts, from the
+        vehicle's initial level (the ECMS: the level its feedback holds)."""
+
     # and each method its powertrains' ``strategy_calls`` name, called at each step
 
 

@@ -114,6 +114,10 @@ class DynamicProgramming:
                    band=None if spec.grid_half_width is None else level(spec.grid_half_width))
 
     # ------------------------------------------------------------------ planning
+    def cyclic_start(self, level: float) -> float:
+        """Where a search for the accumulator's cyclic steady state starts: the vehicle's level."""
+        return level
+
     def prepare(self, cycle, initial_levels: dict | None = None) -> "DynamicProgramming":
         """The backward sweep over ``cycle`` from the storage's initial level (the
         vehicle's, unless ``initial_levels`` names it); the strategy that replays it."""

@@ -157,6 +157,11 @@ class Ecms:
         speeds, returns = braking_returns(graph, strat, spec.stop_deceleration_mps2, STOP_TOP_SPEED_MPS)
         return replace(strat, stop_speeds=tuple(speeds.tolist()), stop_returns=tuple(returns.tolist()))
 
+    def cyclic_start(self, level: float) -> float:
+        """Where a search for the accumulator's cyclic steady state starts: the target the
+        feedback holds (a run from it ends near it)."""
+        return self.target if self.level_kind == "pressure" else level
+
     def prepare(self, cycle, initial_levels: dict | None = None) -> "Ecms":
         """A fresh integral of the feedback's error over this cycle's run and, for a
         battery, every interval's candidates at once on the cycle's trace (a battery's

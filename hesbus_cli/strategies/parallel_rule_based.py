@@ -139,6 +139,10 @@ class ParallelRuleBased:
                             "balancing on machine_first_below_kmh needs that threshold in the strategy")
         return strat
 
+    def cyclic_start(self, level: float) -> float:
+        """Where a search for the accumulator's cyclic steady state starts: the vehicle's level."""
+        return level
+
     def prepare(self, cycle, initial_levels: dict | None = None) -> "ParallelRuleBased":
         return self
 

@@ -40,6 +40,10 @@ class RegenerativeBraking:
     def build(cls, spec: RegenerativeBrakingSpec, graph, doc) -> "RegenerativeBraking":
         return cls(regeneration_min_speed=spec.regeneration_min_speed_kmh * KMH)
 
+    def cyclic_start(self, level: float) -> float:
+        """Where a search for the accumulator's cyclic steady state starts: the vehicle's level."""
+        return level
+
     def prepare(self, cycle, initial_levels: dict | None = None) -> "RegenerativeBraking":
         return self
 

@@ -163,6 +163,10 @@ class SynergyRuleBased:
                                  "a synergy strategy", doc)
         return from_spec(spec, set(declared))
 
+    def cyclic_start(self, level: float) -> float:
+        """Where a search for the accumulator's cyclic steady state starts: the vehicle's level."""
+        return level
+
     def prepare(self, cycle, initial_levels: dict | None = None) -> "SynergyRuleBased":
         return self
 
