@@ -3,9 +3,10 @@ simulate, performance, compare and cost's buses), render.
 
 Exit codes (a contract for scripts): 0 done, 2 bad input (one message, no
 traceback), 1 anything else.
-"""
 
-from __future__ import annotations
+The annotations are evaluated as the commands are defined (no ``from __future__ import
+annotations``), so that Typer does not evaluate each from a string at every start.
+"""
 
 import functools
 import os

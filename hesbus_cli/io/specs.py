@@ -2,9 +2,12 @@
 
 Every key carries its unit.  Impossible values are refused here, at load,
 with the file, key path and line (see ``hesbus_cli.io.schema``).
-"""
 
-from __future__ import annotations
+The annotations are evaluated as the classes are made (no ``from __future__ import
+annotations``): pydantic then reads them as they are instead of compiling and evaluating
+each one from a string, about a quarter of the time these classes take to make (start-up).
+A class named before it is defined is written as a string.
+"""
 
 from typing import Annotated, Literal, Optional, Union
 
@@ -17,6 +20,17 @@ NonNegative = Annotated[float, Field(ge=0)]
 Efficiency = Annotated[float, Field(gt=0, le=1)]
 Ratio = Annotated[float, Field(gt=0, le=1000)]
 Notes = Optional[str]
+
+
+# Empty defaults made by Python functions, not by ``list`` and ``dict`` themselves: pydantic
+# reads a default factory's signature, and a builtin's costs Python's tokenizer (its
+# regular expressions compiled, about 5 ms of a command's start-up).
+def _empty_list() -> list:
+    return []
+
+
+def _empty_mapping() -> dict:
+    return {}
 
 
 # --------------------------------------------------------------------------- cycles
@@ -94,21 +108,21 @@ class WillansFuelModel(Spec):
     model: Literal["willans_mep"]
     friction_mep_pa: list[float] = Field(min_length=1, max_length=4)
     inverse_efficiency: list[float] = Field(min_length=1, max_length=6)
-    curvature_per_pa: list[float] = Field(min_length=0, max_length=4, default_factory=list)
+    curvature_per_pa: list[float] = Field(min_length=0, max_length=4, default_factory=_empty_list)
 
 
 class EngineModelFile(Spec):
     kind: Literal["engine_model"]
     name: str
     description: str = ""
-    reference: dict = Field(default_factory=dict)
+    reference: dict = Field(default_factory=_empty_mapping)
     geometry: EngineGeometry
     fuel: FuelProperties
     speed_range_rpm: list[Positive] = Field(min_length=2, max_length=2)
     full_load: FullLoadMinLinearQuadratic
     closed_throttle: ClosedThrottleQuadratic
     fuel_model: WillansFuelModel
-    fit: dict = Field(default_factory=dict)
+    fit: dict = Field(default_factory=_empty_mapping)
 
     @model_validator(mode="after")
     def _range(self):
@@ -155,10 +169,10 @@ class MachineModelFile(Spec):
     kind: Literal["machine_model"]
     name: str
     description: str = ""
-    reference: dict = Field(default_factory=dict)
+    reference: dict = Field(default_factory=_empty_mapping)
     envelope: MachineEnvelope
     loss_model: MachineLosses
-    fit: dict = Field(default_factory=dict)
+    fit: dict = Field(default_factory=_empty_mapping)
 
 
 class PumpMotorCoefficients(Spec):
@@ -179,11 +193,11 @@ class PumpMotorModelFile(Spec):
     kind: Literal["pump_motor_model"]
     name: str
     description: str = ""
-    reference: dict = Field(default_factory=dict)
+    reference: dict = Field(default_factory=_empty_mapping)
     displacement_cm3_per_rev: Positive
     coefficients: PumpMotorCoefficients
     fluid: HydraulicFluid
-    fit: dict = Field(default_factory=dict)   # the check against the published set (tools/measure_cycle_region.py)
+    fit: dict = Field(default_factory=_empty_mapping)   # the check against the published set (tools/measure_cycle_region.py)
 
 
 # --------------------------------------------------------------------------- vehicles
@@ -451,7 +465,7 @@ class ShaftBrakeSpec(Spec):
 
 
 class ModeSpec(Spec):
-    engaged: list[str] = Field(default_factory=list)
+    engaged: list[str] = Field(default_factory=_empty_list)
     sources_on: list[str] = Field(min_length=1)
     drives_wheels: bool = True
     table1_row: Optional[int] = None
@@ -537,7 +551,7 @@ class VehicleHeader(Spec):
     strategy: Optional[dict] = None     # validated by its strategy's own schema (``strategies``)
     # plausibility warnings this file means to give (warning code -> why): a bus that
     # follows one of the paper's assumptions (no accessories) says so, and is not warned
-    acknowledged: dict[Literal[ACKNOWLEDGEABLE], Annotated[str, Field(min_length=3)]] = Field(default_factory=dict)
+    acknowledged: dict[Literal[ACKNOWLEDGEABLE], Annotated[str, Field(min_length=3)]] = Field(default_factory=_empty_mapping)
     notes: Notes = None
 
     @model_validator(mode="after")

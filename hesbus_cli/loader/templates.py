@@ -19,7 +19,6 @@ from hesbus_cli import bundled
 from hesbus_cli.errors import InputError
 from hesbus_cli.io.output_files import atomic_target
 from hesbus_cli.io.yaml_source import load_yaml, parse_value, parse_yaml
-from hesbus_cli.loader import file_schemas
 from hesbus_cli.loader.vehicle_files import read_vehicle
 
 # kind of bus -> (the bundled bus it starts from, what it is)
@@ -62,6 +61,9 @@ def template_text(kind: str, schema_ref: str | None = None) -> str:
         lines = lines[1:]
     head = []
     if schema_ref is not None:
+        # the schemas of every file kind, only where a schema line is asked for (start-up time)
+        from hesbus_cli.loader import file_schemas
+
         head.append(file_schemas.modeline(schema_ref) + "\n")
     head += [f"# Written by `hesbus new {kind}`: {what}.\n",
              f"# It starts as the bundled bus {bus!r} (its comments below are that bus's); change the\n",

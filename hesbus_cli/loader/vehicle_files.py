@@ -22,7 +22,6 @@ from hesbus_cli.io import specs
 from hesbus_cli.loader.engine_files import read_engine_map, read_engine_model
 from hesbus_cli.loader.machine_files import read_machine_map, read_machine_model, read_pump_motor_model
 from hesbus_cli.simulation.powertrains import POWERTRAINS
-from hesbus_cli.strategies import STRATEGIES
 from hesbus_cli.io.schema import omitted_defaults, validate
 from hesbus_cli.io.yaml_source import YamlDocument, format_key_path, load_yaml
 
@@ -120,7 +119,7 @@ def read_vehicle(path: str | Path, overrides: dict | None = None, profile=None) 
 
 def _strategy_schema(raw, doc: YamlDocument):
     """The strategy section's own schema alone (its mistakes beside the rest of the file's)."""
-    cls = STRATEGIES.get(raw.get("type")) if isinstance(raw, dict) else None
+    cls = _strategies().get(raw.get("type")) if isinstance(raw, dict) else None
     if cls is not None:
         validate(cls.Spec, raw, doc, prefix=["strategy"])
 
@@ -152,12 +151,20 @@ def _plausibility(header, doc: YamlDocument):
     for cname, raw in header.components.items():
         found += omitted_defaults(specs.COMPONENT_TYPES[raw["type"]].model_validate(raw), ["components", cname])
     raw = header.strategy
-    if isinstance(raw, dict) and raw.get("type") in STRATEGIES:
-        found += omitted_defaults(STRATEGIES[raw["type"]].Spec.model_validate(raw), ["strategy"])
+    if isinstance(raw, dict) and raw.get("type") in _strategies():
+        found += omitted_defaults(_strategies()[raw["type"]].Spec.model_validate(raw), ["strategy"])
     for keys, value in found:
         where = format_key_path(keys)
         warn("default_applied", f"{keys[-1]} is not given: the default {value:g} is used; "
              f"state it in the file", file=doc.path, where=where, line=doc.line_of(keys[:-1]))
+
+
+def _strategies() -> dict:
+    """The registered strategies, imported only for a file with a strategy section (a diesel
+    bus's load imports none of them: start-up time)."""
+    from hesbus_cli.strategies import STRATEGIES
+
+    return STRATEGIES
 
 
 def _strategy(header, graph: ModelGraph, doc: YamlDocument):
@@ -169,10 +176,11 @@ def _strategy(header, graph: ModelGraph, doc: YamlDocument):
         return None
     if not powertrain.needs_strategy:
         raise doc.error(["strategy"], f"a {header.powertrain} bus has no strategy section")
+    strategies = _strategies()
     kind = raw.get("type")
-    cls = STRATEGIES.get(kind)
+    cls = strategies.get(kind)
     if cls is None:
-        valid = ", ".join(repr(t) for t in STRATEGIES)
+        valid = ", ".join(repr(t) for t in strategies)
         what = "missing 'type'" if kind is None else f"unknown strategy type {kind!r}"
         raise doc.error(["strategy"] + (["type"] if kind is not None else []), f"{what}; valid types: {valid}")
     if header.powertrain not in cls.powertrains:
