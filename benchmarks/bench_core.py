@@ -34,11 +34,39 @@ test suites, so measured twice):
                                           quiet (load 1.9)        busy (load 5.4, 2 cores)
   hesbus --help                           0.128 s -> 0.064 s      0.335 s -> 0.160 s
   hesbus simulate tv --cycle ccbc --json  0.327 s -> 0.265 s      0.833 s -> 0.704 s
-The simulate target (0.2 s) is not reached: numpy, pydantic, typer (whose parameters
+The simulate target (0.2 s) was not reached then: numpy, pydantic, typer (whose parameters
 go through pydantic adapters) and yaml take about 0.14 s of CPU to import, the
 interpreter 0.03 s; of hesbus's 0.08 s, the schemas' classes take 0.016 s, the
 registered powertrains and strategies with their components 0.024 s, and loading
 the TV (its schemas built, YAML read, checks) 0.022 s.
+
+Second pass (branch startup, before = commit 061a6e6, medians of 31 runs alternating
+before/after, bytecode compiled, load 1.5-2.1 on 2 cores from other engineers' runs; the
+machine about 1.7 times slower than above: `import numpy` alone 0.11 s):
+  hesbus --help                           0.109 s -> 0.104 s   (cpu 0.108 -> 0.101)
+  hesbus simulate tv --cycle ccbc --json  0.473 s -> 0.414 s   (cpu 0.468 -> 0.405)
+A diesel bus's run imports only its own powertrain (the registry imports each on first
+look-up) and no strategy; `parse_sets` no longer imports every file kind's schema (cost,
+profile, results, sweep, with a model instance built at import); io/specs.py and
+cli/app.py are without `from __future__ import annotations` (pydantic and Typer no
+longer compile and evaluate each annotation from a string); the specs' empty defaults
+are Python functions (pydantic reading `list`'s signature compiled Python's tokenizer).
+The target is out of reach before any of hesbus runs: a Typer app with simulate's
+options that only imports numpy, pydantic and yaml (no hesbus at all) takes 0.331 s
+here (interpreter 0.015 s, numpy +0.10 s, pydantic, yaml and typer +0.14 s, Typer
+building a pydantic TypeAdapter per option, which imports importlib.metadata through
+pydantic's plugin loader, +0.07 s).  hesbus adds 0.08 s to that as a whole process;
+in one process (medians of 21, third-party modules imported first) the command line's
+modules take 0.005 s, io.specs' 40 classes 0.021 s (the 17 used only by hybrids' files
+about 0.007 s of it), the other modules the run imports 0.045 s (mostly the dataclasses
+of components/ and simulation/), and the run itself 0.034 s (Typer building its 12
+commands and the options' adapters, which the bare app does too; 9 schemas built, three
+YAML files read, the simulation, the JSON).  A cache of the loaded bus and cycle
+(prototype: the pickled objects in place of the loaders; another round, load 0.7)
+measured 0.356 s against 0.417 s cold and 0.317 s for the bare Typer app, still far
+above 0.2 s; it was not adopted (the cycle's loader is outside the loader package, and
+a cache keyed on the version alone would serve stale buses to an editable install
+whose loader changed).
 """
 
 from __future__ import annotations
