@@ -84,10 +84,6 @@ def optimize(graph, cycle, *, grid: int | None = None, strategy: str | None = No
     result = run(dataclasses.replace(graph, strategy=dp), cycle, balance=False, initial_levels=levels)
     runtime = time.perf_counter() - t0
     plan = result.strategy.plan
-    if plan.fuel_kg >= 1e13:
-        raise InputError(f"{graph.name} on {cycle.name}: from {start_note} no sequence of controls follows "
-                         "the cycle within the storage's window (the engine alone cannot launch the bus and "
-                         "the machine may not drive at that level); start from a higher level")
     s = summary(result)
     _, rho = result.fuel_properties
     per_100km = 1000.0 / rho / (result.distance_m / 1e5)

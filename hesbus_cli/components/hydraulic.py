@@ -86,31 +86,40 @@ class PumpMotor:
         x = max(0.0, (-t - fixed) / (d * dp + hyd))
         return x, -(x * d * w - self._flow_loss(x, w, dp))
 
+    def _array_constants(self):
+        """The loss coefficients folded for the array twins (computed once)."""
+        c = self.__dict__.get("_c")
+        if c is None:
+            m, d = self.losses, self.displacement_m3_per_rad
+            c = self.__dict__["_c"] = (d, m.cv * m.mu * d, m.cf * d, m.ch * m.rho * d ** (5 / 3) / 2, m.cs * d / m.mu,
+                                       d / m.bulk, m.cst * d ** (2 / 3) * math.sqrt(2 / m.rho))
+        return c
+
     def torque_limits_array(self, w, dp):
         """``torque_limits`` on arrays (w and dp broadcast)."""
-        w, dp = np.abs(np.asarray(w, dtype=float)), np.asarray(dp, dtype=float)
-        m, d = self.losses, self.displacement_m3_per_rad
-        rating = np.where(w < 1e-9, self.max_torque, np.minimum(self.max_torque, self.max_power / np.maximum(w, 1e-12)))
-        loss = m.cv * m.mu * d * w + m.cf * d * dp + m.ch * m.rho * d ** (5 / 3) * w * w / 2
+        d, c_v, c_f, c_h, _, _, _ = self._array_constants()
+        w, dp = np.abs(w), np.asarray(dp, dtype=float)
+        rating = np.minimum(self.max_torque, self.max_power / np.maximum(w, 1e-9))
+        loss = (c_v + c_h * w) * w + c_f * dp
         ok = (w <= self.max_speed * (1 + 1e-9)) & (dp > 0)
         t_mot = np.where(ok, np.minimum(np.maximum(0.0, d * dp - loss), rating), 0.0)
-        t_pump = np.where(ok, np.minimum(np.maximum(0.0, d * dp + loss), rating), 0.0)
+        t_pump = np.where(ok, np.minimum(d * dp + loss, rating), 0.0)
         return t_mot, t_pump
 
     def operate_array(self, w, t, dp):
         """``operate`` on arrays (w, t and dp broadcast): (x, Q)."""
-        w, t, dp = np.abs(np.asarray(w, dtype=float)), np.asarray(t, dtype=float), np.asarray(dp, dtype=float)
-        m, d = self.losses, self.displacement_m3_per_rad
-        hyd = m.ch * m.rho * d ** (5 / 3) * w * w / 2
-        fixed = m.cv * m.mu * d * w + m.cf * d * dp
+        d, c_v, c_f, c_h, c_s, c_b, c_st = self._array_constants()
+        w, t, dp = np.abs(w), np.asarray(t, dtype=float), np.asarray(dp, dtype=float)
+        hyd = c_h * w * w
+        fixed = c_v * w + c_f * dp
         motoring = t > 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x_mot = (t + fixed) / (d * dp - hyd)
-        x_pump = np.maximum(0.0, (-t - fixed) / (d * dp + hyd))
-        x = np.where(motoring, x_mot, x_pump)
+        den = d * dp - hyd
+        x = np.where(motoring, (t + fixed) / np.where(den != 0, den, np.inf),
+                     np.maximum(0.0, (-t - fixed) / (d * dp + hyd)))
         dpp = np.maximum(dp, 0.0)
-        q_loss = m.cs * d * dp / m.mu + x * d * w * dp / m.bulk + m.cst * d ** (2 / 3) * np.sqrt(2 * dpp / m.rho)
-        q = np.where(motoring, x * d * w + q_loss, -(x * d * w - q_loss))
+        q_loss = (c_s + x * c_b * w) * dp + c_st * np.sqrt(dpp)
+        dw = x * d * w
+        q = np.where(motoring, dw + q_loss, q_loss - dw)
         off = (t == 0.0) | (dp <= 0)
         return np.where(off, 0.0, x), np.where(off, 0.0, q)
 

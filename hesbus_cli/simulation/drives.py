@@ -203,29 +203,34 @@ class HydraulicDrive:
         losses); the accumulator running full or empty within the step does less, as
         ``apply`` does.  ``extra`` is unused (an accumulator powers no accessories)."""
         acc, pm = self.acc, self.pm
-        t = np.asarray(t, dtype=float)
-        v_gas = np.asarray(v_gas, dtype=float)
-        t, v_gas = np.broadcast_arrays(t, v_gas)
-        p = acc.pressure_array(v_gas)
-        factor = np.where(t > 0, self.sqrt_eta, 1.0 / self.sqrt_eta)
-        dp0 = p * factor - pm.reservoir_pressure
-        t_mot, t_pump = pm.torque_limits_array(w, dp0)
-        e0 = acc.stored_energy_array(v_gas)
+        t, v_gas = np.broadcast_arrays(np.asarray(t, dtype=float), np.asarray(v_gas, dtype=float))
+        n, p0v0, v_max = acc.polytropic_index, acc.precharge_pressure * acc.gas_volume_max, acc.gas_volume_max
+        p = acc.precharge_pressure * (v_max / v_gas) ** n
+        motoring = t > 0
+        factor = np.where(motoring, self.sqrt_eta, 1.0 / self.sqrt_eta)
+        p_res = pm.reservoir_pressure
+        t_mot, t_pump = pm.torque_limits_array(w, p * factor - p_res)
+        e0 = (p * v_gas - p0v0) / (n - 1)
+        v_new, q = v_gas, 0.0
         for _ in range(3):
-            x, q = pm.operate_array(w, t, p * factor - pm.reservoir_pressure)
+            _, q = pm.operate_array(w, t, p * factor - p_res)
             v_new = np.where(q < 0, np.minimum(v_gas, np.maximum(self.v_fill_min, v_gas + q * dt)),
-                             np.maximum(v_gas, np.minimum(acc.gas_volume_max, v_gas + q * dt)))
+                             np.maximum(v_gas, np.minimum(v_max, v_gas + q * dt)))
             dv = v_new - v_gas
             moved = np.abs(dv) >= 1e-15
-            p = np.where(moved, (e0 - acc.stored_energy_array(v_new)) / np.where(moved, dv, 1.0), p)
+            p_new = acc.precharge_pressure * (v_max / v_new) ** n
+            p = np.where(moved, (e0 - (p_new * v_new - p0v0) / (n - 1)) / np.where(moved, dv, 1.0), p)
         q_done = (v_new - v_gas) / dt
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_done = np.where(np.abs(q_done - q) > 1e-12, np.where(q != 0, t * (q_done / q), 0.0), t)
-        t_done = np.where(t == 0.0, 0.0, t_done)
-        ok = np.where(t > 0, t <= t_mot * (1 + 1e-9) + 1e-9,
-                      np.where(t < 0, (-t <= t_pump * (1 + 1e-9) + 1e-9) & (q < 0)
-                               & (v_gas > self.v_fill_min * (1 + 1e-12)), True))
+        clipped = np.abs(q_done - q) > 1e-12
+        t_done = np.where(clipped, t * (q_done / np.where(q != 0, q, np.inf)), t)
+        ok = np.where(motoring, t <= t_mot * (1 + 1e-9) + 1e-9,
+                      (t >= 0) | ((-t <= t_pump * (1 + 1e-9) + 1e-9) & (q < 0)
+                                  & (v_gas > self.v_fill_min * (1 + 1e-12))))
         return v_new, t_done, ok
+
+    def energy_array(self, v_gas):
+        """Energy stored in the gas [J] at these gas volumes."""
+        return self.acc.stored_energy_array(v_gas)
 
     def torque_range_array(self, w, v_gas):
         """(largest pumping torque as a negative number, largest motoring torque) at speed
@@ -234,7 +239,3 @@ class HydraulicDrive:
         t_mot, _ = self.pm.torque_limits_array(w, p * self.sqrt_eta - self.pm.reservoir_pressure)
         _, t_pump = self.pm.torque_limits_array(w, p / self.sqrt_eta - self.pm.reservoir_pressure)
         return -t_pump, t_mot
-
-    def energy_array(self, v_gas):
-        """Energy stored in the gas [J] at these gas volumes."""
-        return self.acc.stored_energy_array(v_gas)

@@ -110,10 +110,19 @@ class ParallelStepModel:
                 state_new = np.where(on, after, state_new)
         return fuel, state_new, ok, t_mw, t_e, on, start_fuel
 
-    def crank_power_w(self, w_e: float, dt: float) -> float:
-        """The electric power [W] a battery gives over an interval to crank the engine to w_e."""
-        e_mech = crank_energy(self.inertia, w_e)
-        return electric_crank_energy(self.drive.machine, w_e, e_mech, dt) / dt if e_mech > 0 else 0.0
+    def crank_power_w(self, w_e, dt):
+        """The electric power [W] a battery gives over an interval to crank the engine to
+        w_e (``starts.electric_crank_energy`` on arrays of intervals)."""
+        w = np.asarray(w_e, dtype=float)
+        dt = np.asarray(dt, dtype=float)
+        e_mech = 0.5 * self.inertia * w * w
+        machine = self.drive.machine
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where((w > 0) & (dt > 0), e_mech / (w * dt), 0.0)
+            env = machine.max_torque_array(w)
+            t = np.where(env > 0, np.minimum(t, env), t)
+            e_el = np.where(t > 0, e_mech * machine.electric_power_array(w, t) / (t * w), e_mech)
+        return np.where(e_mech > 0, e_el / dt, 0.0)
 
     def crank_fuel_kg(self, w_e: float) -> float:
         """Fuel [kg] cranking from the engine's own fuel (``starts.fuel_crank_kg``)."""
@@ -206,32 +215,18 @@ def traction_table(model: ParallelStepModel, pre: dict, n: int, state, starting:
     only the window's bounds are not: ``window_ok`` checks them for a run's SOC):
     the candidates (intervals × n + 2), the fuel rate, the SOC a candidate takes
     (``dsoc``), feasibility apart from the window, the wheel shares and the start fuel,
-    for an engine that ran in the interval before or (``starting``) did not."""
+    for an engine that ran in the interval before or (``starting``) did not (each
+    interval's crank power its own)."""
     if model.drive.kind != "soc":
         raise ValueError("a table of traction candidates holds for a battery only")
     col = {k: np.asarray(pre[k], dtype=float)[:, None] for k in ("dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m",
                                                                   "w_e", "te0", "te_slope")}
     lo, hi = model.drive.torque_range_array(pre["w_m"], state)
     t_m = candidate_torques(lo, hi, pre["t_wheel"] / (pre["r_m"] * pre["eta_m"]), n)
-    if starting:
-        # each interval's crank power differs: evaluated interval by interval
-        rows = [model.traction(state, col["dt"][i, 0], col["t_wheel"][i, 0], col["cap_e"][i, 0], col["r_m"][i, 0],
-                               col["eta_m"][i, 0], col["w_m"][i, 0], col["w_e"][i, 0], col["te0"][i, 0],
-                               col["te_slope"][i, 0], t_m[i], starting=True) if col["t_wheel"][i, 0] > 0 else None
-                for i in range(len(t_m))]
-        shape = t_m.shape
-        parts = [np.zeros(shape) for _ in range(7)]
-        for i, r in enumerate(rows):
-            if r is not None:
-                for k in range(7):
-                    parts[k][i] = r[k]
-        fuel, state_new, ok, t_mw, t_e, on, start_fuel = parts
-        ok = ok.astype(bool)
-    else:
-        fuel, state_new, ok, t_mw, t_e, on, start_fuel = model.traction(
-            state, col["dt"], col["t_wheel"], col["cap_e"], col["r_m"], col["eta_m"], col["w_m"], col["w_e"],
-            col["te0"], col["te_slope"], t_m)
-        start_fuel = np.zeros(t_m.shape)
+    fuel, state_new, ok, t_mw, t_e, on, start_fuel = model.traction(
+        state, col["dt"], col["t_wheel"], col["cap_e"], col["r_m"], col["eta_m"], col["w_m"], col["w_e"],
+        col["te0"], col["te_slope"], t_m, starting=starting)
+    start_fuel = np.broadcast_to(start_fuel, t_m.shape)
     return {"t_m": t_m, "fuel": fuel, "dsoc": state - state_new, "ok": ok, "t_mw": t_mw, "t_e": t_e,
             "start_fuel": start_fuel, "demand": np.asarray(pre["t_wheel"], dtype=float),
             "w_m": np.asarray(pre["w_m"], dtype=float), "dt": np.asarray(pre["dt"], dtype=float)}

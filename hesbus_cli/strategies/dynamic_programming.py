@@ -44,12 +44,14 @@ from pydantic import Field
 
 from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.components.hydraulic import PumpMotor
+from hesbus_cli.errors import SimulationError
 from hesbus_cli.io.schema import Spec
 from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, StorageThreshold
 from hesbus_cli.simulation.hybrid import trace_intervals
 from hesbus_cli.simulation.parallel_step import candidate_torques
 
 BIG = 1e15          # the cost-to-go of a state no control can leave within the limits [kg]
+INFEASIBLE_KG = 1e13  # a plan's fuel at or above this: no feasible sequence from the start
 END_PRICE = 20.0    # fuel energy per unit of stored energy the end level is short of its start
 
 
@@ -115,8 +117,10 @@ class DynamicProgramming:
 
     # ------------------------------------------------------------------ planning
     def cyclic_start(self, level: float) -> float:
-        """Where a search for the accumulator's cyclic steady state starts: the vehicle's level."""
-        return level
+        """Where a search for the accumulator's cyclic steady state starts: the middle of
+        the window (the optimum ends where it starts, so the search ends at once; the
+        bottom of the window, where the machine may not drive, may not launch the bus)."""
+        return 0.5 * (self.machine_off_below + self.regeneration_off_above) if self.level_kind == "pressure" else level
 
     def prepare(self, cycle, initial_levels: dict | None = None) -> "DynamicProgramming":
         """The backward sweep over ``cycle`` from the storage's initial level (the
@@ -124,7 +128,13 @@ class DynamicProgramming:
         graph = self.graph
         storage = graph.machine_paths()[0].source.storage
         level0 = (initial_levels or {}).get(storage, graph.initial_levels[storage])
-        return replace(self, plan=backward_sweep(self, cycle, level0))
+        plan = backward_sweep(self, cycle, level0)
+        if plan.fuel_kg >= INFEASIBLE_KG:
+            unit = f"SOC {level0:.3f}" if self.level_kind == "soc" else f"{level0 / 1e5:.1f} bar"
+            raise SimulationError(f"{graph.name} on {cycle.name}: from {unit} no sequence of controls follows the "
+                                  "cycle within the storage's window (the engine alone cannot launch the bus where "
+                                  "the machine may not drive); start the storage higher")
+        return replace(self, plan=plan)
 
     # ------------------------------------------------------------------ what the runs ask
     def split_traction(self, speed, demand, wheel_speed, engine_cap, machine_cap, machine_ok, step=None):

@@ -211,10 +211,16 @@ class Ecms:
             e0 = model.stored_energy(state)
             p_storage = (e0 - model.stored_energy(plain_new)) / dt
             start_j = 0.0
-            if not step.was_on:
-                # feasible and what it costs with the start (the crank drawn, or fuel)
+            if not step.was_on and model.drive.kind == "soc":
+                # feasible and what it costs with the start (the crank's power on the battery's)
                 _, start_new, ok, _, _, _, start_fuel = step.evaluate(t_m, starting=True)
                 start_j = model.stored_energy(plain_new) - model.stored_energy(start_new) + start_fuel * model.lhv
+            elif not step.was_on:
+                # the gas cranks after the machine's step (``traction(starting=True)``), or fuel
+                after = model.state_after_start(step.w_e, dt, plain_new)
+                start_fuel = model.declared_start_fuel + np.where(after != plain_new,
+                                                                  0.0, model.crank_fuel_kg(step.w_e))
+                start_j = model.stored_energy(plain_new) - model.stored_energy(after) + start_fuel * model.lhv
         if not machine_ok:
             ok = ok & (t_m <= 0)
         if not self.regeneration_allowed(speed, level):
