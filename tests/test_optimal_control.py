@@ -65,7 +65,7 @@ def _exhaustive(strategy, cycle, level0):
         best = math.inf
         if dem > 0 and vm > 0:
             lo, hi = drive.torque_range_array(w_m, state)
-            t_m = candidate_torques(lo, hi, dem / (r_m * eta_m), strategy.candidates)
+            t_m = candidate_torques(lo, hi, dem, col["cap_e"][i], r_m, eta_m, strategy.candidates)
             f, s_new, ok, _, _, on, start_fuel = model.traction(
                 state, dt, dem, col["cap_e"][i], r_m, eta_m, w_m, col["w_e"][i], col["te0"][i], col["te_slope"][i],
                 t_m, starting=not was_on)
@@ -98,7 +98,7 @@ def test_dp_equals_exhaustive_search_on_a_tiny_cycle(name, level0, band):
     storage = graph.machine_paths()[0].source.storage
     plan = strat.prepare(TINY, {storage: level0}).plan
     best, leaves = _exhaustive(strat, TINY, level0)
-    assert leaves > 200                       # the feasible ones of 5 x 5 x 5 x 5 x 3 x 3 sequences
+    assert leaves > 200                       # the feasible ones of 6 x 6 x 6 x 6 x 3 x 3 sequences
     assert math.isfinite(best) and best > 0
     assert plan.fuel_kg == pytest.approx(best, rel=2e-3)
 

@@ -80,8 +80,18 @@ def optimize(graph, cycle, *, grid: int | None = None, strategy: str | None = No
         rule, _ = run_or_single_pass(graph, cycle)
         levels = {pt.cyclic_storage: float(rule.storages[pt.cyclic_storage].level[0])}
         start_note = "the rule-based run's cyclic steady state"
+    plan_cycle, trace_note = cycle, "the cycle's"
+    if rule is None and graph.strategy is not None:
+        rule, _ = run_or_single_pass(graph, cycle)
+    if rule is not None and rule.corrected_steps > 0:
+        # the cycle asks more than the bus gives somewhere: the optimum is planned on the speed
+        # the bus does follow (the rule-based run's, its forward check's), not on a trace no
+        # control could follow (where the plan's value would be a fiction)
+        plan_cycle = dataclasses.replace(cycle, speed_mps=rule.achieved_speed.copy())
+        trace_note = (f"the rule-based run's achieved speed (the cycle asks more than the bus gives at "
+                      f"{rule.corrected_steps} steps; largest shortfall {rule.max_speed_error_kmh:.1f} km/h)")
     t0 = time.perf_counter()
-    result = run(dataclasses.replace(graph, strategy=dp), cycle, balance=False, initial_levels=levels)
+    result = run(dataclasses.replace(graph, strategy=dp), plan_cycle, balance=False, initial_levels=levels)
     runtime = time.perf_counter() - t0
     plan = result.strategy.plan
     s = summary(result)
@@ -94,12 +104,13 @@ def optimize(graph, cycle, *, grid: int | None = None, strategy: str | None = No
         "fuel_l_per_100km": plan.fuel_kg * per_100km,
         "replay_fuel_l_per_100km": s["equivalent_fuel_l_per_100km"],
         "replay_engine_fuel_l_per_100km": s["fuel_l_per_100km"],
-        "grid": {"levels": int(len(plan.states)), "candidates": dp.candidates + 2,
+        "grid": {"levels": int(len(plan.states)), "candidates": dp.candidates + 3,
                  "level_min": float(plan.levels.min()) / (1.0 if dp.level_kind == "soc" else 1e5),
                  "level_max": float(plan.levels.max()) / (1.0 if dp.level_kind == "soc" else 1e5),
                  "level_unit": "soc" if dp.level_kind == "soc" else "bar",
                  "engine_state": "on/off in the interval before (starts cost what simulate counts)"},
         "start_level": start_note,
+        "trace": trace_note,
         "runtime_s": runtime,
         "sweep_runtime_s": plan.runtime_s,
     }

@@ -168,15 +168,21 @@ class ParallelStepModel:
         return self.drive.energy_array(state)
 
 
-def candidate_torques(lo, hi, alone, n: int):
-    """Candidate machine shaft torques of a traction interval: ``n`` from ``lo`` (the
-    largest generating torque, <= 0) to ``hi`` (the largest driving one), then 0 (the
-    engine alone) and ``alone`` (the machine alone: the whole demand); broadcast over
-    leading dimensions (storage states, intervals), candidates last."""
-    lo, hi, alone = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (lo, hi, alone)))
+def candidate_torques(lo, hi, demand, cap_e, r_m, eta_m, n: int):
+    """Candidate machine shaft torques of a traction interval with wheel torque ``demand``:
+    ``n`` from ``lo`` (the largest generating torque, <= 0) to ``hi`` (the largest driving
+    one), then 0 (the engine alone), the machine alone (the whole demand) and the engine
+    at its largest wheel torque ``cap_e`` with the machine giving the rest (or, where the
+    engine could give more, taking the surplus into the storage); broadcast over leading
+    dimensions (storage states, intervals), candidates last."""
+    lo, hi, demand, cap_e, r_m, eta_m = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                                            for x in (lo, hi, demand, cap_e, r_m, eta_m)))
+    alone = demand / (r_m * eta_m)
+    rest = demand - cap_e
+    full = np.where(rest > 0, rest / (r_m * eta_m), rest * eta_m / r_m)
     u = np.linspace(0.0, 1.0, n)
     grid = lo[..., None] + (hi - lo)[..., None] * u
-    return np.concatenate([grid, np.zeros(lo.shape + (1,)), alone[..., None]], axis=-1)
+    return np.concatenate([grid, np.zeros(lo.shape + (1,)), alone[..., None], full[..., None]], axis=-1)
 
 
 class TractionStep:
@@ -198,7 +204,7 @@ class TractionStep:
     def candidates(self, n: int) -> np.ndarray:
         """``candidate_torques`` between the machine's limits at this speed and storage state."""
         lo, hi = self.model.drive.torque_range_array(self.w_m, self.state)
-        return candidate_torques(lo, hi, self.demand / (self.r_m * self.eta_m), n)
+        return candidate_torques(lo, hi, self.demand, self.cap_e, self.r_m, self.eta_m, n)
 
     def evaluate(self, t_m, starting: bool | None = None):
         """``ParallelStepModel.traction`` of these candidates from this step's state; a
@@ -213,7 +219,7 @@ def traction_table(model: ParallelStepModel, pre: dict, n: int, state, starting:
     """Every interval's traction candidates at once, from a battery state ``state`` where
     its window does not bind (the battery's outcome of a torque is the same at any SOC;
     only the window's bounds are not: ``window_ok`` checks them for a run's SOC):
-    the candidates (intervals × n + 2), the fuel rate, the SOC a candidate takes
+    the candidates (intervals × n + 3), the fuel rate, the SOC a candidate takes
     (``dsoc``), feasibility apart from the window, the wheel shares and the start fuel,
     for an engine that ran in the interval before or (``starting``) did not (each
     interval's crank power its own)."""
@@ -222,7 +228,7 @@ def traction_table(model: ParallelStepModel, pre: dict, n: int, state, starting:
     col = {k: np.asarray(pre[k], dtype=float)[:, None] for k in ("dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m",
                                                                   "w_e", "te0", "te_slope")}
     lo, hi = model.drive.torque_range_array(pre["w_m"], state)
-    t_m = candidate_torques(lo, hi, pre["t_wheel"] / (pre["r_m"] * pre["eta_m"]), n)
+    t_m = candidate_torques(lo, hi, pre["t_wheel"], pre["cap_e"], pre["r_m"], pre["eta_m"], n)
     fuel, state_new, ok, t_mw, t_e, on, start_fuel = model.traction(
         state, col["dt"], col["t_wheel"], col["cap_e"], col["r_m"], col["eta_m"], col["w_m"], col["w_e"],
         col["te0"], col["te_slope"], t_m, starting=starting)

@@ -12,13 +12,17 @@ back to where it started.
 - Controls of a traction interval: the machine's shaft torque, on the same
   candidates the ECMS weighs (``parallel_step.candidate_torques``: from the
   largest generating torque, the engine charging the storage, to the largest
-  driving one, the engine alone and the machine alone); the engine gives the
+  driving one, the engine alone, the machine alone, the engine at full load with
+  the machine giving the rest); the engine gives the
   rest through the gear the gearbox's schedule chooses (the gear is the
   gearbox's, not a control: the transmission's own schedule, as in every run).
   A braking interval's control is how much the machine regenerates.
 - The step model is the run's own (``parallel_step.ParallelStepModel`` on the
   cycle's trace, ``hybrid.trace_intervals``), evaluated on arrays: every grid
   state against every candidate, interval by interval backwards.
+- Where no control can follow the trace from a state (the bus is slower than
+  the cycle asks: the run's forward check lowers its speed there), the engine
+  gives what it can alone and the storage is left as it is.
 - The end level must not fall below the start level: the stored energy it is
   short of its start is priced at ``END_PRICE`` (20) times its fuel energy, far
   above what making it with the engine costs (about 2.5 times), so the optimum
@@ -62,7 +66,7 @@ class DynamicProgrammingSpec(Spec):
     machine: str
     grid: int = Field(default=201, ge=5, le=5001, description="storage levels on the grid")
     candidates: int = Field(default=24, ge=4, le=400, description="machine torques per interval, besides "
-                            "the engine alone and the machine alone")
+                            "the engine alone, the machine alone and the engine at full load")
     grid_half_width: Optional[StorageThreshold] = Field(
         default=None, description="the grid spans the start level ± this, within the window (a finer grid "
                                   "for the same levels); omitted: the whole window")
@@ -232,7 +236,7 @@ def backward_sweep(strategy, cycle, level0: float) -> Plan:
         nxt = cost[i + 1]
         if dem > 0 and vm > 0:
             lo, hi = drive.torque_range_array(w_m, states)
-            t_m = candidate_torques(lo, hi, np.full(ng, dem / (r_m * eta_m)), strategy.candidates)
+            t_m = candidate_torques(lo, hi, dem, col["cap_e"][i], r_m, eta_m, strategy.candidates)
             args = (states[:, None], dt, dem, col["cap_e"][i], r_m, eta_m, w_m, col["w_e"][i], col["te0"][i],
                     col["te_slope"][i], t_m)
             regen_ok = regen_level_ok & (vm >= strategy.regeneration_min_speed)
@@ -242,8 +246,12 @@ def backward_sweep(strategy, cycle, level0: float) -> Plan:
                 fuel, s_new, ok, _, _, on, start_fuel = model.traction(*args, starting=starting)
                 j_on = np.interp(s_new, states, nxt[1], left=BIG, right=BIG)
                 j_off = np.interp(s_new, states, nxt[0], left=BIG, right=BIG)
-                c = np.where(ok & allowed, fuel * dt + start_fuel + np.where(on, j_on, j_off), BIG)
-                cost[i, was] = np.minimum(c.min(axis=1), BIG)
+                total = fuel * dt + start_fuel + np.where(on, j_on, j_off)
+                c = np.where(ok & allowed, total, BIG)
+                # where nothing can follow the trace (the bus is slower than the cycle there: the
+                # run's forward check lowers its speed), the engine does what it can alone
+                alone = strategy.candidates           # the engine-alone candidate (t_m = 0)
+                cost[i, was] = np.minimum(np.where((ok & allowed).any(axis=1), c.min(axis=1), total[:, alone]), BIG)
             continue
         if dem < 0 and vm > 0 and w_m > 0:
             lo, _ = drive.torque_range_array(w_m, states)

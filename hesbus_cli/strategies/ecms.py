@@ -4,7 +4,8 @@ Paganelli et al. (2002); the adaptation by feedback on the storage level after
 Onori, Serrao and Rizzoni, *Hybrid Electric Vehicles: Energy Management
 Strategies* (Springer 2016), ch. 5.  Each traction interval it weighs the
 candidate machine torques (from the largest generating one, the engine charging
-the storage, to the largest driving one; the engine alone; the machine alone)
+the storage, to the largest driving one; the engine alone; the machine alone; the
+engine at full load with the machine giving the rest)
 by
 
     fuel power + s · storage power,   s = s0 + k · (E_target − E − R(v)) / (E_high − E_low)
@@ -80,7 +81,7 @@ class EcmsSpec(Spec):
         default=10.0, description="a start's cost is spread over this long (how long the engine runs once "
                                   "started): weighed in one step it would keep a stopped engine off too long")
     candidates: int = Field(default=24, ge=4, le=400, description="machine torques weighed per step, "
-                            "besides the engine alone and the machine alone")
+                            "besides the engine alone, the machine alone and the engine at full load")
     equivalent_fuel_conversion_efficiency: Efficiency
     notes: Notes = None
 

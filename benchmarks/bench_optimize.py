@@ -1,0 +1,141 @@
+#!/usr/bin/env python3
+"""The ECMS and the dynamic-programming optimum (issue 12), measured; printed as JSON.
+
+- charge sustaining of each bus's bundled ECMS on every bundled cycle and on the
+  CCBC driven four times in a row: the storage's end level less its start (SOC for
+  the HEV; bar for the HHV, whose accumulator runs in cyclic steady state as every
+  strategy's does), against the targets |dSOC| <= 0.005 and |dp| <= 2 bar;
+- rule-based, ECMS and DP equivalent fuel [L/100 km] of each bus on the CCBC, the
+  Manhattan and the Orange County cycles, and each one's gap to the optimum;
+- time: the DP's backward sweep (targets: HEV on the CCBC <= 10 s), and an ECMS run
+  against the rule-based run of the same bus (target: at most 3 times), both its
+  single pass and the run each strategy gives by default (the rule-based HEV's
+  charge balance search, the HHV's cyclic steady state);
+  medians of ``--repeats`` runs after a warm-up, in-process.
+
+Usage: python benchmarks/bench_optimize.py [--repeats N] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_core import repeated_cycle  # noqa: E402
+
+BUSES = ("hev", "hhv")
+FUEL_CYCLES = ("ccbc", "manhattan_bus", "orange_county_bus")
+
+
+def median_time(fn, n):
+    fn()
+    times = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def end_change(result, graph):
+    storage = graph.machine_paths()[0].source.storage
+    level = result.storages[storage].level
+    d = float(level[-1] - level[0])
+    return d if graph.strategy.level_kind == "soc" else d / 1e5
+
+
+def sustaining(names, reps):
+    from hesbus_cli import bundled
+    from hesbus_cli.io.cycle_files import load_cycle
+    from hesbus_cli.loader.strategy_files import with_strategy
+    from hesbus_cli.loader.vehicle_files import load_vehicle
+    from hesbus_cli.simulation import run
+
+    out = {}
+    for bus in names:
+        g = with_strategy(load_vehicle(bus), "ecms")
+        unit, limit = ("soc", 0.005) if g.strategy.level_kind == "soc" else ("bar", 2.0)
+        rows = {}
+        cycles = [(c, load_cycle(c)) for c in bundled.names("cycles")]
+        cycles.append(("ccbc_x4", repeated_cycle(load_cycle("ccbc"), reps)))
+        for name, cyc in cycles:
+            try:
+                r = run(g, cyc)
+                rows[name] = round(end_change(r, g), 5)
+            except Exception as exc:          # a failure is reported, not left out
+                rows[name] = f"{type(exc).__name__}: {exc}"
+        numeric = [abs(v) for v in rows.values() if isinstance(v, float)]
+        out[bus] = {"unit": unit, "limit": limit, "end_less_start": rows,
+                    "within": sum(1 for v in numeric if v <= limit), "cycles": len(rows),
+                    "worst": max(numeric) if numeric else None}
+    return out
+
+
+def fuels(names, cycles):
+    from hesbus_cli.analyses.optimize import optimize
+    from hesbus_cli.io.cycle_files import load_cycle
+    from hesbus_cli.loader.vehicle_files import load_vehicle
+
+    out = {}
+    for bus in names:
+        g = load_vehicle(bus)
+        out[bus] = {}
+        for c in cycles:
+            doc, _ = optimize(g, load_cycle(c))
+            out[bus][c] = {k: (round(doc[k], 3) if isinstance(doc[k], float) else doc[k]) for k in
+                           ("fuel_l_per_100km", "replay_fuel_l_per_100km", "rule_based_fuel_l_per_100km",
+                            "ecms_fuel_l_per_100km", "rule_based_gap_pct", "ecms_gap_pct", "sweep_runtime_s")}
+    return out
+
+
+def timing(names, repeats):
+    import dataclasses
+
+    from hesbus_cli.io.cycle_files import load_cycle
+    from hesbus_cli.loader.strategy_files import load_strategy, with_strategy
+    from hesbus_cli.loader.vehicle_files import load_vehicle
+    from hesbus_cli.simulation import run
+
+    ccbc = load_cycle("ccbc")
+    out = {}
+    for bus in names:
+        g = load_vehicle(bus)
+        e = with_strategy(g, "ecms")
+        row = {}
+        for label, balance in (("single_pass", False), ("default", None)):
+            rule = median_time(lambda: run(g, ccbc, balance=balance), repeats)
+            ecms = median_time(lambda: run(e, ccbc, balance=balance), repeats)
+            row[label] = {"rule_based_ms": round(rule * 1e3, 2), "ecms_ms": round(ecms * 1e3, 2),
+                          "ratio": round(ecms / rule, 2)}
+        dp = load_strategy("dp", g)
+        levels = None
+        if bus == "hhv":
+            start = run(g, ccbc).storages[g.machine_paths()[0].source.storage].level[0]
+            levels = {g.machine_paths()[0].source.storage: float(start)}
+        sweeps = [dataclasses.replace(dp).prepare(ccbc, levels).plan.runtime_s for _ in range(max(1, repeats // 2))]
+        row["dp_sweep_s"] = round(statistics.median(sweeps), 3)
+        row["dp_grid"] = dp.grid
+        out[bus] = row
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--quick", action="store_true", help="the timing only")
+    a = ap.parse_args()
+    result = {"timing_ccbc": timing(BUSES, a.repeats)}
+    if not a.quick:
+        result["ecms_charge_sustaining"] = sustaining(BUSES, 4)
+        result["fuel_l_per_100km"] = fuels(BUSES, FUEL_CYCLES)
+    print(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()
