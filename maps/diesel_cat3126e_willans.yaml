@@ -62,9 +62,9 @@ fit:
     buses: [tv, hhv, hev, hesv]
     weighting: reference fuel x step length
     tv: {points: 621, off_map: 0, mean_abs_pct: 3.25, max_abs_pct: 272.05, cycle_fuel_error_pct: 1.21}
-    hhv: {points: 516, off_map: 1, mean_abs_pct: 4.0, max_abs_pct: 281.84, cycle_fuel_error_pct: 1.78}
+    hhv: {points: 515, off_map: 1, mean_abs_pct: 3.99, max_abs_pct: 281.84, cycle_fuel_error_pct: 1.77}
     hev: {points: 416, off_map: 0, mean_abs_pct: 2.55, max_abs_pct: 280.56, cycle_fuel_error_pct: 0.58}
     hesv: {points: 321, off_map: 0, mean_abs_pct: 1.19, max_abs_pct: 69.16, cycle_fuel_error_pct: 0.18}
-    pooled: {points: 1874, off_map: 1, mean_abs_pct: 2.86, max_abs_pct: 281.84, cycle_fuel_error_pct: 1.0}
-    pooled_load_15pct_and_above: {points: 1513, off_map: 0, mean_abs_pct: 1.55, max_abs_pct: 6.83, cycle_fuel_error_pct: -0.37}
+    pooled: {points: 1873, off_map: 1, mean_abs_pct: 2.85, max_abs_pct: 281.84, cycle_fuel_error_pct: 1.0}
+    pooled_load_15pct_and_above: {points: 1513, off_map: 0, mean_abs_pct: 1.55, max_abs_pct: 6.87, cycle_fuel_error_pct: -0.37}
   # -- end of tools/measure_cycle_region.py's block --

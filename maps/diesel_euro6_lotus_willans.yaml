@@ -62,9 +62,9 @@ fit:
     buses: [tv, hhv, hev, hesv]
     weighting: reference fuel x step length
     tv: {points: 618, off_map: 3, mean_abs_pct: 0.53, max_abs_pct: 17.96, cycle_fuel_error_pct: -0.11}
-    hhv: {points: 510, off_map: 6, mean_abs_pct: 0.52, max_abs_pct: 14.74, cycle_fuel_error_pct: -0.05}
+    hhv: {points: 509, off_map: 6, mean_abs_pct: 0.52, max_abs_pct: 14.75, cycle_fuel_error_pct: -0.04}
     hev: {points: 414, off_map: 2, mean_abs_pct: 0.4, max_abs_pct: 17.5, cycle_fuel_error_pct: -0.23}
     hesv: {points: 391, off_map: 0, mean_abs_pct: 0.37, max_abs_pct: 17.08, cycle_fuel_error_pct: -0.12}
-    pooled: {points: 1933, off_map: 11, mean_abs_pct: 0.46, max_abs_pct: 17.96, cycle_fuel_error_pct: -0.12}
+    pooled: {points: 1932, off_map: 11, mean_abs_pct: 0.46, max_abs_pct: 17.96, cycle_fuel_error_pct: -0.12}
     pooled_load_15pct_and_above: {points: 1649, off_map: 0, mean_abs_pct: 0.39, max_abs_pct: 5.25, cycle_fuel_error_pct: -0.11}
   # -- end of tools/measure_cycle_region.py's block --

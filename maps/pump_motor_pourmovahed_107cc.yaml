@@ -42,14 +42,14 @@ fit:
   ccbc_operating_points: "the hhv's and hesv's CCBC steps with the unit working (torque != 0, speed > 0): gas pressure at the step's start through the accumulator's port loss, the model's own displacement fraction"
   efficiency_error_points:
     grid: {points: 1680, mean_abs: 1.025, max_abs: 11.543}
-    ccbc: {points: 1045, mean_abs: 0.082, max_abs: 0.837}
+    ccbc: {points: 1030, mean_abs: 0.084, max_abs: 0.837}
   formula_check_at_unit_displacement:
     grid: {points: 1679, mean_abs: 6.8e-15, max_abs: 3.3e-14}
-    ccbc: {points: 1045, mean_abs: 6.8e-15, max_abs: 3.3e-14}
+    ccbc: {points: 1030, mean_abs: 6.8e-15, max_abs: 3.3e-14}
   alternative_set:
     set: uw_madison_107cc
-    ccbc: {points: 1045, mean_abs: 12.784, max_abs: 60.24, mean_signed: 12.784, beyond_full_displacement: 244}
-    hhv_ccbc_fuel_kg: 1.1809
-    hhv_ccbc_fuel_kg_with_set: 1.1379
-    hhv_ccbc_fuel_change_pct: -3.64
+    ccbc: {points: 1030, mean_abs: 12.898, max_abs: 60.271, mean_signed: 12.898, beyond_full_displacement: 244}
+    hhv_ccbc_fuel_kg: 1.1803
+    hhv_ccbc_fuel_kg_with_set: 1.1377
+    hhv_ccbc_fuel_change_pct: -3.6
   # -- end of tools/measure_cycle_region.py's block --

@@ -134,7 +134,7 @@ class FrictionOnly:
     def build(cls, spec, graph, doc):
         return cls()
 
-    def prepare(self, cycle):
+    def prepare(self, cycle, initial_levels=None):
         return self
 
     def regeneration_allowed(self, speed_mps):

@@ -222,7 +222,7 @@ def test_storage_end_differs_on_a_single_pass(cli):
 def test_warning_codes_are_stable_snake_case():
     assert WARNING_CODES == ("mass_out_of_range", "accessory_power_zero", "default_applied",
                              "cycle_step_long", "speed_not_followed", "storage_end_differs",
-                             "balance_not_reached", "set_not_applicable")
+                             "balance_not_reached", "set_not_applicable", "strategy_not_available")
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     for code in WARNING_CODES:
         assert re.fullmatch(r"[a-z]+(_[a-z]+)*", code) and f"`{code}`" in readme

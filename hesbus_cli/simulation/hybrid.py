@@ -231,10 +231,8 @@ def decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m,
             t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, cap_m, machine_ok)
         else:
             model, i, w_e, te0, slope, was_on = weigh
-            gen_cap = (drive.regen_cap(w_m, state, dt) * r_m / eta_m
-                       if w_m > 0 and strategy.regeneration_allowed(vm, level) else 0.0)
-            step = TractionStep(model, i, state, dt, demand, cap_e, cap_m, gen_cap, r_m, eta_m, w_m, w_e, te0,
-                                slope, was_on is not False)
+            step = TractionStep(model, i, state, dt, demand, cap_e, cap_m, r_m, eta_m, w_m, w_e, te0, slope,
+                                was_on is not False)
             t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, cap_m, machine_ok, step)
             if t_e <= TOL:
                 # the machine alone (the candidate's engine share is round-off): the engine stays off

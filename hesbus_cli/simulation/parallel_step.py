@@ -187,18 +187,18 @@ def candidate_torques(lo, hi, demand, cap_e, r_m, eta_m, n: int):
 
 class TractionStep:
     """What an optimising strategy sees of one traction interval of a run: the step
-    model, the interval's index and inputs, the storage state, and the machine's
-    caps this step (at the wheels: ``cap_m`` driving, ``gen_cap`` generating; 0 where
-    the strategy's levels forbid)."""
+    model, the interval's index and inputs, the storage state, the engine's largest
+    wheel torque ``cap_e`` and the machine's ``cap_m`` this step (0 where the strategy's
+    levels forbid), and whether the engine ran in the interval before."""
 
-    __slots__ = ("model", "i", "state", "dt", "demand", "cap_e", "cap_m", "gen_cap", "r_m", "eta_m", "w_m",
+    __slots__ = ("model", "i", "state", "dt", "demand", "cap_e", "cap_m", "r_m", "eta_m", "w_m",
                  "w_e", "te0", "slope", "was_on")
 
-    def __init__(self, model, i, state, dt, demand, cap_e, cap_m, gen_cap, r_m, eta_m, w_m, w_e, te0, slope,
+    def __init__(self, model, i, state, dt, demand, cap_e, cap_m, r_m, eta_m, w_m, w_e, te0, slope,
                  was_on=True):
         self.model, self.i, self.state, self.dt, self.demand = model, i, state, dt, demand
         self.was_on = was_on
-        self.cap_e, self.cap_m, self.gen_cap = cap_e, cap_m, gen_cap
+        self.cap_e, self.cap_m = cap_e, cap_m
         self.r_m, self.eta_m, self.w_m, self.w_e, self.te0, self.slope = r_m, eta_m, w_m, w_e, te0, slope
 
     def candidates(self, n: int) -> np.ndarray:
