@@ -172,16 +172,18 @@ class Ecms:
         if self.level_kind != "soc" or self.graph is None:
             return replace(self, integral=integral)
         model, pre = trace_intervals(self.graph, cycle, self)
-        battery = model.drive.battery
-        mid = 0.5 * (battery.soc_min + battery.soc_max)
-        tables = tuple(traction_table(model, pre, self.candidates, mid, starting) for starting in (False, True))
-        return replace(self, table=tables, integral=integral)
+        return replace(self, table=EcmsTable(model, pre, self.candidates, self.start_cost_horizon),
+                       integral=integral)
 
     # ------------------------------------------------------------------ what the runs ask
     def equivalence(self, stored_energy_j: float, speed: float, i: int | None = None) -> float:
         """s with this much energy stored at this speed at the start of interval i (never
         below 0); the integral term counts where the run has an integral (``prepare``)."""
-        coming = float(np.interp(speed, self.stop_speeds, self.stop_returns))
+        # the table's speeds are evenly spaced from 0: read it by index (per-step hot path)
+        sp, ret = self.stop_speeds, self.stop_returns
+        x = min(max(speed / sp[-1], 0.0), 1.0) * (len(sp) - 1)
+        k = min(int(x), len(sp) - 2)
+        coming = ret[k] + (x - k) * (ret[k + 1] - ret[k])
         error = (self.energy_target - stored_energy_j - coming) / self.energy_window
         s = self.equivalence_factor + self.feedback_gain * error
         if self.integral is not None and i is not None and self.integral_gain > 0:
@@ -194,42 +196,41 @@ class Ecms:
         where the engine was stopped a start's cost spread over ``start_cost_horizon_s``."""
         model, state, dt, i = step.model, step.state, step.dt, step.i
         level = model.drive.level_of(state)
-        s = self.equivalence(model.stored_energy(state), speed, i)
-        tables = self.table
-        if tables is not None and i < len(tables[0]["demand"]) and tables[0]["demand"][i] == demand \
-                and tables[0]["w_m"][i] == step.w_m and tables[0]["dt"][i] == dt:
-            run_on, start = tables[0], tables[1]
-            t_m, fuel, t_mw, t_e = run_on["t_m"][i], run_on["fuel"][i], run_on["t_mw"][i], run_on["t_e"][i]
-            battery = model.drive.battery
-            dsoc = (start if not step.was_on else run_on)["dsoc"][i]
-            ok = (start if not step.was_on else run_on)["ok"][i] & window_ok(battery, state, state - dsoc)
-            p_storage = battery.energy_j * run_on["dsoc"][i] / dt
-            start_j = battery.energy_j * (dsoc - run_on["dsoc"][i]) + start["start_fuel"][i] * model.lhv \
-                if not step.was_on else 0.0
+        tab = self.table
+        r = tab.row(i, demand, step.w_m, dt) if tab is not None else -1
+        s = self.equivalence(model.drive.battery.energy_j * state if tab is not None
+                             else float(model.stored_energy(state)), speed, i)
+        if r >= 0:
+            t_m, t_e, t_mw = tab.t_m[r], tab.t_e[r], tab.t_mw[r]
+            on = step.was_on
+            cost = tab.fuel_w[r] + s * tab.p_storage[r]
+            if not on:
+                cost = cost + s * tab.start_w[r]
+            ok = (tab.ok_on if on else tab.ok_start)[r]
+            d = (tab.dsoc_on if on else tab.dsoc_start)[r]
+            if state - tab.dsoc_max[r] < tab.soc_min or state - tab.dsoc_min[r] > tab.soc_max:
+                ok = ok & window_ok(model.drive.battery, state, state - d)
         else:
             t_m = step.candidates(self.candidates)
             fuel, plain_new, ok, t_mw, t_e, _, _ = step.evaluate(t_m, starting=False)
             e0 = model.stored_energy(state)
-            p_storage = (e0 - model.stored_energy(plain_new)) / dt
-            start_j = 0.0
-            if not step.was_on and model.drive.kind == "soc":
-                # feasible and what it costs with the start (the crank's power on the battery's)
-                _, start_new, ok, _, _, _, start_fuel = step.evaluate(t_m, starting=True)
+            cost = fuel * model.lhv + s * (e0 - model.stored_energy(plain_new)) / dt
+            if not step.was_on:
+                if model.drive.kind == "soc":
+                    # feasible and what it costs with the start (the crank's power on the battery's)
+                    _, start_new, ok, _, _, _, start_fuel = step.evaluate(t_m, starting=True)
+                else:
+                    # the gas cranks after the machine's step (``traction(starting=True)``), or fuel
+                    start_new = model.state_after_start(step.w_e, dt, plain_new)
+                    start_fuel = model.declared_start_fuel + np.where(start_new != plain_new,
+                                                                      0.0, model.crank_fuel_kg(step.w_e))
                 start_j = model.stored_energy(plain_new) - model.stored_energy(start_new) + start_fuel * model.lhv
-            elif not step.was_on:
-                # the gas cranks after the machine's step (``traction(starting=True)``), or fuel
-                after = model.state_after_start(step.w_e, dt, plain_new)
-                start_fuel = model.declared_start_fuel + np.where(after != plain_new,
-                                                                  0.0, model.crank_fuel_kg(step.w_e))
-                start_j = model.stored_energy(plain_new) - model.stored_energy(after) + start_fuel * model.lhv
+                # an engine that was stopped must start to run: its cost spread over how long it then runs
+                cost = cost + np.where(t_e > 1e-6, s * start_j / self.start_cost_horizon, 0.0)
         if not machine_ok:
             ok = ok & (t_m <= 0)
         if not self.regeneration_allowed(speed, level):
             ok = ok & (t_m >= 0)
-        cost = fuel * model.lhv + s * p_storage
-        if not step.was_on:
-            # an engine that was stopped must start to run: its cost spread over how long it then runs
-            cost = cost + np.where(t_e > 1e-6, s * start_j / self.start_cost_horizon, 0.0)
         cost = np.where(ok, cost, np.inf)
         j = int(np.argmin(cost))
         if not np.isfinite(cost[j]):
@@ -282,3 +283,42 @@ class ErrorIntegral:
         self.value[i], self.error[i], self.seen[i] = value, error, True
         self.last = i
         return value
+
+
+class EcmsTable:
+    """A battery's traction candidates of every traction interval of a cycle's trace, at
+    once (``parallel_step.traction_table``: a battery's outcome of a torque does not
+    depend on its SOC, only the window's bounds do), folded for the per-step choice:
+    fuel power, storage power, a start's cost spread over the horizon, feasibility with
+    the engine running before or starting, and the SOC moves (to check the window only
+    where it could bind).  A run's interval takes its row where the forward check has
+    left it as the trace gives it."""
+
+    def __init__(self, model, pre, n: int, horizon_s: float):
+        battery = model.drive.battery
+        rows = np.flatnonzero(np.asarray(pre["t_wheel"]) > 0)
+        sub = {k: (np.asarray(v)[rows] if k != "states" else [st[rows] for st in v]) for k, v in pre.items()}
+        mid = 0.5 * (battery.soc_min + battery.soc_max)
+        on, start = (traction_table(model, sub, n, mid, starting) for starting in (False, True))
+        dt = sub["dt"][:, None]
+        self.row_of = [-1] * len(pre["t_wheel"])
+        for r, i in enumerate(rows.tolist()):
+            self.row_of[i] = r
+        self.demand, self.w_m, self.dt = (sub[k].tolist() for k in ("t_wheel", "w_m", "dt"))
+        self.t_m, self.t_e, self.t_mw = on["t_m"], on["t_e"], on["t_mw"]
+        self.fuel_w = on["fuel"] * model.lhv
+        self.p_storage = battery.energy_j * on["dsoc"] / dt
+        start_j = battery.energy_j * (start["dsoc"] - on["dsoc"]) + start["start_fuel"] * model.lhv
+        self.start_w = np.where(on["t_e"] > 1e-6, start_j / horizon_s, 0.0)
+        self.ok_on, self.ok_start = on["ok"], start["ok"]
+        self.dsoc_on, self.dsoc_start = on["dsoc"], start["dsoc"]
+        both = np.concatenate([on["dsoc"], start["dsoc"]], axis=1)
+        self.dsoc_max, self.dsoc_min = both.max(axis=1).tolist(), both.min(axis=1).tolist()
+        self.soc_min, self.soc_max = battery.soc_min, battery.soc_max
+
+    def row(self, i: int, demand: float, w_m: float, dt: float) -> int:
+        """Interval i's row, or -1 where it has none or the run's interval is not the trace's."""
+        r = self.row_of[i] if i < len(self.row_of) else -1
+        if r >= 0 and (self.demand[r] != demand or self.w_m[r] != w_m or self.dt[r] != dt):
+            return -1
+        return r
