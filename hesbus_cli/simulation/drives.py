@@ -196,12 +196,14 @@ class HydraulicDrive:
         return v_new, q, x, p, p * factor, t
 
     # ------------------------------------------------------------------ on arrays (an optimiser's candidates)
-    def apply_array(self, w, t, v_gas, dt, extra=0.0):
+    def apply_array(self, w, t, v_gas, dt, extra=0.0, corrections: int = 2):
         """``apply`` for candidate torques t (broadcast against v_gas): (gas volume after,
         the torque done, feasible): within the unit's limits at the step's starting
         pressure, and a pumping torque only where it moves fluid in (beyond the unit's
         losses); the accumulator running full or empty within the step does less, as
-        ``apply`` does.  ``extra`` is unused (an accumulator powers no accessories)."""
+        ``apply`` does.  ``extra`` is unused (an accumulator powers no accessories);
+        ``corrections`` of the mean pressure after the predictor (``apply``'s two; 0: the
+        pressure at the start of the step, for a controller's estimate)."""
         acc, pm = self.acc, self.pm
         t, v_gas = np.broadcast_arrays(np.asarray(t, dtype=float), np.asarray(v_gas, dtype=float))
         n, p0v0, v_max = acc.polytropic_index, acc.precharge_pressure * acc.gas_volume_max, acc.gas_volume_max
@@ -212,7 +214,7 @@ class HydraulicDrive:
         t_mot, t_pump = pm.torque_limits_array(w, p * factor - p_res)
         e0 = (p * v_gas - p0v0) / (n - 1)
         v_new, q = v_gas, 0.0
-        for _ in range(3):
+        for _ in range(1 + corrections):
             _, q = pm.operate_array(w, t, p * factor - p_res)
             v_new = np.where(q < 0, np.minimum(v_gas, np.maximum(self.v_fill_min, v_gas + q * dt)),
                              np.maximum(v_gas, np.minimum(v_max, v_gas + q * dt)))

@@ -73,7 +73,8 @@ class ParallelStepModel:
         t = np.minimum(np.maximum(t, eng.closed_throttle_torque(w_e)), eng.max_torque(w_e))
         return eng.fuel_rate(np.minimum(w_e, eng.speed_max), t)
 
-    def traction(self, state, dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope, t_m, starting=False):
+    def traction(self, state, dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope, t_m, starting=False,
+                 corrections: int = 2):
         """For candidate shaft torques ``t_m`` (broadcast against ``state``) of an interval
         with a positive wheel torque demand: (fuel rate kg/s, state after, feasible, the
         machine's wheel torque, the engine's wheel share, engine on, start fuel kg).
@@ -82,7 +83,8 @@ class ParallelStepModel:
         runs it starts it, as the run does (``hybrid.start_step``): a battery gives the
         crank's electric power on top of the machine's, within its discharge limit; an
         accumulator's gas gives the crank energy after the machine's step, or, where it
-        cannot, fuel cranks; the declared start fuel burns in either case."""
+        cannot, fuel cranks; the declared start fuel burns in either case.  ``corrections``:
+        an accumulator's mean-pressure corrections (``HydraulicDrive.apply_array``)."""
         drive = self.drive
         if drive.kind == "soc":
             # the torque asked is the torque done (the battery's limits are feasibility);
@@ -94,7 +96,7 @@ class ParallelStepModel:
                 extra = extra + np.where(running, self.crank_power_w(w_e, dt), 0.0)
             state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt, extra)
         else:
-            state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt)
+            state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt, corrections=corrections)
         t_mw = self.wheel_torque(t_done, r_m, eta_m)
         t_e = demand - t_mw
         on = t_e > TOL
@@ -206,13 +208,14 @@ class TractionStep:
         lo, hi = self.model.drive.torque_range_array(self.w_m, self.state)
         return candidate_torques(lo, hi, self.demand, self.cap_e, self.r_m, self.eta_m, n)
 
-    def evaluate(self, t_m, starting: bool | None = None):
+    def evaluate(self, t_m, starting: bool | None = None, corrections: int = 2):
         """``ParallelStepModel.traction`` of these candidates from this step's state; a
         start where the engine was stopped in the interval before (unless ``starting``
         says otherwise)."""
         return self.model.traction(self.state, self.dt, self.demand, self.cap_e, self.r_m, self.eta_m, self.w_m,
                                    self.w_e, self.te0, self.slope, t_m,
-                                   starting=not self.was_on if starting is None else starting)
+                                   starting=not self.was_on if starting is None else starting,
+                                   corrections=corrections)
 
 
 def traction_table(model: ParallelStepModel, pre: dict, n: int, state, starting: bool = False) -> dict:

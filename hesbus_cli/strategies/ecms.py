@@ -212,7 +212,9 @@ class Ecms:
                 ok = ok & window_ok(model.drive.battery, state, state - d)
         else:
             t_m = step.candidates(self.candidates)
-            fuel, plain_new, ok, t_mw, t_e, _, _ = step.evaluate(t_m, starting=False)
+            # an accumulator's mean pressure with one correction, not two: the controller's
+            # estimate (the same choices on the CCBC; the run then moves the gas exactly)
+            fuel, plain_new, ok, t_mw, t_e, _, _ = step.evaluate(t_m, starting=False, corrections=1)
             e0 = model.stored_energy(state)
             cost = fuel * model.lhv + s * (e0 - model.stored_energy(plain_new)) / dt
             if not step.was_on:
