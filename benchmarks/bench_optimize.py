@@ -22,25 +22,14 @@ import argparse
 import json
 import statistics
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_core import repeated_cycle  # noqa: E402
+from bench_core import median_time, repeated_cycle  # noqa: E402
 
 BUSES = ("hev", "hhv")
 FUEL_CYCLES = ("ccbc", "manhattan_bus", "orange_county_bus")
-
-
-def median_time(fn, n):
-    fn()
-    times = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def end_change(result, graph):
@@ -109,8 +98,8 @@ def timing(names, repeats):
         e = with_strategy(g, "ecms")
         row = {}
         for label, balance in (("single_pass", False), ("default", None)):
-            rule = median_time(lambda: run(g, ccbc, balance=balance), repeats)
-            ecms = median_time(lambda: run(e, ccbc, balance=balance), repeats)
+            rule = median_time(lambda: run(g, ccbc, balance=balance), repeats, warm=1)
+            ecms = median_time(lambda: run(e, ccbc, balance=balance), repeats, warm=1)
             row[label] = {"rule_based_ms": round(rule * 1e3, 2), "ecms_ms": round(ecms * 1e3, 2),
                           "ratio": round(ecms / rule, 2)}
         dp = load_strategy("dp", g)

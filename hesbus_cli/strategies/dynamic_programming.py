@@ -46,13 +46,12 @@ from typing import ClassVar, Literal, Optional
 import numpy as np
 from pydantic import Field
 
-from hesbus_cli.components.electric import ElectricMachine
-from hesbus_cli.components.hydraulic import PumpMotor
 from hesbus_cli.errors import SimulationError
 from hesbus_cli.io.schema import Spec
 from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, StorageThreshold
 from hesbus_cli.simulation.hybrid import trace_intervals
 from hesbus_cli.simulation.parallel_step import candidate_torques
+from hesbus_cli.strategies.parallel_levels import StorageLevels, check_level_kind, cheapest, the_machine
 
 BIG = 1e15          # the cost-to-go of a state no control can leave within the limits [kg]
 INFEASIBLE_KG = 1e13  # a plan's fuel at or above this: no feasible sequence from the start
@@ -78,7 +77,7 @@ class DynamicProgrammingSpec(Spec):
 
 
 @dataclass(frozen=True)
-class DynamicProgramming:
+class DynamicProgramming(StorageLevels):
     type: ClassVar[str] = "dynamic_programming"
     powertrains: ClassVar[tuple] = ("parallel_hybrid",)
     Spec: ClassVar[type] = DynamicProgrammingSpec
@@ -100,15 +99,8 @@ class DynamicProgramming:
     @classmethod
     def build(cls, spec: DynamicProgrammingSpec, graph, doc) -> "DynamicProgramming":
         where = ["strategy"]
-        machine = graph.components.get(spec.machine)
-        if not isinstance(machine, (ElectricMachine, PumpMotor)) or len(graph.machine_paths()) != 1:
-            raise doc.error(where + ["machine"], f"{spec.machine!r} is not the one machine beside the engine "
-                            "of this vehicle")
-        kind = "soc" if isinstance(machine, ElectricMachine) else "pressure"
-        for key in ("machine_off_below", "regeneration_off_above", "grid_half_width"):
-            th = getattr(spec, key)
-            if th is not None and (kind == "soc") != (th.soc is not None):
-                raise doc.error(where + [key], f"give {'soc' if kind == 'soc' else 'pressure_bar'}")
+        _, kind = the_machine(spec.machine, graph, doc, "dynamic_programming")
+        check_level_kind(spec, ("machine_off_below", "regeneration_off_above", "grid_half_width"), kind, doc)
         level = (lambda th: th.soc) if kind == "soc" else (lambda th: th.pressure_bar * 1e5)
         lo, hi = level(spec.machine_off_below), level(spec.regeneration_off_above)
         if lo >= hi:
@@ -150,21 +142,7 @@ class DynamicProgramming:
         level = step.model.drive.level_of(step.state)
         ok = ok & (machine_ok | (t_m <= 0)) & (self.regeneration_allowed(speed, level) | (t_m >= 0))
         cost = fuel * step.dt + start_fuel + plan.cost_to_go(step.i + 1, state_new, on)
-        cost = np.where(ok, cost, np.inf)
-        j = int(np.argmin(cost))
-        if not np.isfinite(cost[j]):
-            te = min(demand, engine_cap)
-            return te, min(demand - te, machine_cap)
-        return float(t_e[j]), float(t_mw[j])
-
-    def machine_may_drive(self, level) -> bool:
-        return level > self.machine_off_below
-
-    def engine_runs(self, needed: bool, level, accessory_power_w: float, electric: bool) -> bool:
-        return needed or (accessory_power_w > 0 and (not electric or level <= self.machine_off_below))
-
-    def regeneration_allowed(self, speed, level) -> bool:
-        return speed >= self.regeneration_min_speed and level < self.regeneration_off_above
+        return cheapest(cost, ok, t_e, t_mw, demand, engine_cap, machine_cap)
 
 
 @dataclass

@@ -42,12 +42,11 @@ from typing import ClassVar, Literal, Optional
 import numpy as np
 from pydantic import Field
 
-from hesbus_cli.components.electric import ElectricMachine
-from hesbus_cli.components.hydraulic import PumpMotor
 from hesbus_cli.io.schema import Spec
 from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, Positive, StorageThreshold
 from hesbus_cli.simulation.hybrid import braking_returns, trace_intervals
 from hesbus_cli.simulation.parallel_step import traction_table, window_ok
+from hesbus_cli.strategies.parallel_levels import StorageLevels, check_level_kind, cheapest, the_machine
 
 
 STOP_TOP_SPEED_MPS = 130 / 3.6      # the feedback's table of what a stop returns goes up to this speed
@@ -87,7 +86,7 @@ class EcmsSpec(Spec):
 
 
 @dataclass(frozen=True)
-class Ecms:
+class Ecms(StorageLevels):
     type: ClassVar[str] = "ecms"
     powertrains: ClassVar[tuple] = ("parallel_hybrid",)
     Spec: ClassVar[type] = EcmsSpec
@@ -118,21 +117,8 @@ class Ecms:
     @classmethod
     def build(cls, spec: EcmsSpec, graph, doc) -> "Ecms":
         where = ["strategy"]
-        machine = graph.components.get(spec.machine)
-        if not isinstance(machine, (ElectricMachine, PumpMotor)):
-            machines = [n for n, c in graph.components.items() if isinstance(c, (ElectricMachine, PumpMotor))]
-            raise doc.error(where + ["machine"], f"{spec.machine!r} is not an electric machine or pump/motor "
-                            f"of this vehicle (machines: {', '.join(machines) or 'none'})")
-        if len(graph.machine_paths()) != 1:
-            raise doc.error(where, f"ecms drives one machine beside the engine; this vehicle has "
-                            f"{len(graph.machine_paths())}")
-        kind = "soc" if isinstance(machine, ElectricMachine) else "pressure"
-        want = "soc" if kind == "soc" else "pressure_bar"
-        for key in ("machine_off_below", "regeneration_off_above", "target"):
-            th = getattr(spec, key)
-            if th is not None and (kind == "soc") != (th.soc is not None):
-                raise doc.error(where + [key], f"the machine's storage is a "
-                                f"{'battery' if kind == 'soc' else 'hydraulic accumulator'}: give {want}")
+        machine, kind = the_machine(spec.machine, graph, doc, "ecms")
+        check_level_kind(spec, ("machine_off_below", "regeneration_off_above", "target"), kind, doc)
 
         def level(th):
             return th.soc if kind == "soc" else th.pressure_bar * 1e5
@@ -233,24 +219,7 @@ class Ecms:
             ok = ok & (t_m <= 0)
         if not self.regeneration_allowed(speed, level):
             ok = ok & (t_m >= 0)
-        cost = np.where(ok, cost, np.inf)
-        j = int(np.argmin(cost))
-        if not np.isfinite(cost[j]):
-            # nothing weighed can do it: the engine as far as it can, the machine the rest
-            te = min(demand, engine_cap)
-            return te, min(demand - te, machine_cap)
-        return float(t_e[j]), float(t_mw[j])
-
-    def machine_may_drive(self, level) -> bool:
-        return level > self.machine_off_below
-
-    def engine_runs(self, needed: bool, level, accessory_power_w: float, electric: bool) -> bool:
-        """Where the split gives the engine work, and where the accessories need it (an
-        accumulator cannot power them; a battery not at or below machine_off_below)."""
-        return needed or (accessory_power_w > 0 and (not electric or level <= self.machine_off_below))
-
-    def regeneration_allowed(self, speed, level) -> bool:
-        return speed >= self.regeneration_min_speed and level < self.regeneration_off_above
+        return cheapest(cost, ok, t_e, t_mw, demand, engine_cap, machine_cap)
 
 
 def _fmt(level, kind):

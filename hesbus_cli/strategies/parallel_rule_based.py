@@ -27,9 +27,8 @@ from typing import ClassVar, Literal, Optional
 
 from pydantic import Field
 
-from hesbus_cli.components.electric import ElectricMachine
-from hesbus_cli.components.hydraulic import PumpMotor
 from hesbus_cli.io.schema import Spec
+from hesbus_cli.strategies.parallel_levels import check_level_kind, the_machine
 from hesbus_cli.io.specs import (
     BalanceSpec,
     Efficiency,
@@ -112,21 +111,8 @@ class ParallelRuleBased:
     def build(cls, spec: ParallelStrategySpec, graph, doc) -> "ParallelRuleBased":
         """The strategy from its file section, checked against the vehicle's graph."""
         where = ["strategy"]
-        machine = graph.components.get(spec.machine)
-        if not isinstance(machine, (ElectricMachine, PumpMotor)):
-            machines = [n for n, c in graph.components.items() if isinstance(c, (ElectricMachine, PumpMotor))]
-            raise doc.error(where + ["machine"], f"{spec.machine!r} is not an electric machine or pump/motor "
-                            f"of this vehicle (machines: {', '.join(machines) or 'none'})")
-        if len(graph.machine_paths()) != 1:
-            raise doc.error(where, "parallel_rule_based drives one machine beside the engine; "
-                            f"this vehicle has {len(graph.machine_paths())}")
-        kind = "soc" if isinstance(machine, ElectricMachine) else "pressure"
-        for key in ("machine_off_below", "regeneration_off_above"):
-            th = getattr(spec, key)
-            if (kind == "soc") != (th.soc is not None):
-                want = "soc" if kind == "soc" else "pressure_bar"
-                raise doc.error(where + [key], f"the machine's storage is a "
-                                f"{'battery' if kind == 'soc' else 'hydraulic accumulator'}: give {want}")
+        _, kind = the_machine(spec.machine, graph, doc, "parallel_rule_based")
+        check_level_kind(spec, ("machine_off_below", "regeneration_off_above"), kind, doc)
         strat = from_spec(spec, kind)
         if strat.machine_off_below >= strat.regeneration_off_above:
             raise doc.error(where + ["machine_off_below"],
