@@ -252,3 +252,18 @@ def test_cli_compare_under_several_strategies():
     rows = [(r["vehicle"], r.get("strategy")) for r in doc["vehicles"]]
     assert rows == [("tv", None), ("hev", "rule"), ("hev", "ecms"), ("hesv", "rule")]
     assert any(w["code"] == "strategy_not_available" for w in doc["warnings"])
+
+
+def test_optimize_takes_set_like_every_command():
+    """``--set`` on ``optimize`` (issue 14): applied before validation, a heavier bus burns
+    more at its optimum; a misspelt path and a wrong type exit 2 naming the path."""
+    base = run_cli("optimize", "hev", "--cycle", "ccbc", "--grid", "51", "--no-compare", "--json")
+    heavy = run_cli("optimize", "hev", "--cycle", "ccbc", "--grid", "51", "--no-compare", "--json",
+                    "--set", "chassis.mass_kg=17500")
+    assert base.returncode == 0 and heavy.returncode == 0, heavy.stderr
+    assert json.loads(heavy.stdout)["fuel_l_per_100km"] > json.loads(base.stdout)["fuel_l_per_100km"]
+    assert json.loads(heavy.stdout)["set"] == {"chassis.mass_kg": 17500}
+    bad = run_cli("optimize", "hev", "--cycle", "ccbc", "--set", "chassis.mass_kgg=17500")
+    assert bad.returncode == 2 and "mass_kg" in bad.stderr and "Traceback" not in bad.stderr
+    wrong = run_cli("optimize", "hev", "--cycle", "ccbc", "--set", "chassis.mass_kg=heavy")
+    assert wrong.returncode == 2 and "chassis.mass_kg" in wrong.stderr

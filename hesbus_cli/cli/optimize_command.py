@@ -25,8 +25,9 @@ def optimize(vehicle: str = typer.Argument(..., help="bundled parallel hybrid (h
              out: Optional[Path] = typer.Option(None, "--out", help="write the optimum's time series as CSV"),
              no_compare: bool = typer.Option(False, "--no-compare", help="skip the rule-based and ECMS runs "
                                              "beside the optimum"),
-             sets: Optional[list[str]] = typer.Option(None, "--set", help="set a value of the vehicle file by "
-                                                      "dotted key path, PATH=VALUE; repeatable"),
+             sets: Optional[list[str]] = typer.Option(
+                 None, "--set", help="set a value of the vehicle file by dotted key path before it is validated, "
+                                     "PATH=VALUE (VALUE read as YAML), e.g. chassis.mass_kg=18000; repeatable"),
              strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """The least fuel the bus can burn on the cycle with its storage back where it began
     (dynamic programming over the storage level and the engine's on/off state), and how far
@@ -35,16 +36,19 @@ def optimize(vehicle: str = typer.Argument(..., help="bundled parallel hybrid (h
     from hesbus_cli.io.output_files import check_writable, csv_text, write_atomic
 
     check_writable(out, "--out file")
-    run = api.optimize(vehicle, cycle, grid=grid, strategy=strategy, set=api.parse_sets(sets),
-                       compare=not no_compare)
+    overrides = api.parse_sets(sets)
+    run = api.optimize(vehicle, cycle, grid=grid, strategy=strategy, set=overrides, compare=not no_compare)
     gate(strict)
+    doc = dict(run.summary)
+    if overrides:
+        doc["set"] = overrides
     if out is not None:
         write_atomic(out, csv_text(run.columns))
     if json_out:
-        emit_document(dict(run.summary))
+        emit_document(doc)
     else:
         from hesbus_cli.cli.render import optimize_table
-        optimize_table(run.summary)
+        optimize_table(doc)
 
 
 def register(app: typer.Typer) -> None:
