@@ -120,11 +120,32 @@ def load_vehicles(vehicles, *, set: dict | None = None, profile=None,
                 warn("set_not_applicable", f"bus {label!r} has no {key_path.rpartition('.')[0]}: "
                      "this --set leaves it as its file says", where=key_path,
                      file=bundled.resolve("vehicles", label, what="vehicle"))
-        graph = load_vehicle(v, set=own if _named(v) else None, profile=profile if _named(v) else None)
-        if strategy is not None and graph.strategy is not None:
-            graph = load_vehicle(graph, strategy=strategy)
-        out.append((label, graph))
+        out.append((label, load_vehicle(v, set=own if _named(v) else None, profile=profile if _named(v) else None)))
+    if strategy is not None:
+        out = _with_strategy(out, strategy)
     return _no_repeats(out)
+
+
+def _with_strategy(pairs: list, strategy: str) -> list:
+    """``--strategy`` on several buses: each that has a strategy takes it; the others (a
+    diesel bus) stay as they are, with the warning ``strategy_not_available``; refused
+    where none has one."""
+    from hesbus_cli.loader.strategy_files import RULE, check_name
+
+    check_name(strategy)
+    if strategy == RULE:
+        return pairs
+    if all(g.strategy is None for _, g in pairs):
+        return [(label, load_vehicle(g, strategy=strategy)) for label, g in pairs]   # its own message
+    out = []
+    for label, g in pairs:
+        if g.strategy is None:
+            warn("strategy_not_available", f"bus {g.name!r} has no strategy: --strategy {strategy} leaves it "
+                 "as its file says", where=f"{g.name}.strategy")
+            out.append((label, g))
+        else:
+            out.append((label, load_vehicle(g, strategy=strategy)))
+    return out
 
 
 def _no_repeats(out: list) -> list:

@@ -12,7 +12,7 @@ strategy:
   machine: motor_generator
   equivalence_factor: 2.2            # s0 ~ 1 / (engine ~40 % x driveline and machine ~ 0.9 / 0.8)
   feedback_gain: 60                  # s rises 0.6 when the battery is 1 % of its window below the target
-  integral_gain_per_s: 0.3           # and 0.3 more for every 1 %-of-window second it stays there
+  integral_gain_per_s: 0.3           # and 0.003 more for every second it stays 1 % of its window below
   stop_deceleration_mps2: 1.5        # the feedback counts what a stop at 1.5 m/s2 returns
   target: {soc: 0.6}                 # the battery's initial SOC
   machine_off_below: {soc: 0.35}     # as the rule-based strategy: 0.05 above soc_min

@@ -135,7 +135,18 @@ def test_dp_is_never_above_a_simulated_strategy(which, request):
     best = doc["fuel_l_per_100km"]
     assert doc["rule_based_fuel_l_per_100km"] >= best
     assert doc["ecms_fuel_l_per_100km"] >= best
-    assert doc["rule_based_gap_pct"] >= 0 and doc["ecms_gap_pct"] >= 0
+
+
+def test_dp_hhv_ends_at_or_above_its_start(hhv_optimum):
+    doc, _ = hhv_optimum
+    assert doc["pressure_final_bar"] >= doc["pressure_initial_bar"] - 1.0
+    assert doc["start_level"] == "the rule-based run's cyclic steady state"
+
+
+def test_optimising_strategies_refuse_accessories_an_accumulator_cannot_power():
+    for kind in ("ecms", "dp"):
+        p = run_cli("simulate", "hhv", "--cycle", "ccbc", "--strategy", kind, "--set", "chassis.accessory_power_kw=8")
+        assert p.returncode == 2 and "accessories" in p.stderr and "Traceback" not in p.stderr
 
 
 def test_dp_keys_and_end_level(hev_optimum):
@@ -235,6 +246,10 @@ def test_cli_strategy_and_optimize(tmp_path):
     assert doc["strategy"] == "ecms" and any(i["role"] == "strategy" for i in doc["inputs"])
     p = run_cli("simulate", "hev", "--cycle", "ccbc", "--strategy", "nonesuch")
     assert p.returncode == 2 and "unknown strategy" in p.stderr and "Traceback" not in p.stderr
+    p = run_cli("compare", "hev", "--cycle", "ccbc", "--strategy", "rule,ecmss")
+    assert p.returncode == 2 and "did you mean 'ecms'" in p.stderr
+    p = run_cli("performance", "tv", "--strategy", "ecms")
+    assert p.returncode == 2 and "no strategy to swap" in p.stderr
     p = run_cli("optimize", "hesv", "--cycle", "ccbc")
     assert p.returncode == 2 and "parallel hybrids" in p.stderr
     out = tmp_path / "dp.csv"

@@ -102,10 +102,12 @@ def strategy_variants(vehicles: list[tuple[str, object]], strategies) -> list[tu
     diesel bus has no strategy; the HESV no dynamic programming) is left out of that
     one, with the warning ``strategy_not_available``."""
     from hesbus_cli import bundled
-    from hesbus_cli.loader.strategy_files import RULE, with_strategy
+    from hesbus_cli.loader.strategy_files import RULE, check_name, with_strategy
 
     if not strategies:
         return [(label, g, None) for label, g in vehicles]
+    for name in strategies:
+        check_name(name)              # a typo is refused, not taken for a strategy some bus lacks
     out = []
     for label, g in vehicles:
         for name in strategies:

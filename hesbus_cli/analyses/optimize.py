@@ -5,8 +5,12 @@ The optimum is the dynamic programming strategy's (``strategies.dynamic_programm
 planned over the whole cycle, then replayed through the same ``simulate`` as any
 other strategy, so its run has every output a run has.  ``fuel_l_per_100km`` is the
 plan's own value (fuel with the storage back at its start level); the replay's
-equivalent fuel is beside it, and the two agree within a fraction of a percent
-(tests hold them within 0.5 %).
+equivalent fuel is beside it, and the two agree within a fraction of a percent on
+the bundled buses (tests hold them within 0.5 %; with an accessory load the
+battery's drain while standing moves less than a grid step at a time and the two
+drift apart, by 1.2 % for the HEV with 8 kW).  An accumulator starts where the
+rule-based run's is in cyclic steady state, and its optimum ends at or above
+that start (a surplus is not priced): the optimum depends on the start.
 """
 
 from __future__ import annotations

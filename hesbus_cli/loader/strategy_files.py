@@ -13,6 +13,7 @@ drive), exactly as a vehicle file's section is.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 from pathlib import Path
 
 from hesbus_cli import bundled
@@ -22,6 +23,7 @@ from hesbus_cli.io.schema import validate
 from hesbus_cli.io.strategy_files import StrategyFileSpec
 from hesbus_cli.io.yaml_source import load_yaml
 from hesbus_cli.loader.vehicle_files import build_strategy
+from hesbus_cli.simulation.powertrains import POWERTRAINS
 
 RULE = "rule"           # the vehicle file's own strategy
 
@@ -50,11 +52,34 @@ def load_strategy(name_or_path: str, graph: ModelGraph):
     return build_strategy(spec.strategy, graph.powertrain, graph, doc)
 
 
+def known_names() -> list[str]:
+    """What ``--strategy`` takes by name: ``rule``, each kind the bundled files give some bus
+    (``ecms``, ``dp``: ``<vehicle>_<kind>``) and each bundled file's own name."""
+    names = bundled.names("strategies")
+    kinds = sorted({n.split("_", 1)[1] for n in names if "_" in n})
+    return [RULE, *kinds, *names]
+
+
+def check_name(name_or_path: str) -> None:
+    """A ``--strategy`` value is a known name or a path (a typo is refused, not taken for a
+    strategy some bus lacks)."""
+    if bundled.looks_like_path(name_or_path):
+        bundled.resolve("strategies", name_or_path, what="strategy")
+        return
+    known = known_names()
+    if name_or_path not in known:
+        close = difflib.get_close_matches(name_or_path, known, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise InputError(f"unknown strategy {name_or_path!r}{hint}; --strategy takes {', '.join(known)}, "
+                         "or a path to a strategy file")
+
+
 def with_strategy(graph: ModelGraph, name_or_path: str | None) -> ModelGraph:
     """The vehicle with the strategy ``--strategy`` names (itself where None or ``rule``)."""
     if name_or_path is None or name_or_path == RULE:
         return graph
-    strategy = load_strategy(name_or_path, graph)
-    if strategy is None:
-        raise InputError(f"{graph.name}: a {graph.powertrain} bus has no strategy to swap")
-    return dataclasses.replace(graph, strategy=strategy)
+    if graph.strategy is None and not POWERTRAINS[graph.powertrain].needs_strategy:
+        raise InputError(f"--strategy {name_or_path}: {graph.name!r} is a {graph.powertrain} bus, with no "
+                         "strategy to swap (--strategy applies to hybrids)")
+    check_name(name_or_path)
+    return dataclasses.replace(graph, strategy=load_strategy(name_or_path, graph))

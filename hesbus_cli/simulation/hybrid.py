@@ -231,7 +231,7 @@ def decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m,
             t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, cap_m, machine_ok)
         else:
             model, i, w_e, te0, slope, was_on = weigh
-            step = TractionStep(model, i, state, dt, demand, cap_e, cap_m, r_m, eta_m, w_m, w_e, te0, slope,
+            step = TractionStep(model, i, state, dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope,
                                 was_on is not False)
             t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, cap_m, machine_ok, step)
             if t_e <= TOL:
@@ -397,7 +397,11 @@ def braking_returns(graph: ModelGraph, strategy, deceleration_mps2: float, top_s
         t_m = max(dem, -cap * r_m / eta_m) * eta_m / r_m
         if t_m >= 0:
             continue
-        new = drive.apply(w_m, t_m, state, dt, False)[0]
+        applied = _applied(drive, w_m, t_m, state, dt)
+        returns = (applied[1] < 0) if applied is not None else drive.returns_power(w_m, t_m)
+        if not returns:
+            continue                          # as the run: no regeneration that returns nothing
+        new = applied[0] if applied is not None else drive.apply(w_m, t_m, state, dt, False)[0]
         gained[i] = float(drive.energy_array(new)) - e0
     # a stop from speeds[k] runs the intervals below it: from the bottom up
     energy = np.concatenate([[0.0], np.cumsum(gained[::-1])])

@@ -63,9 +63,6 @@ class ParallelStepModel:
         """The machine's torque at the wheels for shaft torque t_m."""
         return np.where(t_m > 0, t_m * r_m * eta_m, t_m * r_m / eta_m)
 
-    def shaft_torque(self, t_mw, r_m, eta_m):
-        return np.where(t_mw > 0, t_mw / (r_m * eta_m), t_mw * eta_m / r_m)
-
     def engine_fuel_rate(self, w_e, te0, slope, t_share):
         """Fuel [kg/s] of the running engine giving ``t_share`` at the wheels."""
         eng = self.engine
@@ -190,17 +187,15 @@ def candidate_torques(lo, hi, demand, cap_e, r_m, eta_m, n: int):
 class TractionStep:
     """What an optimising strategy sees of one traction interval of a run: the step
     model, the interval's index and inputs, the storage state, the engine's largest
-    wheel torque ``cap_e`` and the machine's ``cap_m`` this step (0 where the strategy's
-    levels forbid), and whether the engine ran in the interval before."""
+    wheel torque ``cap_e`` this step, and whether the engine ran in the interval before."""
 
-    __slots__ = ("model", "i", "state", "dt", "demand", "cap_e", "cap_m", "r_m", "eta_m", "w_m",
+    __slots__ = ("model", "i", "state", "dt", "demand", "cap_e", "r_m", "eta_m", "w_m",
                  "w_e", "te0", "slope", "was_on")
 
-    def __init__(self, model, i, state, dt, demand, cap_e, cap_m, r_m, eta_m, w_m, w_e, te0, slope,
-                 was_on=True):
+    def __init__(self, model, i, state, dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope, was_on=True):
         self.model, self.i, self.state, self.dt, self.demand = model, i, state, dt, demand
         self.was_on = was_on
-        self.cap_e, self.cap_m = cap_e, cap_m
+        self.cap_e = cap_e
         self.r_m, self.eta_m, self.w_m, self.w_e, self.te0, self.slope = r_m, eta_m, w_m, w_e, te0, slope
 
     def candidates(self, n: int) -> np.ndarray:

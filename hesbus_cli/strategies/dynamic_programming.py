@@ -51,7 +51,8 @@ from hesbus_cli.io.schema import Spec
 from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, StorageThreshold
 from hesbus_cli.simulation.hybrid import trace_intervals
 from hesbus_cli.simulation.parallel_step import candidate_torques
-from hesbus_cli.strategies.parallel_levels import StorageLevels, check_level_kind, cheapest, the_machine
+from hesbus_cli.strategies.parallel_levels import (StorageLevels, check_level_kind, cheapest,
+                                                   refuse_accessories_on_accumulator, the_machine)
 
 BIG = 1e15          # the cost-to-go of a state no control can leave within the limits [kg]
 INFEASIBLE_KG = 1e13  # a plan's fuel at or above this: no feasible sequence from the start
@@ -100,11 +101,15 @@ class DynamicProgramming(StorageLevels):
     def build(cls, spec: DynamicProgrammingSpec, graph, doc) -> "DynamicProgramming":
         where = ["strategy"]
         _, kind = the_machine(spec.machine, graph, doc, "dynamic_programming")
+        refuse_accessories_on_accumulator(kind, graph, doc, "dynamic_programming")
         check_level_kind(spec, ("machine_off_below", "regeneration_off_above", "grid_half_width"), kind, doc)
         level = (lambda th: th.soc) if kind == "soc" else (lambda th: th.pressure_bar * 1e5)
         lo, hi = level(spec.machine_off_below), level(spec.regeneration_off_above)
         if lo >= hi:
             raise doc.error(where + ["machine_off_below"], "machine_off_below must be below regeneration_off_above")
+        if spec.grid_half_width is not None and level(spec.grid_half_width) <= 0:
+            raise doc.error(where + ["grid_half_width"], "the grid's half width must be above 0 (a grid of one "
+                            "level could not move the storage)")
         return cls(machine=spec.machine, grid=spec.grid, candidates=spec.candidates, machine_off_below=lo,
                    regeneration_off_above=hi, regeneration_min_speed=spec.regeneration_min_speed_kmh / 3.6,
                    equivalent_fuel_conversion_efficiency=spec.equivalent_fuel_conversion_efficiency,
@@ -114,8 +119,10 @@ class DynamicProgramming(StorageLevels):
     # ------------------------------------------------------------------ planning
     def cyclic_start(self, level: float) -> float:
         """Where a search for the accumulator's cyclic steady state starts: the middle of
-        the window (the optimum ends where it starts, so the search ends at once; the
-        bottom of the window, where the machine may not drive, may not launch the bus)."""
+        the window (the bottom of it, where the machine may not drive, may not launch the
+        bus).  The optimum ends at or above its start, an accumulator's surplus unpriced,
+        so the search moves the start up to where it ends; the optimum found depends on
+        that start (``hesbus optimize`` states the start it used)."""
         return 0.5 * (self.machine_off_below + self.regeneration_off_above) if self.level_kind == "pressure" else level
 
     def prepare(self, cycle, initial_levels: dict | None = None) -> "DynamicProgramming":
@@ -142,7 +149,9 @@ class DynamicProgramming(StorageLevels):
         level = step.model.drive.level_of(step.state)
         ok = ok & (machine_ok | (t_m <= 0)) & (self.regeneration_allowed(speed, level) | (t_m >= 0))
         cost = fuel * step.dt + start_fuel + plan.cost_to_go(step.i + 1, state_new, on)
-        return cheapest(cost, ok, t_e, t_mw, demand, engine_cap, machine_cap)
+        # where nothing can follow the trace, the engine alone as the sweep assumed (the run's
+        # forward check then lowers the speed)
+        return cheapest(cost, ok, t_e, t_mw, demand, engine_cap, 0.0)
 
 
 @dataclass
@@ -238,6 +247,13 @@ def backward_sweep(strategy, cycle, level0: float) -> Plan:
             lo = np.where(regen_ok, lo, 0.0)
             t_m = lo[:, None] * np.linspace(1.0, 0.0, strategy.candidates)
             s_new, ok, _ = model.braking(states[:, None], dt, dem, r_m, eta_m, w_m, t_m)
+            # the run regenerates as much as it can (``hybrid.decide_interval``): the first
+            # feasible candidate, the largest, not the cheapest
+            first = np.argmax(ok, axis=1)
+            rows = np.arange(ng)
+            keep = np.zeros_like(ok)
+            keep[rows, first] = ok[rows, first]
+            ok = keep
         else:
             s_new, _, ok = drive.apply_array(w_m, np.zeros((ng, 1)), states[:, None], dt, acc_w)
         j_off = np.where(ok, np.interp(s_new, states, nxt[0], left=BIG, right=BIG), BIG).min(axis=1)

@@ -8,7 +8,8 @@ the storage, to the largest driving one; the engine alone; the machine alone; th
 engine at full load with the machine giving the rest)
 by
 
-    fuel power + s · storage power,   s = s0 + k · (E_target − E − R(v)) / (E_high − E_low)
+    fuel power + s · storage power,
+    s = s0 + k · e + k_i · ∫ e dt,   e = (E_target − E − R(v)) / (E_high − E_low)
 
 with the fuel power the engine's fuel rate × its lower heating value and the
 storage power the rate at which the storage's energy E falls (a battery's
@@ -28,10 +29,12 @@ small battery, a power-limited machine or an accumulator each get their own.  Th
 run's own step model (``simulation.parallel_step``).
 
 Braking is as in the rule-based strategy: the machine regenerates as much as it
-and its storage take (above ``regeneration_min_speed_kmh``, below
-``regeneration_off_above``), the friction brake does the rest.  The feedback
-carries no state of its own (a proportional term on the level), so the forward
-check may run an interval again and get the same decision.
+and its storage take, where that returns energy (above
+``regeneration_min_speed_kmh``, below ``regeneration_off_above``), the friction
+brake does the rest.  The integral term is kept by interval (``ErrorIntegral``),
+so where the forward check runs an interval again it gets the same decision.
+A bus whose accumulator would have to power accessories is refused: its engine
+can never stop, which this step model does not count.
 """
 
 from __future__ import annotations
@@ -46,7 +49,8 @@ from hesbus_cli.io.schema import Spec
 from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, Positive, StorageThreshold
 from hesbus_cli.simulation.hybrid import braking_returns, trace_intervals
 from hesbus_cli.simulation.parallel_step import traction_table, window_ok
-from hesbus_cli.strategies.parallel_levels import StorageLevels, check_level_kind, cheapest, the_machine
+from hesbus_cli.strategies.parallel_levels import (StorageLevels, check_level_kind, cheapest,
+                                                   refuse_accessories_on_accumulator, the_machine)
 
 
 STOP_TOP_SPEED_MPS = 130 / 3.6      # the feedback's table of what a stop returns goes up to this speed
@@ -118,6 +122,7 @@ class Ecms(StorageLevels):
     def build(cls, spec: EcmsSpec, graph, doc) -> "Ecms":
         where = ["strategy"]
         machine, kind = the_machine(spec.machine, graph, doc, "ecms")
+        refuse_accessories_on_accumulator(kind, graph, doc, "ecms")
         check_level_kind(spec, ("machine_off_below", "regeneration_off_above", "target"), kind, doc)
 
         def level(th):
@@ -191,7 +196,7 @@ class Ecms(StorageLevels):
             on = step.was_on
             cost = tab.fuel_w[r] + s * tab.p_storage[r]
             if not on:
-                cost = cost + s * tab.start_w[r]
+                cost = cost + s * tab.start_storage_w[r] + tab.start_fuel_w[r]
             ok = (tab.ok_on if on else tab.ok_start)[r]
             d = (tab.dsoc_on if on else tab.dsoc_start)[r]
             if state - tab.dsoc_max[r] < tab.soc_min or state - tab.dsoc_min[r] > tab.soc_max:
@@ -212,9 +217,11 @@ class Ecms(StorageLevels):
                     start_new = model.state_after_start(step.w_e, dt, plain_new)
                     start_fuel = model.declared_start_fuel + np.where(start_new != plain_new,
                                                                       0.0, model.crank_fuel_kg(step.w_e))
-                start_j = model.stored_energy(plain_new) - model.stored_energy(start_new) + start_fuel * model.lhv
-                # an engine that was stopped must start to run: its cost spread over how long it then runs
-                cost = cost + np.where(t_e > 1e-6, s * start_j / self.start_cost_horizon, 0.0)
+                # an engine that was stopped must start to run: its cost (the stored energy at s,
+                # the fuel as fuel) spread over how long it then runs
+                start_w = (s * (model.stored_energy(plain_new) - model.stored_energy(start_new))
+                           + start_fuel * model.lhv) / self.start_cost_horizon
+                cost = cost + np.where(t_e > 1e-6, start_w, 0.0)
         if not machine_ok:
             ok = ok & (t_m <= 0)
         if not self.regeneration_allowed(speed, level):
@@ -279,8 +286,11 @@ class EcmsTable:
         self.t_m, self.t_e, self.t_mw = on["t_m"], on["t_e"], on["t_mw"]
         self.fuel_w = on["fuel"] * model.lhv
         self.p_storage = battery.energy_j * on["dsoc"] / dt
-        start_j = battery.energy_j * (start["dsoc"] - on["dsoc"]) + start["start_fuel"] * model.lhv
-        self.start_w = np.where(on["t_e"] > 1e-6, start_j / horizon_s, 0.0)
+        runs = on["t_e"] > 1e-6
+        # a start's cost spread over the horizon: the stored energy it draws (weighed at s by
+        # the caller), the fuel it burns (as fuel)
+        self.start_storage_w = np.where(runs, battery.energy_j * (start["dsoc"] - on["dsoc"]) / horizon_s, 0.0)
+        self.start_fuel_w = np.where(runs, start["start_fuel"] * model.lhv / horizon_s, 0.0)
         self.ok_on, self.ok_start = on["ok"], start["ok"]
         self.dsoc_on, self.dsoc_start = on["dsoc"], start["dsoc"]
         both = np.concatenate([on["dsoc"], start["dsoc"]], axis=1)

@@ -25,6 +25,15 @@ def the_machine(name: str, graph, doc, who: str):
     return machine, ("soc" if isinstance(machine, ElectricMachine) else "pressure")
 
 
+def refuse_accessories_on_accumulator(kind: str, graph, doc, who: str):
+    """An accumulator cannot power the accessories, so with accessories the engine never
+    stops (``engine_runs``); the optimising strategies' step model assumes it may: refused."""
+    if kind == "pressure" and graph.chassis.accessory_power_w > 0:
+        raise doc.error(["strategy", "type"], f"{who}: the accumulator cannot power the accessories "
+                        f"({graph.chassis.accessory_power_w / 1000:g} kW), so the engine never stops, which this "
+                        "strategy's step model does not count yet; use the rule-based strategy, or no accessories")
+
+
 def check_level_kind(spec, keys, kind: str, doc):
     """Each storage level the section gives (``keys``) in the storage's own kind."""
     for key in keys:
