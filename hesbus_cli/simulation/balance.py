@@ -8,6 +8,8 @@ stopping when the final SOC is within the tolerance of the initial SOC.
 
 from __future__ import annotations
 
+import numpy as np
+
 from hesbus_cli.errors import InputError, SimulationError
 
 
@@ -70,30 +72,46 @@ def balanced_run(run_with, strategy, vehicle: str, cycle: str):
 
 def _search(f, name, rng, current, spec):
     """Illinois regula falsi on f in rng; ((x, run) or None, (f(lo), f(hi))).
-    A run not returned is let go once judged, before the next one."""
+    A run not returned is let go once judged, before the next one.
+
+    The secant steps take each run's ``_secant_value`` (its imbalance, or, for a
+    run whose storage sat at a limit for most of the cycle, the drift before it got
+    there), the acceptance its imbalance."""
     tol = spec.soc_tolerance
     lo, hi = rng
     if lo <= current <= hi:
         fc, rc = f(current)
         if abs(fc) <= tol:
             return (current, rc), (fc, fc)
+        sc = _secant_value(rc, fc, tol)
         del rc
     else:
         fc = None
-    (flo, rlo), (fhi, rhi) = f(lo), f(hi)
+    flo, rlo = f(lo)
     if abs(flo) <= tol:
-        return (lo, rlo), (flo, fhi)
-    if abs(fhi) <= tol:
-        return (hi, rhi), (flo, fhi)
-    del rlo, rhi
-    if flo * fhi > 0:
-        return None, (flo, fhi)
-    a, fa, b, fb = lo, flo, hi, fhi
-    if fc is not None:
-        if fa * fc < 0:
-            b, fb = current, fc
-        else:
-            a, fa = current, fc
+        return (lo, rlo), (flo, flo)
+    slo = _secant_value(rlo, flo, tol)
+    del rlo
+    if fc is not None and flo * fc < 0:
+        # the file's value and the low end bracket a root: the high end is not run (on a
+        # long cycle it drains the storage to its floor, the costliest run of the search);
+        # the iterations below are those that running it would have given
+        a, fa, b, fb = lo, slo, current, sc
+        fhi = None
+    else:
+        fhi, rhi = f(hi)
+        if abs(fhi) <= tol:
+            return (hi, rhi), (flo, fhi)
+        shi = _secant_value(rhi, fhi, tol)
+        del rhi
+        if flo * fhi > 0:
+            return None, (flo, fhi)
+        a, fa, b, fb = lo, slo, hi, shi
+        if fc is not None:
+            if fa * sc < 0:
+                b, fb = current, sc
+            else:
+                a, fa = current, sc
     side = 0
     for _ in range(spec.max_iterations):
         x = (a * fb - b * fa) / (fb - fa)
@@ -102,6 +120,7 @@ def _search(f, name, rng, current, spec):
         fx, rx = f(x)
         if abs(fx) <= tol:
             return (x, rx), (flo, fhi)
+        fx = _secant_value(rx, fx, tol)
         del rx
         if fx * fb < 0:
             a, fa = b, fb
@@ -112,7 +131,37 @@ def _search(f, name, rng, current, spec):
         b, fb = x, fx
         if abs(b - a) < 1e-4:
             break
+    if fhi is None:
+        fhi = f(hi)[0]        # for the message (and the closest run) where no balance was found
     return None, (flo, fhi)
+
+
+def _secant_value(result, fx: float, tol: float) -> float:
+    """The value a run gives the search's secant: its imbalance ``fx``, except where its
+    storage reached a limit (the SOC below which the machine stops driving, above which it
+    stops regenerating) before half the cycle and stayed near it (within a quarter of
+    its distance from the start), as on a long cycle far
+    from the balance: its end level then says only on which side the balance lies (every
+    such run ends about the same), and the secant through two of them is a blind
+    bisection.  For such a run, the imbalance it drifted to by the time it first reached
+    that limit, drawn on over the whole cycle: ``fx`` divided by the fraction of the cycle
+    it took.  Same sign as ``fx``; equal to it for every run that ends away from a limit
+    or reaches it late."""
+    level = np.asarray(result.level, dtype=float)
+    t = np.asarray(result.time_s, dtype=float)
+    span = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+    if span <= 0.0 or abs(fx) <= tol:
+        return fx
+    extreme = float(level.max() if fx > 0 else level.min())
+    reach = extreme - float(level[0])
+    if reach == 0.0 or fx / reach < 0.75:
+        return fx                    # not ending near the limit: not held there
+    off = np.abs(level - extreme)
+    first = int(np.argmax(off <= tol))
+    frac = float(t[first] - t[0]) / span
+    if frac >= 0.5 or float(off[first:].max()) > 0.25 * abs(reach):
+        return fx                    # reached late, or not held there
+    return fx / max(frac, 1.0 / (len(t) - 1))
 
 
 def _tag(result, name, value, evaluations):

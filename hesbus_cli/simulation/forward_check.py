@@ -24,13 +24,17 @@ def highest_reachable_speed(feasible, v_target: float, candidates: int = 48, pas
     return best
 
 
-def highest_first(feasible_at_index, m: int) -> list:
+def highest_first(feasible_at_index, m: int, possible=None) -> list:
     """Feasibility of m candidates in rising order, judged from the highest down and
     stopping at the first feasible one: the others stay False.  The forward check takes
     the highest feasible candidate, so the answer is the same as judging all of them, at
-    a fraction of the work where the bus falls just short of the trace."""
+    a fraction of the work where the bus falls just short of the trace.  ``possible``
+    (a list of m booleans, optional) marks the candidates that can be feasible at all
+    (a necessary condition judged on whole arrays): the others are not judged."""
     out = [False] * m
     for j in range(m - 1, -1, -1):
+        if possible is not None and not possible[j]:
+            continue
         if feasible_at_index(j):
             out[j] = True
             break

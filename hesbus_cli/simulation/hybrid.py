@@ -285,6 +285,34 @@ def _applied(drive, w_m, t_m, state, dt):
     return drive.apply(w_m, t_m, state, dt, True)
 
 
+def next_gears(gearbox, gear_before: int, speeds) -> np.ndarray:
+    """``gearbox.next_gear(gear_before, v)`` for each speed v of an array.  Where the
+    schedule is ordered (upshift and downshift speeds rising, each gear's downshift below
+    its upshift) the shifts up from ``gear_before`` are the upshift speeds it passes and
+    the shifts down the downshift speeds it is under, counted on whole arrays; otherwise
+    speed by speed."""
+    up, dn = gearbox.upshift_mps, gearbox.downshift_mps
+    speeds = np.asarray(speeds, float)
+    known = _ORDERED.get(id(gearbox))
+    if known is None or known[0] is not gearbox or known[1] is not up or known[2] is not dn:
+        known = _ORDERED[id(gearbox)] = (gearbox, up, dn, _ordered_schedule(up, dn))
+    if not known[3]:
+        return np.array([gearbox.next_gear(gear_before, x) for x in speeds.tolist()], np.intp)
+    g0 = int(gear_before)
+    ups = np.searchsorted(up[g0:], speeds, side="left")            # up[j] < v, j >= g0
+    downs = g0 - np.searchsorted(dn[:g0], speeds, side="right")     # dn[j] > v, j < g0
+    return np.where(ups > 0, g0 + ups, g0 - downs).astype(np.intp)
+
+
+_ORDERED = {}       # id(gearbox) -> (gearbox, its upshift and downshift arrays, whether ordered)
+
+
+def _ordered_schedule(up, dn) -> bool:
+    up, dn = np.asarray(up, float), np.asarray(dn, float)
+    return (len(up) == len(dn) and bool(np.all(np.diff(up) > 0)) and bool(np.all(np.diff(dn) > 0))
+            and bool(np.all(dn < up)))
+
+
 def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0):
     """``precompute`` of one interval from ``v0`` ending at each candidate speed; each
     candidate's gear follows from the gear before it (hysteresis), not from first gear.
@@ -293,9 +321,7 @@ def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0):
     m = len(cand)
     states = ep.constant_states(m, 0)
     if gb is not None:
-        gearbox = ep.elements[gb]
-        states[gb] = np.array([gearbox.next_gear(gear_before, x) for x in (0.5 * (v0 + cand)).tolist()],
-                              np.intp)
+        states[gb] = next_gears(ep.elements[gb], gear_before, 0.5 * (v0 + cand))
     return precompute(graph, ep, mp, lumped, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade), states)
 
 
@@ -307,6 +333,14 @@ def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, 
     where it runs."""
     pre = rows if rows is not None else candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before)
     cols = [pre[c].tolist() for c in ("vm", "t_wheel", "w_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_in")]
+    possible = None
+    if not strategy.machine_may_drive(drive.level_of(state)):
+        # The machine may not drive: its share is at most its cap, nothing, and the
+        # engine's at most the engine path's full load (``decide_interval``'s test), so
+        # a candidate whose wheel torque exceeds that (with a margin for rounding) is
+        # not deliverable whatever the strategy's split, and is not decided.
+        demand, cap_e = pre["t_wheel"], pre["cap_e"]
+        possible = (demand - TOL <= cap_e * (1 + 1e-9) + TOL + 1e-9 * np.abs(demand) + TOL).tolist()
 
     def feasible(j):
         vm, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (c[j] for c in cols)
@@ -315,4 +349,4 @@ def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, 
         return decide_step(strategy, drive, starter, state, vm, dt, dem, ww, cap_e, r_m, eta_m, w_m, w_in,
                            was_on)[4]
 
-    return highest_first(feasible, len(cand))
+    return highest_first(feasible, len(cand), possible)
