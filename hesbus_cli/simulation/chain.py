@@ -26,6 +26,14 @@ interval and the one after it take the forward check's own candidate rows
 the correction is the same.  The gear schedule (a hysteresis state machine)
 goes on in each window from the gear of the interval before it, so the
 windows give, bit for bit, what the whole cycle at once would.
+
+A correction costs the same wherever it falls (issue 10: a storage at its floor
+on a long day makes hundreds): the forward check's second pass evaluates the
+grids its third is likely to ask for in the same call (``_candidate_rows``), the
+candidates the engine path cannot carry alone are not decided where the machine
+may not drive (``hybrid.candidate_feasible``), and the ratios and inertias of
+each gear are looked up (``hybrid.GearTables``); every row is the one the
+interval alone would give, so the results do not move.
 """
 
 from __future__ import annotations
@@ -35,7 +43,8 @@ import numpy as np
 from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.simulation.core import STANDSTILL
 from hesbus_cli.simulation.drives import ElectricDrive
-from hesbus_cli.simulation.hybrid import (ChainStarter, HybridResult, candidate_feasible, candidate_rows,
+from hesbus_cli.simulation.forward_check import PASSES
+from hesbus_cli.simulation.hybrid import (ChainStarter, GearTables, HybridResult, candidate_feasible, candidate_rows,
                                           decide_interval, lumped_shafts, make_drive, precompute, start_step)
 from hesbus_cli.simulation.quasi_static import Intervals, SimulationResult, evaluate
 
@@ -43,7 +52,8 @@ from hesbus_cli.simulation.quasi_static import Intervals, SimulationResult, eval
 # as the run goes on without another (what the next correction discards stays bounded).
 FIRST_WINDOW = 64
 WINDOW = 2048
-ROWS_KEPT = 4           # the forward check's candidate rows kept (its three passes and the next interval's)
+ROWS_KEPT = 12          # candidate rows kept: the check's passes, the grids evaluated ahead, the next interval's
+SPECULATED = 3          # grids of the check's next pass evaluated ahead, around the likely one
 
 
 class ChainRun:
@@ -125,6 +135,7 @@ class ChainRun:
         self.pre_end = 0
         self.cols = [[0.0] * self.n for _ in self.COLUMNS]     # its columns the loop reads, as lists
         self.rows_cache = []            # the forward check's latest candidate rows (``_candidate_rows``)
+        self.tables = None              # hybrid.GearTables of the engine path, made at the first correction
 
     def _precompute(self, k, size):
         """The precompute of intervals k .. k + size - 1 (fewer at the end), the gears on
@@ -145,17 +156,64 @@ class ChainRun:
     def _candidate_rows(self, i, cand):
         """``hybrid.candidate_rows`` of interval i for end speeds ``cand``, from the current
         v[i] and the gear of interval i - 1; the latest few are kept, for the forward
-        check's passes and the run after its correction to share."""
+        check's passes and the run after its correction to share.
+
+        Where ``cand`` refines a grid of the check's pass before (the candidates between
+        two neighbours of it) and the machine may not drive, the grids of the next pass
+        the check is likely to ask for are evaluated in the same call: the engine path's
+        full load less the wheel torque, drawn straight between those two neighbours,
+        says where in ``cand`` the deliverable speeds end, and the grids around it
+        (``SPECULATED``) come along.  Each row is what it would be alone (the rows are
+        evaluated element by element), so only the work changes; a grid not asked for
+        is dropped with the cache."""
         gb = self.path.gearbox_index
         gear_before = int(self.pre.states[gb][i - 1]) if gb is not None and i > 0 else 0
         key = (i, float(self.v[i]), gear_before)
-        for k2, c2, rows in self.rows_cache:
-            if k2 == key and np.array_equal(c2, cand):
-                return rows
-        rows = candidate_rows(self.graph, self.path, self.mp, self.lumped, self.v[i], cand, self.dt[i],
-                              self.grade[i], gear_before)
-        self.rows_cache = self.rows_cache[-(ROWS_KEPT - 1):] + [(key, np.array(cand, copy=True), rows)]
-        return rows
+        m = len(cand)
+        first, last = float(cand[0]), float(cand[-1])
+        parent = None
+        for e in self.rows_cache:
+            c2 = e.cand
+            if e.key == key and len(c2) == m and c2[0] == first and c2[-1] == last and np.array_equal(c2, cand):
+                return e.rows
+        depth = 1
+        for e in reversed(self.rows_cache):
+            if e.key == key:
+                hit = np.flatnonzero(e.cand == first)
+                if len(hit) and hit[0] + 1 < len(e.cand) and e.cand[hit[0] + 1] == last:
+                    parent, depth = (e.rows, int(hit[0])), e.depth + 1
+                    break
+        grids = [np.asarray(cand, float)]
+        if parent is not None and depth < PASSES and m > 2:
+            grids += self._next_grids(i, cand, *parent)
+        allc = grids[0] if len(grids) == 1 else np.concatenate(grids)
+        if self.tables is None:
+            self.tables = GearTables(self.graph, self.path, self.mp, self.lumped)
+        rows_all = candidate_rows(self.graph, self.path, self.mp, self.lumped, self.v[i], allc, self.dt[i],
+                                  self.grade[i], gear_before, self.tables)
+        if len(grids) == 1:
+            self.rows_cache = self.rows_cache[-(ROWS_KEPT - 1):] + [_Rows(key, grids[0].copy(), rows_all, depth)]
+            return rows_all
+        entries = [_Rows(key, grid, rows_all, depth + (b > 0), b * m) for b, grid in enumerate(grids)]
+        self.rows_cache = self.rows_cache[-(ROWS_KEPT - len(entries)):] + entries
+        return entries[0].rows
+
+    def _next_grids(self, i, cand, rows, j):
+        """The grids of the check's next pass around where the deliverable end speeds of
+        ``cand`` (between candidates j and j + 1 of the grid of ``rows``) likely end;
+        none where the machine may drive (the engine path's margin does not say then)."""
+        if self.strategy.machine_may_drive(self.drive.level_of(self.state[i])):
+            return []
+        margin = rows["cap_e"][j:j + 2] - rows["t_wheel"][j:j + 2]
+        lo_m, hi_m = float(margin[0]), float(margin[1])
+        m = len(cand)
+        if not (lo_m >= 0.0 > hi_m):
+            return []
+        at = int(lo_m / (lo_m - hi_m) * (m - 1))
+        out = []
+        for q in range(max(0, at - SPECULATED // 2), min(m - 1, at + SPECULATED // 2 + 1)):
+            out.append(np.linspace(float(cand[q]), float(cand[q + 1]), m))
+        return out
 
     def _set_row(self, i, rows, j):
         """Interval i's precompute set to row j of candidate rows."""
@@ -171,11 +229,11 @@ class ChainRun:
         precompute is still to be made: the earlier one stays good from k + 2 on where
         interval k + 1 keeps its gear (the gears after it follow from it)."""
         v = self.v
-        for key, cand, rows in reversed(self.rows_cache):
-            if key[0] == k and key[1] == float(v[k]):
-                hit = np.flatnonzero(cand == v[k + 1])
+        for e in reversed(self.rows_cache):
+            if e.key[0] == k and e.key[1] == float(v[k]):
+                hit = np.flatnonzero(e.cand == v[k + 1])
                 if len(hit):
-                    self._set_row(k, rows, int(hit[-1]))
+                    self._set_row(k, e.rows, int(hit[-1]))
                     break
         else:
             return k
@@ -299,6 +357,28 @@ class ChainRun:
                             corrected, modes=modes, machine_path=self.mp, drive=self.drive,
                             strategy=self.strategy, level=level, machine=machine,
                             lumped_shafts=tuple(self.lumped))
+
+
+class _Rows:
+    """Candidate rows of one interval kept by ``ChainRun._candidate_rows``: its key
+    (interval, start speed, gear before), the candidates, the forward-check pass they
+    belong to, and the rows, a block of those of a call that evaluated several grids
+    at once (cut out when first asked for)."""
+
+    __slots__ = ("key", "cand", "depth", "_all", "_at", "_rows")
+
+    def __init__(self, key, cand, rows_all, depth, at=None):
+        self.key, self.cand, self.depth = key, cand, depth
+        self._all, self._at = rows_all, at
+        self._rows = rows_all if at is None else None
+
+    @property
+    def rows(self):
+        if self._rows is None:
+            a, b = self._at, self._at + len(self.cand)
+            self._rows = {k: (v[a:b] if k != "states" else [st[a:b] for st in v]) for k, v in self._all.items()}
+            self._all = None
+        return self._rows
 
 
 def chain_modes(path, states, vm, engine_on=None) -> list:

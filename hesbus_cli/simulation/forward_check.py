@@ -6,7 +6,10 @@ from __future__ import annotations
 import numpy as np
 
 
-def highest_reachable_speed(feasible, v_target: float, candidates: int = 48, passes: int = 3):
+PASSES = 3          # passes of the forward check
+
+
+def highest_reachable_speed(feasible, v_target: float, candidates: int = 48, passes: int = PASSES):
     """Largest end speed in [0, v_target] for which ``feasible(speeds)`` (a
     boolean array for an array of candidate end speeds) holds, refined over a
     few passes of evenly spaced candidates; None if even 0 is not feasible."""
@@ -29,7 +32,7 @@ def highest_first(feasible_at_index, m: int, possible=None) -> list:
     stopping at the first feasible one: the others stay False.  The forward check takes
     the highest feasible candidate, so the answer is the same as judging all of them, at
     a fraction of the work where the bus falls just short of the trace.  ``possible``
-    (a list of m booleans, optional) marks the candidates that can be feasible at all
+    (optional: ``possible[j]`` a boolean for each j) marks the candidates that can be feasible at all
     (a necessary condition judged on whole arrays): the others are not judged."""
     out = [False] * m
     for j in range(m - 1, -1, -1):

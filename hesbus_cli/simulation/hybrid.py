@@ -97,24 +97,23 @@ def lumped_shafts(graph: ModelGraph, ep: SourcePath, mp: SourcePath):
     return out
 
 
-def precompute(graph, ep, mp, lumped, v0, v1, dt, grade, states=None, start_gear=0):
+def precompute(graph, ep, mp, lumped, v0, v1, dt, grade, states=None, start_gear=0, tables=None):
     """Everything of the intervals that does not depend on the storage level
     (the gears by the schedule over these intervals, on from ``start_gear``, the
-    gear of the interval before them, unless ``states`` gives them)."""
+    gear of the interval before them, unless ``states`` gives them).  ``tables``
+    (``GearTables``, where ``states`` are the gearbox's gears and nothing else)
+    gives the ratios, the lumped inertia and the machine path's efficiency of each
+    gear, looked up instead of worked out again interval by interval."""
     ch = graph.chassis
     vm = 0.5 * (v0 + v1)
     if states is None:
         states = ep.states(vm, start_gear)
     wheels = wheel_demand(graph, v0, v1, dt, grade)
     t_wheel, w_wheel, al_wheel = wheels["t_wheel"], wheels["w_wheel"], wheels["al_wheel"]
-    # ω_shaft / ω_wheel along each path (the machine's: one fixed chain of gears)
-    mst = mp.constant_states(len(vm), 0)
-    ep_ratios, mp_ratios = ep.ratio_to_wheel(states), mp.ratio_to_wheel(mst)
-    j_lumped = np.zeros(len(vm))
-    if ch.rotating_mass_factor is None:
-        for shaft, (path, k) in lumped.items():
-            ratio = (ep_ratios if path is ep else mp_ratios)[k]
-            j_lumped = j_lumped + graph.shaft_inertia.get(shaft, 0.0) * ratio * ratio
+    if tables is not None:
+        ep_ratios, mp_ratios, j_lumped, eta_m = tables.of(states)
+    else:
+        ep_ratios, mp_ratios, j_lumped, eta_m = _ratios(graph, ep, mp, lumped, states, len(vm))
     t_wheel = t_wheel + j_lumped * al_wheel
     # Engine path at full load: what it could add at the wheels (engine running).
     eng = ep.source
@@ -129,12 +128,45 @@ def precompute(graph, ep, mp, lumped, v0, v1, dt, grade, states=None, start_gear
     cap_e = np.where(w_e <= eng.speed_max * (1 + 1e-9), cap_e, 0.0)
     # Machine path: one fixed chain of gears.
     r_m = mp_ratios[0]
-    eta_m = np.ones(len(vm))
-    for e, s in zip(mp.elements, mst):
-        eta_m = eta_m * e.efficiency_of(s)
     return {"vm": vm, "dt": dt, "t_wheel": t_wheel, "w_wheel": w_wheel, "cap_e": cap_e,
             "r_m": r_m, "eta_m": eta_m, "w_m": r_m * w_wheel, "w_in": w_in, "states": states,
             "j_lumped": j_lumped}
+
+
+def _ratios(graph, ep, mp, lumped, states, n):
+    """ω_shaft / ω_wheel along each path (the machine's: one fixed chain of gears), the
+    inertia of the shafts that turn with the wheels, seen there, and the machine path's
+    efficiency, for n intervals in element states ``states``."""
+    mst = mp.constant_states(n, 0)
+    ep_ratios, mp_ratios = ep.ratio_to_wheel(states), mp.ratio_to_wheel(mst)
+    j_lumped = np.zeros(n)
+    if graph.chassis.rotating_mass_factor is None:
+        for shaft, (path, k) in lumped.items():
+            ratio = (ep_ratios if path is ep else mp_ratios)[k]
+            j_lumped = j_lumped + graph.shaft_inertia.get(shaft, 0.0) * ratio * ratio
+    eta_m = np.ones(n)
+    for e, s in zip(mp.elements, mst):
+        eta_m = eta_m * e.efficiency_of(s)
+    return ep_ratios, mp_ratios, j_lumped, eta_m
+
+
+class GearTables:
+    """``_ratios`` of each gear of the engine path's gearbox (the other elements in their
+    one state), worked out once: intervals in states with those gears look theirs up,
+    the very numbers ``_ratios`` gives them (each interval's are worked out alone)."""
+
+    def __init__(self, graph, ep, mp, lumped):
+        self.gb = ep.gearbox_index
+        g = len(ep.elements[self.gb].ratios) if self.gb is not None else 1
+        states = ep.constant_states(g, 0)
+        if self.gb is not None:
+            states[self.gb] = np.arange(g, dtype=np.intp)
+        self.ep_ratios, self.mp_ratios, self.j_lumped, self.eta_m = _ratios(graph, ep, mp, lumped, states, g)
+
+    def of(self, states):
+        gears = states[self.gb] if self.gb is not None else np.zeros(len(states[0]), np.intp)
+        return ([r[gears] for r in self.ep_ratios], [r[gears] for r in self.mp_ratios], self.j_lumped[gears],
+                self.eta_m[gears])
 
 
 FREE_START = (0.0, 0.0, None, 0.0)      # a start that costs nothing (no inertia, no start fuel)
@@ -313,16 +345,35 @@ def _ordered_schedule(up, dn) -> bool:
             and bool(np.all(dn < up)))
 
 
-def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0):
+def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0, tables=None):
     """``precompute`` of one interval from ``v0`` ending at each candidate speed; each
     candidate's gear follows from the gear before it (hysteresis), not from first gear.
-    Row j is what the cycle's own precompute gives the interval if it ends at cand[j]."""
+    Row j is what the cycle's own precompute gives the interval if it ends at cand[j]
+    (the interval's start speed, length and grade broadcast, element by element the
+    same arithmetic; ``tables``: the path's ``GearTables``, where the caller keeps them)."""
     gb = ep.gearbox_index
     m = len(cand)
     states = ep.constant_states(m, 0)
     if gb is not None:
         states[gb] = next_gears(ep.elements[gb], gear_before, 0.5 * (v0 + cand))
-    return precompute(graph, ep, mp, lumped, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade), states)
+    rows = precompute(graph, ep, mp, lumped, float(v0), cand, float(dt), float(grade), states, tables=tables)
+    rows["dt"] = np.full(m, float(dt))
+    return rows
+
+
+class _Possible:
+    """Candidate j can be delivered at all by the engine path alone: its wheel torque at
+    most the full load (within ``decide_interval``'s tolerances and a margin for
+    rounding); judged for the candidates asked about only."""
+
+    __slots__ = ("demand", "cap")
+
+    def __init__(self, demand, cap):
+        self.demand, self.cap = demand, cap
+
+    def __getitem__(self, j):
+        d = self.demand[j]
+        return d - TOL <= self.cap[j] * (1 + 1e-9) + 2 * TOL + 1e-9 * abs(d)
 
 
 def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, dt, grade, gear_before=0,
@@ -332,18 +383,18 @@ def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, 
     was off in the interval before (``was_on`` False) starts at the ``starter``'s cost
     where it runs."""
     pre = rows if rows is not None else candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before)
-    cols = [pre[c].tolist() for c in ("vm", "t_wheel", "w_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_in")]
+    cols = [pre[c] for c in ("vm", "t_wheel", "w_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_in")]
     possible = None
     if not strategy.machine_may_drive(drive.level_of(state)):
         # The machine may not drive: its share is at most its cap, nothing, and the
         # engine's at most the engine path's full load (``decide_interval``'s test), so
         # a candidate whose wheel torque exceeds that (with a margin for rounding) is
         # not deliverable whatever the strategy's split, and is not decided.
-        demand, cap_e = pre["t_wheel"], pre["cap_e"]
-        possible = (demand - TOL <= cap_e * (1 + 1e-9) + TOL + 1e-9 * np.abs(demand) + TOL).tolist()
+        demand, cap_e = pre["t_wheel"].tolist(), pre["cap_e"].tolist()
+        possible = _Possible(demand, cap_e)
 
     def feasible(j):
-        vm, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (c[j] for c in cols)
+        vm, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (float(c[j]) for c in cols)
         if starter is None:
             return step_decision(strategy, drive, state, vm, dt, dem, ww, cap_e, r_m, eta_m, w_m)[4]
         return decide_step(strategy, drive, starter, state, vm, dt, dem, ww, cap_e, r_m, eta_m, w_m, w_in,
