@@ -28,6 +28,31 @@ memory <= 150 MB.  Issue 15 (a fast start): `hesbus simulate tv --cycle ccbc
 0.6-1 s); heavy modules (matplotlib, scipy, rich's help formatter) are imported
 only by the commands that need them.
 
+Scaling measured for issue 10 (``scaling``, `--repeats 5`, CCBC x16 / CCBC, before =
+commit 061a6e6 and after measured one after the other on a machine shared with other
+engineers' runs; ratios of a few ms move by a few points from run to run):
+                     x1 before -> after     x16 before -> after      ratio before -> after
+  TV single          1.08 -> 1.05 ms        13.2 -> 12.8 ms          12.2 -> 12.2
+  HHV single         18.9 -> 17.6 ms        295 -> 289 ms            15.6 -> 16.4
+  HEV single         11.1 -> 9.7 ms         384 -> 291 ms            34.5 -> 30.0  (251 corrections)
+  HEV balanced       99.7 -> 67.9 ms        1973 -> 1051 ms          19.8 -> 15.5
+  HESV single        50.0 -> 61.7 ms        811 -> 961 ms            16.2 -> 15.6  (unchanged code)
+  HESV balanced      450 -> 388 ms          12.24 -> 10.13 s         27.2 -> 26.1
+  BEV single         0.59 -> 0.54 ms        11.0 -> 9.9 ms           18.7 -> 18.1  (unchanged code)
+The HEV single pass stays above the target: on the long day its battery reaches its
+floor and the forward check lowers 251 speeds that the single CCBC never lowers; each
+correction now costs about 0.54 ms (was 0.82): about two candidate-row evaluations of
+48 rows or more (numpy's per-call overhead, ~0.1 ms each) and three decisions, against
+about 0.007 ms per interval run, and the ratio would reach 17 at about 0.07 ms each.
+The balanced HESV runs its threshold search 11 times on the long day against 5 on the
+CCBC: its end SOC is pinned at the battery's limits over most of the range and, near
+the balance, jumps in steps of 0.02-0.12 SOC (discrete mode switches), so the
+tolerance band takes more iterations to hit, each at linear cost (on the CCBC x64, 15
+runs, 13 before: the search's path on such a staircase is partly luck).  The HEV balanced
+on the CCBC x64 raises BalanceError before and after: no threshold ends within 0.005
+(the end SOC jumps from +0.046 to -0.013 across machine_first_below_kmh = 17.50, and
+the fallback threshold does likewise).
+
 Start-up measured for issue 15 (whole process, medians of 21 runs, before = commit
 30a0174 and after measured in alternation; the machine shared with other engineers'
 test suites, so measured twice):

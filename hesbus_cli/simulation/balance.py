@@ -3,7 +3,12 @@ the cycle where it started (the paper tuned v0 by hand, Section 5.2).
 
 A bounded root search (Illinois variant of regula falsi, falling back to
 bisection) on the threshold named in the strategy's ``balance`` section,
-stopping when the final SOC is within the tolerance of the initial SOC.
+stopping when the final SOC is within the tolerance of the initial SOC.  On a
+long cycle (issue 10) the end level sits at the storage's limits over most of the
+range and is a staircase near the balance: the range's far end is run only where
+the file's value and the near end do not already bracket the balance, a run held
+at a limit gives the secant its drift (``_secant_value``), and a run landing on
+an end's step halves the bracket.
 """
 
 from __future__ import annotations
@@ -113,27 +118,36 @@ def _search(f, name, rng, current, spec):
             else:
                 a, fa = current, sc
     side = 0
+    flat = False
+    va, vb = fa, fb           # the ends' values as run (fa may be halved): a run giving one again is on a step
     for _ in range(spec.max_iterations):
         x = (a * fb - b * fa) / (fb - fa)
-        if not (min(a, b) < x < max(a, b)) or abs(b - a) < 1e-6:
+        if flat or not (min(a, b) < x < max(a, b)) or abs(b - a) < 1e-6:
             x = 0.5 * (a + b)
         fx, rx = f(x)
         if abs(fx) <= tol:
             return (x, rx), (flo, fhi)
         fx = _secant_value(rx, fx, tol)
         del rx
+        # the end level is a staircase near the balance on a long cycle (a mode switch moves
+        # from one interval to the next): where a run lands on the same step as an end, the
+        # secant through them points nowhere, and the next run halves the bracket instead
+        flat = fx in (va, vb)
         if fx * fb < 0:
-            a, fa = b, fb
+            a, fa, va = b, fb, vb
             side = 0
         else:
             fa = fa / 2 if side == -1 else fa
             side = -1
-        b, fb = x, fx
+        b, fb, vb = x, fx, fx
         if abs(b - a) < 1e-4:
             break
     if fhi is None:
         fhi = f(hi)[0]        # for the message (and the closest run) where no balance was found
     return None, (flo, fhi)
+
+
+HELD = 0.5      # a run held at a storage limit from before this share of the cycle on: ``_secant_value``
 
 
 def _secant_value(result, fx: float, tol: float) -> float:
@@ -159,7 +173,7 @@ def _secant_value(result, fx: float, tol: float) -> float:
     off = np.abs(level - extreme)
     first = int(np.argmax(off <= tol))
     frac = float(t[first] - t[0]) / span
-    if frac >= 0.5 or float(off[first:].max()) > 0.25 * abs(reach):
+    if frac >= HELD or float(off[first:].max()) > 0.25 * abs(reach):
         return fx                    # reached late, or not held there
     return fx / max(frac, 1.0 / (len(t) - 1))
 
