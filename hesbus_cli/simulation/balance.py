@@ -3,10 +3,17 @@ the cycle where it started (the paper tuned v0 by hand, Section 5.2).
 
 A bounded root search (Illinois variant of regula falsi, falling back to
 bisection) on the threshold named in the strategy's ``balance`` section,
-stopping when the final SOC is within the tolerance of the initial SOC.
+stopping when the final SOC is within the tolerance of the initial SOC.  On a
+long cycle (issue 10) the end level sits at the storage's limits over most of the
+range and is a staircase near the balance: the range's far end is run only where
+the file's value and the near end do not already bracket the balance, a run held
+at a limit gives the secant its drift (``_secant_value``), and a run landing on
+an end's step halves the bracket.
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 from hesbus_cli.errors import InputError, SimulationError
 
@@ -70,49 +77,105 @@ def balanced_run(run_with, strategy, vehicle: str, cycle: str):
 
 def _search(f, name, rng, current, spec):
     """Illinois regula falsi on f in rng; ((x, run) or None, (f(lo), f(hi))).
-    A run not returned is let go once judged, before the next one."""
+    A run not returned is let go once judged, before the next one.
+
+    The secant steps take each run's ``_secant_value`` (its imbalance, or, for a
+    run whose storage sat at a limit for most of the cycle, the drift before it got
+    there), the acceptance its imbalance."""
     tol = spec.soc_tolerance
     lo, hi = rng
     if lo <= current <= hi:
         fc, rc = f(current)
         if abs(fc) <= tol:
             return (current, rc), (fc, fc)
+        sc = _secant_value(rc, fc, tol)
         del rc
     else:
         fc = None
-    (flo, rlo), (fhi, rhi) = f(lo), f(hi)
+    flo, rlo = f(lo)
     if abs(flo) <= tol:
-        return (lo, rlo), (flo, fhi)
-    if abs(fhi) <= tol:
-        return (hi, rhi), (flo, fhi)
-    del rlo, rhi
-    if flo * fhi > 0:
-        return None, (flo, fhi)
-    a, fa, b, fb = lo, flo, hi, fhi
-    if fc is not None:
-        if fa * fc < 0:
-            b, fb = current, fc
-        else:
-            a, fa = current, fc
+        return (lo, rlo), (flo, flo)
+    slo = _secant_value(rlo, flo, tol)
+    del rlo
+    if fc is not None and flo * fc < 0:
+        # the file's value and the low end bracket a root: the high end is not run (on a
+        # long cycle it drains the storage to its floor, the costliest run of the search);
+        # the iterations below are those that running it would have given
+        a, fa, b, fb = lo, slo, current, sc
+        fhi = None
+    else:
+        fhi, rhi = f(hi)
+        if abs(fhi) <= tol:
+            return (hi, rhi), (flo, fhi)
+        shi = _secant_value(rhi, fhi, tol)
+        del rhi
+        if flo * fhi > 0:
+            return None, (flo, fhi)
+        a, fa, b, fb = lo, slo, hi, shi
+        if fc is not None:
+            if fa * sc < 0:
+                b, fb = current, sc
+            else:
+                a, fa = current, sc
     side = 0
+    flat = False
+    va, vb = fa, fb           # the ends' values as run (fa may be halved): a run giving one again is on a step
     for _ in range(spec.max_iterations):
         x = (a * fb - b * fa) / (fb - fa)
-        if not (min(a, b) < x < max(a, b)) or abs(b - a) < 1e-6:
+        if flat or not (min(a, b) < x < max(a, b)) or abs(b - a) < 1e-6:
             x = 0.5 * (a + b)
         fx, rx = f(x)
         if abs(fx) <= tol:
             return (x, rx), (flo, fhi)
+        fx = _secant_value(rx, fx, tol)
         del rx
+        # the end level is a staircase near the balance on a long cycle (a mode switch moves
+        # from one interval to the next): where a run lands on the same step as an end, the
+        # secant through them points nowhere, and the next run halves the bracket instead
+        flat = fx in (va, vb)
         if fx * fb < 0:
-            a, fa = b, fb
+            a, fa, va = b, fb, vb
             side = 0
         else:
             fa = fa / 2 if side == -1 else fa
             side = -1
-        b, fb = x, fx
+        b, fb, vb = x, fx, fx
         if abs(b - a) < 1e-4:
             break
+    if fhi is None:
+        fhi = f(hi)[0]        # for the message (and the closest run) where no balance was found
     return None, (flo, fhi)
+
+
+HELD = 0.5      # a run held at a storage limit from before this share of the cycle on: ``_secant_value``
+
+
+def _secant_value(result, fx: float, tol: float) -> float:
+    """The value a run gives the search's secant: its imbalance ``fx``, except where its
+    storage reached a limit (the SOC below which the machine stops driving, above which it
+    stops regenerating) before half the cycle and stayed near it (within a quarter of
+    its distance from the start), as on a long cycle far
+    from the balance: its end level then says only on which side the balance lies (every
+    such run ends about the same), and the secant through two of them is a blind
+    bisection.  For such a run, the imbalance it drifted to by the time it first reached
+    that limit, drawn on over the whole cycle: ``fx`` divided by the fraction of the cycle
+    it took.  Same sign as ``fx``; equal to it for every run that ends away from a limit
+    or reaches it late."""
+    level = np.asarray(result.level, dtype=float)
+    t = np.asarray(result.time_s, dtype=float)
+    span = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+    if span <= 0.0 or abs(fx) <= tol:
+        return fx
+    extreme = float(level.max() if fx > 0 else level.min())
+    reach = extreme - float(level[0])
+    if reach == 0.0 or fx / reach < 0.75:
+        return fx                    # not ending near the limit: not held there
+    off = np.abs(level - extreme)
+    first = int(np.argmax(off <= tol))
+    frac = float(t[first] - t[0]) / span
+    if frac >= HELD or float(off[first:].max()) > 0.25 * abs(reach):
+        return fx                    # reached late, or not held there
+    return fx / max(frac, 1.0 / (len(t) - 1))
 
 
 def _tag(result, name, value, evaluations):

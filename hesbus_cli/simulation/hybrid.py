@@ -98,10 +98,13 @@ def lumped_shafts(graph: ModelGraph, ep: SourcePath, mp: SourcePath):
     return out
 
 
-def precompute(graph, ep, mp, lumped, v0, v1, dt, grade, states=None, start_gear=0, model=None):
+def precompute(graph, ep, mp, lumped, v0, v1, dt, grade, states=None, start_gear=0, tables=None, model=None):
     """Everything of the intervals that does not depend on the storage level
     (the gears by the schedule over these intervals, on from ``start_gear``, the
-    gear of the interval before them, unless ``states`` gives them); with a step
+    gear of the interval before them, unless ``states`` gives them).  ``tables``
+    (``GearTables``, where ``states`` are the gearbox's gears and nothing else)
+    gives the ratios, the lumped inertia and the machine path's efficiency of each
+    gear, looked up instead of worked out again interval by interval.  With a step
     ``model`` (``parallel_step.ParallelStepModel``, for a strategy that weighs its
     candidates) also the running engine's speed and torque coefficients."""
     ch = graph.chassis
@@ -110,14 +113,10 @@ def precompute(graph, ep, mp, lumped, v0, v1, dt, grade, states=None, start_gear
         states = ep.states(vm, start_gear)
     wheels = wheel_demand(graph, v0, v1, dt, grade)
     t_wheel, w_wheel, al_wheel = wheels["t_wheel"], wheels["w_wheel"], wheels["al_wheel"]
-    # ω_shaft / ω_wheel along each path (the machine's: one fixed chain of gears)
-    mst = mp.constant_states(len(vm), 0)
-    ep_ratios, mp_ratios = ep.ratio_to_wheel(states), mp.ratio_to_wheel(mst)
-    j_lumped = np.zeros(len(vm))
-    if ch.rotating_mass_factor is None:
-        for shaft, (path, k) in lumped.items():
-            ratio = (ep_ratios if path is ep else mp_ratios)[k]
-            j_lumped = j_lumped + graph.shaft_inertia.get(shaft, 0.0) * ratio * ratio
+    if tables is not None:
+        ep_ratios, mp_ratios, j_lumped, eta_m = tables.of(states)
+    else:
+        ep_ratios, mp_ratios, j_lumped, eta_m = _ratios(graph, ep, mp, lumped, states, len(vm))
     t_wheel = t_wheel + j_lumped * al_wheel
     # Engine path at full load: what it could add at the wheels (engine running).
     eng = ep.source
@@ -132,15 +131,50 @@ def precompute(graph, ep, mp, lumped, v0, v1, dt, grade, states=None, start_gear
     cap_e = np.where(w_e <= eng.speed_max * (1 + 1e-9), cap_e, 0.0)
     # Machine path: one fixed chain of gears.
     r_m = mp_ratios[0]
-    eta_m = np.ones(len(vm))
-    for e, s in zip(mp.elements, mst):
-        eta_m = eta_m * e.efficiency_of(s)
     out = {"vm": vm, "dt": dt, "t_wheel": t_wheel, "w_wheel": w_wheel, "cap_e": cap_e,
            "r_m": r_m, "eta_m": eta_m, "w_m": r_m * w_wheel, "w_in": w_in, "states": states,
            "j_lumped": j_lumped}
     if model is not None:
-        out.update(model.engine_columns(v0, v1, dt, grade, states))
+        n = len(vm)
+        out.update(model.engine_columns(*(np.broadcast_to(np.asarray(x, dtype=float), (n,))
+                                          for x in (v0, v1, dt, grade)), states))
     return out
+
+
+def _ratios(graph, ep, mp, lumped, states, n):
+    """ω_shaft / ω_wheel along each path (the machine's: one fixed chain of gears), the
+    inertia of the shafts that turn with the wheels, seen there, and the machine path's
+    efficiency, for n intervals in element states ``states``."""
+    mst = mp.constant_states(n, 0)
+    ep_ratios, mp_ratios = ep.ratio_to_wheel(states), mp.ratio_to_wheel(mst)
+    j_lumped = np.zeros(n)
+    if graph.chassis.rotating_mass_factor is None:
+        for shaft, (path, k) in lumped.items():
+            ratio = (ep_ratios if path is ep else mp_ratios)[k]
+            j_lumped = j_lumped + graph.shaft_inertia.get(shaft, 0.0) * ratio * ratio
+    eta_m = np.ones(n)
+    for e, s in zip(mp.elements, mst):
+        eta_m = eta_m * e.efficiency_of(s)
+    return ep_ratios, mp_ratios, j_lumped, eta_m
+
+
+class GearTables:
+    """``_ratios`` of each gear of the engine path's gearbox (the other elements in their
+    one state), worked out once: intervals in states with those gears look theirs up,
+    the very numbers ``_ratios`` gives them (each interval's are worked out alone)."""
+
+    def __init__(self, graph, ep, mp, lumped):
+        self.gb = ep.gearbox_index
+        g = len(ep.elements[self.gb].ratios) if self.gb is not None else 1
+        states = ep.constant_states(g, 0)
+        if self.gb is not None:
+            states[self.gb] = np.arange(g, dtype=np.intp)
+        self.ep_ratios, self.mp_ratios, self.j_lumped, self.eta_m = _ratios(graph, ep, mp, lumped, states, g)
+
+    def of(self, states):
+        gears = states[self.gb] if self.gb is not None else np.zeros(len(states[0]), np.intp)
+        return ([r[gears] for r in self.ep_ratios], [r[gears] for r in self.mp_ratios], self.j_lumped[gears],
+                self.eta_m[gears])
 
 
 FREE_START = (0.0, 0.0, None, 0.0)      # a start that costs nothing (no inertia, no start fuel)
@@ -318,19 +352,64 @@ def _applied(drive, w_m, t_m, state, dt):
     return drive.apply(w_m, t_m, state, dt, True)
 
 
-def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0, model=None):
+def next_gears(gearbox, gear_before: int, speeds) -> np.ndarray:
+    """``gearbox.next_gear(gear_before, v)`` for each speed v of an array.  Where the
+    schedule is ordered (upshift and downshift speeds rising, each gear's downshift below
+    its upshift) the shifts up from ``gear_before`` are the upshift speeds it passes and
+    the shifts down the downshift speeds it is under, counted on whole arrays; otherwise
+    speed by speed."""
+    up, dn = gearbox.upshift_mps, gearbox.downshift_mps
+    speeds = np.asarray(speeds, float)
+    known = _ORDERED.get(id(gearbox))
+    if known is None or known[0] is not gearbox or known[1] is not up or known[2] is not dn:
+        known = _ORDERED[id(gearbox)] = (gearbox, up, dn, _ordered_schedule(up, dn))
+    if not known[3]:
+        return np.array([gearbox.next_gear(gear_before, x) for x in speeds.tolist()], np.intp)
+    g0 = int(gear_before)
+    ups = np.searchsorted(up[g0:], speeds, side="left")            # up[j] < v, j >= g0
+    downs = g0 - np.searchsorted(dn[:g0], speeds, side="right")     # dn[j] > v, j < g0
+    return np.where(ups > 0, g0 + ups, g0 - downs).astype(np.intp)
+
+
+_ORDERED = {}       # id(gearbox) -> (gearbox, its upshift and downshift arrays, whether ordered)
+
+
+def _ordered_schedule(up, dn) -> bool:
+    up, dn = np.asarray(up, float), np.asarray(dn, float)
+    return (len(up) == len(dn) and bool(np.all(np.diff(up) > 0)) and bool(np.all(np.diff(dn) > 0))
+            and bool(np.all(dn < up)))
+
+
+def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0, tables=None, model=None):
     """``precompute`` of one interval from ``v0`` ending at each candidate speed; each
     candidate's gear follows from the gear before it (hysteresis), not from first gear.
-    Row j is what the cycle's own precompute gives the interval if it ends at cand[j]."""
+    Row j is what the cycle's own precompute gives the interval if it ends at cand[j]
+    (the interval's start speed, length and grade broadcast, element by element the
+    same arithmetic; ``tables``: the path's ``GearTables``, where the caller keeps them)."""
     gb = ep.gearbox_index
     m = len(cand)
     states = ep.constant_states(m, 0)
     if gb is not None:
-        gearbox = ep.elements[gb]
-        states[gb] = np.array([gearbox.next_gear(gear_before, x) for x in (0.5 * (v0 + cand)).tolist()],
-                              np.intp)
-    return precompute(graph, ep, mp, lumped, np.full(m, v0), cand, np.full(m, dt), np.full(m, grade), states,
+        states[gb] = next_gears(ep.elements[gb], gear_before, 0.5 * (v0 + cand))
+    rows = precompute(graph, ep, mp, lumped, float(v0), cand, float(dt), float(grade), states, tables=tables,
                       model=model)
+    rows["dt"] = np.full(m, float(dt))
+    return rows
+
+
+class _Possible:
+    """Candidate j can be delivered at all by the engine path alone: its wheel torque at
+    most the full load (within ``decide_interval``'s tolerances and a margin for
+    rounding); judged for the candidates asked about only."""
+
+    __slots__ = ("demand", "cap")
+
+    def __init__(self, demand, cap):
+        self.demand, self.cap = demand, cap
+
+    def __getitem__(self, j):
+        d = self.demand[j]
+        return d - TOL <= self.cap[j] * (1 + 1e-9) + 2 * TOL + 1e-9 * abs(d)
 
 
 def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, dt, grade, gear_before=0,
@@ -340,19 +419,27 @@ def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, 
     was off in the interval before (``was_on`` False) starts at the ``starter``'s cost
     where it runs."""
     pre = rows if rows is not None else candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before,
-                                                       model)
-    cols = [pre[c].tolist() for c in ("vm", "t_wheel", "w_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_in")]
-    eng = [pre[c].tolist() for c in ("w_e", "te0", "te_slope")] if model is not None else None
+                                                       model=model)
+    cols = [pre[c] for c in ("vm", "t_wheel", "w_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_in")]
+    eng = [pre[c] for c in ("w_e", "te0", "te_slope")] if model is not None else None
+    possible = None
+    if not strategy.machine_may_drive(drive.level_of(state)):
+        # The machine may not drive: its share is at most its cap, nothing, and the
+        # engine's at most the engine path's full load (``decide_interval``'s test), so
+        # a candidate whose wheel torque exceeds that (with a margin for rounding) is
+        # not deliverable whatever the strategy's split, and is not decided.
+        demand, cap_e = pre["t_wheel"].tolist(), pre["cap_e"].tolist()
+        possible = _Possible(demand, cap_e)
 
     def feasible(j):
-        vm, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (c[j] for c in cols)
-        weigh = (model, i, eng[0][j], eng[1][j], eng[2][j], was_on) if eng is not None else None
+        vm, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (float(c[j]) for c in cols)
+        weigh = (model, i, float(eng[0][j]), float(eng[1][j]), float(eng[2][j]), was_on) if eng is not None else None
         if starter is None:
             return step_decision(strategy, drive, state, vm, dt, dem, ww, cap_e, r_m, eta_m, w_m, weigh)[4]
         return decide_step(strategy, drive, starter, state, vm, dt, dem, ww, cap_e, r_m, eta_m, w_m, w_in,
                            was_on, weigh)[4]
 
-    return highest_first(feasible, len(cand))
+    return highest_first(feasible, len(cand), possible)
 
 
 def trace_intervals(graph: ModelGraph, cycle, strategy):
