@@ -9,9 +9,7 @@ registered type's own schema and checked against the vehicle (``loader``).
 
 from __future__ import annotations
 
-from typing import Any
-
-from typing import Literal
+from typing import Any, Literal
 
 from hesbus_cli.io.schema import Spec
 from hesbus_cli.io.specs import Notes

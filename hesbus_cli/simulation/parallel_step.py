@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from hesbus_cli.simulation.quasi_static import evaluate
-from hesbus_cli.simulation.starts import crank_energy, electric_crank_energy, fuel_crank_kg
+from hesbus_cli.simulation.starts import crank_energy, fuel_crank_kg
 
 TOL = 1e-6
 SHARES = (500.0, 1500.0)        # two positive engine wheel torques [N·m] the affine fit goes through

@@ -47,11 +47,10 @@ import numpy as np
 from pydantic import Field
 
 from hesbus_cli.errors import SimulationError
-from hesbus_cli.io.schema import Spec
-from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, StorageThreshold
+from hesbus_cli.io.specs import StorageThreshold
 from hesbus_cli.simulation.hybrid import trace_intervals
 from hesbus_cli.simulation.parallel_step import candidate_torques
-from hesbus_cli.strategies.parallel_levels import (StorageLevels, check_level_kind, cheapest,
+from hesbus_cli.strategies.parallel_levels import (StorageLevels, WindowSpec, check_level_kind, cheapest,
                                                    refuse_accessories_on_accumulator, the_machine)
 
 BIG = 1e15          # the cost-to-go of a state no control can leave within the limits [kg]
@@ -59,22 +58,14 @@ INFEASIBLE_KG = 1e13  # a plan's fuel at or above this: no feasible sequence fro
 END_PRICE = 20.0    # fuel energy per unit of stored energy the end level is short of its start
 
 
-class DynamicProgrammingSpec(Spec):
+class DynamicProgrammingSpec(WindowSpec):
     """The fuel optimum over the whole cycle (dynamic programming) for a parallel hybrid."""
 
     type: Literal["dynamic_programming"]
-    machine: str
     grid: int = Field(default=201, ge=5, le=5001, description="storage levels on the grid")
-    candidates: int = Field(default=24, ge=4, le=400, description="machine torques per interval, besides "
-                            "the engine alone, the machine alone and the engine at full load")
     grid_half_width: Optional[StorageThreshold] = Field(
         default=None, description="the grid spans the start level ± this, within the window (a finer grid "
                                   "for the same levels); omitted: the whole window")
-    machine_off_below: StorageThreshold
-    regeneration_off_above: StorageThreshold
-    regeneration_min_speed_kmh: NonNegative = 5.0
-    equivalent_fuel_conversion_efficiency: Efficiency
-    notes: Notes = None
 
 
 @dataclass(frozen=True)
@@ -84,14 +75,7 @@ class DynamicProgramming(StorageLevels):
     Spec: ClassVar[type] = DynamicProgrammingSpec
     needs_step_model: ClassVar[bool] = True
 
-    machine: str
     grid: int
-    candidates: int
-    machine_off_below: float
-    regeneration_off_above: float
-    regeneration_min_speed: float
-    equivalent_fuel_conversion_efficiency: float
-    level_kind: str
     band: float | None = None         # the grid spans the start level ± this (within the window); None: the window
     balance: object = None
     graph: object = field(default=None, repr=False, compare=False)

@@ -45,22 +45,20 @@ from typing import ClassVar, Literal, Optional
 import numpy as np
 from pydantic import Field
 
-from hesbus_cli.io.schema import Spec
-from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, Positive, StorageThreshold
+from hesbus_cli.io.specs import NonNegative, Positive, StorageThreshold
 from hesbus_cli.simulation.hybrid import braking_returns, trace_intervals
 from hesbus_cli.simulation.parallel_step import traction_table, window_ok
-from hesbus_cli.strategies.parallel_levels import (StorageLevels, check_level_kind, cheapest,
+from hesbus_cli.strategies.parallel_levels import (StorageLevels, WindowSpec, check_level_kind, cheapest,
                                                    refuse_accessories_on_accumulator, the_machine)
 
 
 STOP_TOP_SPEED_MPS = 130 / 3.6      # the feedback's table of what a stop returns goes up to this speed
 
 
-class EcmsSpec(Spec):
+class EcmsSpec(WindowSpec):
     """Adaptive ECMS of a parallel hybrid: equivalence factor with feedback on the storage level."""
 
     type: Literal["ecms"]
-    machine: str
     equivalence_factor: Positive = Field(
         description="s0: fuel energy per unit of storage energy at the target level (about "
                     "1 / (engine efficiency x path efficiency), 2-4)")
@@ -77,16 +75,9 @@ class EcmsSpec(Spec):
         description="the deceleration of a typical stop: the feedback holds the storage's energy plus what a "
                     "stop at it from the present speed would return at the target, so the storage is low "
                     "while the bus is fast and ends at the target when it stops")
-    machine_off_below: StorageThreshold
-    regeneration_off_above: StorageThreshold
-    regeneration_min_speed_kmh: NonNegative = 5.0
     start_cost_horizon_s: Positive = Field(
         default=10.0, description="a start's cost is spread over this long (how long the engine runs once "
                                   "started): weighed in one step it would keep a stopped engine off too long")
-    candidates: int = Field(default=24, ge=4, le=400, description="machine torques weighed per step, "
-                            "besides the engine alone, the machine alone and the engine at full load")
-    equivalent_fuel_conversion_efficiency: Efficiency
-    notes: Notes = None
 
 
 @dataclass(frozen=True)
@@ -96,17 +87,10 @@ class Ecms(StorageLevels):
     Spec: ClassVar[type] = EcmsSpec
     needs_step_model: ClassVar[bool] = True      # its split weighs candidates (``parallel_step``)
 
-    machine: str
     equivalence_factor: float
     feedback_gain: float
     integral_gain: float
     target: float                     # storage level (SOC [-] or pressure [Pa])
-    machine_off_below: float
-    regeneration_off_above: float
-    regeneration_min_speed: float     # m/s
-    candidates: int
-    equivalent_fuel_conversion_efficiency: float
-    level_kind: str                   # "soc" or "pressure"
     stop_deceleration: float = 1.0    # m/s²
     start_cost_horizon: float = 10.0  # s
     stop_speeds: tuple = ()           # m/s, and what a stop from each returns to the storage [J]

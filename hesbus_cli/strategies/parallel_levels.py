@@ -4,10 +4,29 @@ cheapest weighed candidate (the ECMS and dynamic programming)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+from pydantic import Field
 
 from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.components.hydraulic import PumpMotor
+from hesbus_cli.io.schema import Spec
+from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, StorageThreshold
+
+
+class WindowSpec(Spec):
+    """What the section of every optimising strategy of a parallel hybrid holds: its
+    machine, its storage's window, and how many candidate torques it weighs."""
+
+    machine: str
+    machine_off_below: StorageThreshold
+    regeneration_off_above: StorageThreshold
+    regeneration_min_speed_kmh: NonNegative = 5.0
+    candidates: int = Field(default=24, ge=4, le=400, description="machine torques weighed per interval, "
+                            "besides the engine alone, the machine alone and the engine at full load")
+    equivalent_fuel_conversion_efficiency: Efficiency
+    notes: Notes = None
 
 
 def the_machine(name: str, graph, doc, who: str):
@@ -56,10 +75,19 @@ def cheapest(cost, ok, t_e, t_mw, demand: float, engine_cap: float, machine_cap:
     return float(t_e[j]), float(t_mw[j])
 
 
+@dataclass(frozen=True)
 class StorageLevels:
-    """The calls of a parallel hybrid's runs (``ParallelHybrid.strategy_calls``) that an
-    optimising strategy answers from its storage's levels alone: fields
-    ``machine_off_below``, ``regeneration_off_above`` and ``regeneration_min_speed``."""
+    """An optimising strategy's machine and storage window (``WindowSpec``, in SI: levels
+    as SOC or Pa, speed m/s), and the calls of a parallel hybrid's runs
+    (``ParallelHybrid.strategy_calls``) it answers from them alone."""
+
+    machine: str
+    machine_off_below: float          # storage level (SOC [-] or pressure [Pa])
+    regeneration_off_above: float
+    regeneration_min_speed: float     # m/s
+    candidates: int
+    equivalent_fuel_conversion_efficiency: float
+    level_kind: str                   # "soc" or "pressure"
 
     def machine_may_drive(self, level) -> bool:
         """The machine drives while its storage is above ``machine_off_below``."""
