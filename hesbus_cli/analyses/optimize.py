@@ -68,25 +68,23 @@ def optimize(graph, cycle, *, grid: int | None = None, strategy: str | None = No
     from hesbus_cli.analyses.compare import run_or_single_pass
     from hesbus_cli.analyses.fuel import summary
     from hesbus_cli.simulation import run
-
     from hesbus_cli.simulation.powertrains import powertrain_of
 
     dp = dp_strategy(graph, strategy)
     if grid is not None:
         dp = dataclasses.replace(dp, grid=grid)
-    rule = None
+    # the bus's own strategy's run: where an accumulator starts, the trace the bus follows, and
+    # the comparison
+    rule = run_or_single_pass(graph, cycle)[0] if graph.strategy is not None else None
     start_note = "the vehicle file's initial level"
     levels = None
     pt = powertrain_of(graph)
-    if pt.cyclic_storage is not None and graph.strategy is not None:
+    if pt.cyclic_storage is not None and rule is not None:
         # an accumulator starts where the rule-based strategy's run is in cyclic steady state
         # (its file's 150 bar is where that strategy drains it to, too low to launch on)
-        rule, _ = run_or_single_pass(graph, cycle)
         levels = {pt.cyclic_storage: float(rule.storages[pt.cyclic_storage].level[0])}
         start_note = "the rule-based run's cyclic steady state"
     plan_cycle, trace_note = cycle, "the cycle's"
-    if rule is None and graph.strategy is not None:
-        rule, _ = run_or_single_pass(graph, cycle)
     if rule is not None and rule.corrected_steps > 0:
         # the cycle asks more than the bus gives somewhere: the optimum is planned on the speed
         # the bus does follow (the rule-based run's, its forward check's), not on a trace no
@@ -125,9 +123,7 @@ def optimize(graph, cycle, *, grid: int | None = None, strategy: str | None = No
                 "rule_based_gap_pct": None, "ecms_gap_pct": None})
     if compare:
         best = doc["fuel_l_per_100km"]
-        if graph.strategy is not None:
-            if rule is None:
-                rule, _ = run_or_single_pass(graph, cycle)
+        if rule is not None:
             doc["rule_based_fuel_l_per_100km"] = summary(rule)["equivalent_fuel_l_per_100km"]
             doc["rule_based_gap_pct"] = 100.0 * (doc["rule_based_fuel_l_per_100km"] - best) / best
         ecms = ecms_strategy(graph)
