@@ -176,32 +176,48 @@ class Run:
     result: object
     summary: dict
     balance_note: str | None = None
+    every_s: float | None = None      # the forward method's columns: one row per this long (None: every step)
 
     @cached_property
     def columns(self) -> dict:
         import numpy as np
 
-        from hesbus_cli.analyses.fuel import time_series
+        from hesbus_cli.analyses.fuel import resampled, time_series
 
-        return {k: np.asarray(v) for k, v in time_series(self.result).items()}
+        cols = {k: np.asarray(v) for k, v in time_series(self.result).items()}
+        return cols if self.every_s is None else resampled(cols, self.every_s)
 
 
 def simulate(vehicle, cycle, *, balance: bool | None = None, initial_soc: float | None = None,
              initial_pressure_bar: float | None = None, set: dict | None = None, profile=None,
-             strategy: str | None = None) -> Run:
+             strategy: str | None = None, method: str = "backward", dt_s: float | None = None,
+             full: bool = False) -> Run:
     """``hesbus simulate``: a bus (name, path or loaded) over a cycle (name, path or loaded).
 
     ``balance`` as ``--balance/--no-balance`` (default: as the vehicle file's
     ``strategy.balance`` says); a hybrid that cannot be balanced on the cycle gets its
-    single pass, with ``summary["balanced"] = False`` and the reason in ``balance_note``."""
+    single pass, with ``summary["balanced"] = False`` and the reason in ``balance_note``.
+    ``method="forward"`` runs the forward dynamic simulation (``simulation.forward``) at
+    the step ``dt_s`` (default 10 ms); its columns are at 1 s unless ``full``."""
     from hesbus_cli.analyses.compare import run_or_single_pass
     from hesbus_cli.analyses.fuel import summary
     from hesbus_cli.analyses.plausibility import result_warnings
 
+    check_method(method, dt_s, full)
     label = str(vehicle) if _named(vehicle) else vehicle.name
     graph = load_vehicle(vehicle, set=set, profile=profile, strategy=strategy)
     cyc = load_cycle(cycle)
     level = initial_level(graph, label, initial_soc, initial_pressure_bar)
+    if method == "forward":
+        from hesbus_cli.simulation.forward import DEFAULT_DT_S
+        from hesbus_cli.simulation import run_forward
+
+        if balance:
+            raise InputError("--balance: the forward method runs the file's strategy as it is; charge "
+                             "sustaining is searched by the backward method")
+        result = run_forward(graph, cyc, dt_s=dt_s if dt_s is not None else DEFAULT_DT_S, initial_level=level)
+        result_warnings(result)
+        return Run(result, summary(result), None, None if full else 1.0)
     if graph.powertrain == "conventional" and balance:
         raise InputError(f"--balance: {label!r} is a conventional bus with no storage to balance")
     result, note = run_or_single_pass(graph, cyc, balance=balance, initial_level=level)
@@ -211,6 +227,23 @@ def simulate(vehicle, cycle, *, balance: bool | None = None, initial_soc: float 
         summ["balanced"] = note is None
         summ["balance_note"] = note
     return Run(result, summ, note)
+
+
+METHODS = ("backward", "forward")
+
+
+def check_method(method: str, dt_s, full: bool = False):
+    """``--method``, ``--dt`` and ``--full`` checked together before any work."""
+    if method not in METHODS:
+        raise InputError(f"--method {method!r}: expected one of {', '.join(METHODS)}")
+    if method != "forward" and (dt_s is not None or full):
+        raise InputError(f"--{'dt' if dt_s is not None else 'full'}: applies to the forward method only; "
+                         "add --method forward")
+    if dt_s is not None:
+        from hesbus_cli.simulation.forward import MAX_DT_S
+        if not (0 < dt_s <= MAX_DT_S):
+            raise InputError(f"--dt {dt_s:g}: the forward method's step must be above 0 and at most {MAX_DT_S:g} s "
+                             "(the engine's lag and the gear shifts must be resolved)")
 
 
 def initial_level(graph, vehicle: str, soc, pressure_bar):
@@ -248,12 +281,20 @@ def initial_level(graph, vehicle: str, soc, pressure_bar):
     return pressure_bar * 1e5
 
 
-def performance(vehicle, *, set: dict | None = None, profile=None, strategy: str | None = None) -> dict:
+def performance(vehicle, *, set: dict | None = None, profile=None, strategy: str | None = None,
+                method: str = "backward", dt_s: float | None = None) -> dict:
     """``hesbus performance`` of one bus (name, path or loaded): 0-40 km/h time, maximum
-    grade at 15 km/h, top speed, as the keys of its ``--json``."""
-    from hesbus_cli.analyses.performance import performance as perf
+    grade at 15 km/h, top speed, as the keys of its ``--json``; ``method="forward"``
+    by the forward plant (``analyses.performance.forward_performance``) at the step ``dt_s``."""
+    from hesbus_cli.analyses.performance import forward_performance, performance as perf
 
-    return perf(load_vehicle(vehicle, set=set, profile=profile, strategy=strategy)).as_dict()
+    check_method(method, dt_s)
+    graph = load_vehicle(vehicle, set=set, profile=profile, strategy=strategy)
+    if method == "forward":
+        out = forward_performance(graph, dt_s=dt_s if dt_s is not None else 0.01).as_dict()
+        out.update({"method": "forward", "dt_s": dt_s if dt_s is not None else 0.01})
+        return out
+    return {**perf(graph).as_dict(), "method": "backward"}
 
 
 def compare(vehicles, cycle="ccbc", *, reference: str | None = None, balance: bool | None = None,

@@ -73,6 +73,10 @@ def summary(result) -> dict:
             "diesel_equivalent_basis": f"battery energy by energy content of diesel ({DIESEL_KWH_PER_L:.2f} kWh/L)",
         })
     out.update(_storage_keys(result))
+    out["method"] = result.method
+    if result.method == "forward":
+        out["dt_s"] = result.dt_s
+        out["clutch_slip_energy_kwh"] = result.clutch_slip_j / 3.6e6
     out.update({
         "max_speed_error_kmh": result.max_speed_error_kmh,
         "rms_speed_error_kmh": result.rms_speed_error_kmh,
@@ -151,3 +155,32 @@ def time_series(result) -> dict:
                          "pressure_start_bar": lv[:-1] / 1e5, "pressure_end_bar": lv[1:] / 1e5})
     cols.update(result.extra_columns())
     return cols
+
+
+# how a column is summed up over the steps of one row of a resampled time series
+_FIRST = ("time_start_s", "soc_start", "pressure_start_bar")
+_LAST = ("time_end_s", "target_speed_kmh", "achieved_speed_kmh", "soc_end", "pressure_end_bar")
+
+
+def resampled(cols: dict, every_s: float) -> dict:
+    """A forward run's time series at one row per ``every_s`` (its steps grouped in
+    order): times and levels at each group's start and end, speeds at its end, the
+    mode, gear and clutch of its last step, every other column its time-weighted mean."""
+    t0, t1 = cols["time_start_s"], cols["time_end_s"]
+    dt = t1 - t0
+    edges = np.floor((t0 - t0[0]) / every_s + 1e-9).astype(int)
+    starts = np.flatnonzero(np.r_[True, edges[1:] != edges[:-1]])
+    ends = np.r_[starts[1:], len(t0)] - 1
+    weight = np.add.reduceat(dt, starts)
+    out = {}
+    for key, col in cols.items():
+        col = np.asarray(col)
+        if key in _FIRST:
+            out[key] = col[starts]
+        elif key in _LAST or col.dtype.kind not in "fiub" or key in ("gear", "engine_on"):
+            out[key] = col[ends]
+        elif key == "engine_start":
+            out[key] = np.maximum.reduceat(col, starts)
+        else:
+            out[key] = np.add.reduceat(col * dt, starts) / weight
+    return out

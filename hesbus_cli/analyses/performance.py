@@ -148,3 +148,85 @@ def performance(graph: ModelGraph) -> Performance:
     grade, grade_mode = max_grade(graph, powertrain=pt)
     v_top, top_mode, limit = top_speed(graph, powertrain=pt)
     return Performance(graph.name, t40, grade, grade_mode, v_top, top_mode, limit, trace)
+
+
+# ---------------------------------------------------------------------- the forward method
+FULL_DEMAND_MPS2 = 50.0      # what "full demand" asks of a forward plant: more than any grip gives
+
+
+def _forward_plant(graph, ref):
+    """The forward plant of the bus's registered powertrain over ``ref``."""
+    from hesbus_cli.simulation.forward import Reference  # noqa: F401  (the plant's input type)
+
+    pt = powertrain_of(graph)
+    plant_class = type(pt).forward_plant
+    if plant_class is None:
+        raise InputError(f"{graph.name}: the forward method (--method forward) is not built yet for a "
+                         f"{graph.powertrain}; it runs the conventional bus (the backward method runs every bus)")
+    return plant_class(pt, ref, graph.strategy, None)
+
+
+def forward_acceleration(graph, v_end_kmh: float = 40.0, dt_s: float = 0.01, t_max: float = 120.0):
+    """0 to ``v_end_kmh`` from a standing start on the flat at full demand, through the
+    forward plant (launch slip, shifts, lags, grip): (seconds, trace)."""
+    from hesbus_cli.simulation.forward import Reference
+
+    n = int(round(t_max / dt_s))
+    t = np.arange(n + 1) * dt_s
+    zeros = np.zeros(n)
+    plant = _forward_plant(graph, Reference(t, np.zeros(n + 1), zeros, zeros))
+    v, v_end = 0.0, v_end_kmh * KMH
+    trace: dict = {"time_s": [0.0], "speed_kmh": [0.0]}
+    for i in range(n):
+        v_new, _ = plant.step(i, v, FULL_DEMAND_MPS2)
+        trace["time_s"].append(t[i + 1])
+        trace["speed_kmh"].append(v_new * 3.6)
+        if v_new >= v_end:
+            return t[i] + dt_s * (v_end - v) / (v_new - v), trace
+        v = v_new
+    return float("inf"), trace
+
+
+def forward_performance(graph, dt_s: float = 0.01) -> Performance:
+    """Table 3 by the forward method: 0-40 km/h as the forward plant launches and shifts;
+    the grade at 15 km/h and the top speed as its steady state at full demand sustains
+    them (the gear its schedule holds, the engine's torque settled)."""
+    from hesbus_cli.simulation.forward import Reference
+
+    t40, trace = forward_acceleration(graph, dt_s=dt_s)
+    plant = _forward_plant(graph, Reference(np.array([0.0, dt_s]), np.zeros(2), np.zeros(1), np.zeros(1)))
+    v15 = 15.0 * KMH
+
+    def climbs(alpha):
+        a, g = plant.full_load_acceleration(v15, math.tan(alpha))
+        return a is not None and a >= 0.0, g
+
+    grade, grade_mode = 0.0, None
+    ok, g = climbs(0.0)
+    if ok:
+        lo, hi = 0.0, math.radians(60)
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if climbs(mid)[0] else (lo, mid)
+        grade, grade_mode = 100 * math.tan(lo), f"gear_{climbs(lo)[1] + 1}"
+    # top speed: the highest speed the plant holds on the flat
+    v_max = powertrain_of(graph).speed_limit_mps()
+    vs = np.linspace(0.5, v_max, 400)
+    holds = [(lambda a_g: (a_g[0] is not None and a_g[0] >= 0.0, a_g))(plant.full_load_acceleration(float(v), 0.0))
+             for v in vs]
+    idx = [k for k, (ok, _) in enumerate(holds) if ok]
+    if not idx:
+        return Performance(graph.name, t40, grade, grade_mode, 0.0, None, "power", trace)
+    k = max(idx)
+    if k == len(vs) - 1:
+        return Performance(graph.name, t40, grade, grade_mode, v_max * 3.6, f"gear_{holds[k][1][1] + 1}",
+                           "engine speed", trace)
+    lo, hi = float(vs[k]), float(vs[k + 1])
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        a, _ = plant.full_load_acceleration(mid, 0.0)
+        lo, hi = (mid, hi) if a is not None and a >= 0.0 else (lo, mid)
+    a_hi, _ = plant.full_load_acceleration(hi, 0.0)
+    _, g = plant.full_load_acceleration(lo, 0.0)
+    return Performance(graph.name, t40, grade, grade_mode, lo * 3.6, f"gear_{g + 1}",
+                       "engine speed" if a_hi is None else "power", trace)

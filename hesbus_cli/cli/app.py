@@ -66,6 +66,10 @@ SET_HELP = ("set a value of the vehicle file by dotted key path before it is val
             "(VALUE read as YAML), e.g. components.battery.capacity_kwh=20; repeatable")
 STRATEGY_HELP = ("swap the bus's strategy: rule (its file's own), ecms (its bundled <vehicle>_ecms file), "
                  "dp (its bundled <vehicle>_dp: the dynamic-programming optimum), or a strategy file's path")
+METHOD_HELP = ("backward (the default: quasi-static from the trace, with a forward check) or forward (a PI "
+               "driver, the engine's lag, clutch slip and gear shifts integrated at a fixed step; the "
+               "conventional bus so far)")
+DT_HELP = "forward method: the integration step [s] (default 0.01, at most 0.1)"
 SET_MANY_HELP = SET_HELP + ("; with several buses it applies to each that has the section the path "
                             "leads into (the others are left as their files say, warning set_not_applicable)")
 
@@ -97,6 +101,10 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
              profile: Optional[str] = typer.Option(None, "--profile", help="assumption profile applied to every bus alike: a bundled name (paper_idealised) or a path"),
              sets: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
              strategy: Optional[str] = typer.Option(None, "--strategy", help=STRATEGY_HELP),
+             method: str = typer.Option("backward", "--method", help=METHOD_HELP),
+             dt: Optional[float] = typer.Option(None, "--dt", help=DT_HELP),
+             full: bool = typer.Option(False, "--full", help="forward method: the time series at every "
+                                                               "step, not at 1 s"),
              strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """Fuel consumption of a vehicle over a drive cycle, with energy audit."""
     from hesbus_cli import api
@@ -106,11 +114,12 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
     check_writable(plot, "--plot file")
     if plot is not None and plot.suffix.lower() != ".png":
         raise InputError(f"--plot {str(plot)!r}: the figure is written as PNG; give a .png file name")
+    api.check_method(method, dt, full)
     prof = _profile(profile)
     overrides = _sets(sets)
     run = api.simulate(vehicle, cycle, balance=balance, initial_soc=initial_soc,
                        initial_pressure_bar=initial_pressure_bar, set=overrides, profile=prof,
-                       strategy=strategy)
+                       strategy=strategy, method=method, dt_s=dt, full=full)
     gate(strict)
     summ = dict(run.summary)
     if strategy is not None:
@@ -141,16 +150,19 @@ def performance(vehicles: list[str] = typer.Argument(..., help=VEHICLE_HELP + ";
                 profile: Optional[str] = typer.Option(None, "--profile", help="assumption profile applied to every bus alike: a bundled name (paper_idealised) or a path"),
                 sets: Optional[list[str]] = typer.Option(None, "--set", help=SET_MANY_HELP),
                 strategy: Optional[str] = typer.Option(None, "--strategy", help=STRATEGY_HELP),
+                method: str = typer.Option("backward", "--method", help=METHOD_HELP),
+                dt: Optional[float] = typer.Option(None, "--dt", help=DT_HELP),
                 strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """Table 3 checks: 0-40 km/h time, maximum grade at 15 km/h, top speed."""
     from hesbus_cli import api
     from hesbus_cli.io.output_files import check_writable, csv_text, rows_to_columns, write_atomic
 
+    api.check_method(method, dt)
     check_writable(out, "--out file")
     prof = _profile(profile)
     graphs = api.load_vehicles(vehicles, set=_sets(sets), profile=prof, strategy=strategy)
     gate(strict)
-    rows = [api.performance(g) for _, g in graphs]
+    rows = [api.performance(g, method=method, dt_s=dt) for _, g in graphs]
     if prof is not None:
         for r in rows:
             r["profile"] = prof.name

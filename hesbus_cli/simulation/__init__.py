@@ -73,3 +73,17 @@ def run(graph, cycle, *, balance: bool | None = None, initial_levels: dict | Non
 
 
 ROUNDS = 4
+
+
+def run_forward(graph, cycle, *, dt_s: float, strategy=None, initial_level: float | None = None):
+    """The forward dynamic simulation of ``graph`` over ``cycle`` (``simulation.forward``) at the
+    fixed step ``dt_s``, with the file's strategy (or ``strategy``) as it is: no charge
+    balancing (the backward method searches it)."""
+    from hesbus_cli.simulation.forward import simulate_forward
+
+    strategy = strategy if strategy is not None else graph.strategy
+    if POWERTRAINS[graph.powertrain].needs_strategy and strategy is None:
+        raise InputError(f"{graph.name}: a {graph.powertrain} needs a strategy section to be simulated")
+    pt = powertrain_of(graph)
+    levels = {pt.balanced_storage: initial_level} if initial_level is not None else None
+    return simulate_forward(pt, cycle, dt_s=dt_s, strategy=strategy, initial_levels=levels)

@@ -85,6 +85,8 @@ class RunResult:
     ``modes`` (per interval) and ``balance``, and implements ``series``,
     ``storages``, ``machines``, ``fuel_properties``, ``ledger`` and ``extra_columns``."""
 
+    method = "backward"          # the backward (quasi-static) method; ``simulation.forward`` gives "forward"
+
     @cached_property
     def audit(self) -> EnergyAudit:
         """Where every joule went (``simulation.audit.energy_audit``); computed when first asked."""

@@ -37,6 +37,7 @@ TORQUE_TOL = 1e-6
 class BatteryElectric:
     type = "battery_electric"
     needs_strategy = True
+    forward_plant = None               # the forward method is not built for it yet (issue 13)
     strategy_calls = ("regeneration_allowed",)      # what its runs ask the strategy (``ElectricRun``)
 
     def __init__(self, graph):

@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from hesbus_cli.simulation.chain import ChainRun
+from hesbus_cli.simulation.powertrains.chain_forward import ChainForward
 from hesbus_cli.simulation.core import DriveForce, LaunchStep
 from hesbus_cli.simulation.hybrid import make_drive
 
@@ -26,6 +27,7 @@ class Conventional:
     strategy_calls = ()                # no strategy: the gear schedule is the driveline's
     balanced_storage = None            # no storage
     cyclic_storage = None              # no accumulator to run in cyclic steady state
+    forward_plant = ChainForward       # its dynamics for the forward method (``simulation.forward``)
 
     def __init__(self, graph):
         self.graph = graph

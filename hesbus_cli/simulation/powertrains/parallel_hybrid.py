@@ -19,6 +19,7 @@ from hesbus_cli.simulation.powertrains.conventional import Conventional, full_dr
 class ParallelHybrid(Conventional):
     type = "parallel_hybrid"
     needs_strategy = True
+    forward_plant = None               # the forward method is not built for it yet (issue 13)
     # what its runs ask the strategy at each step (``hybrid.decide_interval``, ``chain.ChainRun``)
     strategy_calls = ("machine_may_drive", "split_traction", "regeneration_allowed", "engine_runs")
 

@@ -1,0 +1,221 @@
+"""The forward dynamic simulation (issue 13): the conventional bus driven by a PI driver
+through its engine's lag, clutch slip and gear shifts, at a fixed step.
+
+What is held: the energy audit closes (by construction of the scheme: every energy
+at the step's mean speed); halving the step moves the fuel by less than 0.5 %; the
+fuel is within 2 % of the backward method's on the CCBC; a steady cruise burns what
+the backward method burns at the same point; a launch slips the clutch and a shift
+interrupts the drive for the declared shift time; a lock keeps angular momentum; the
+tabulated torque curves are the engine's own; the command line's keys, columns and
+refusals.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hesbus_cli import api
+from hesbus_cli.analyses.fuel import summary
+from hesbus_cli.analyses.performance import forward_performance, performance
+from hesbus_cli.errors import InputError
+from hesbus_cli.io.cycle_files import Cycle, load_cycle
+from hesbus_cli.loader.vehicle_files import load_vehicle
+from hesbus_cli.simulation import run, run_forward
+from hesbus_cli.simulation.forward import Reference, reference
+from hesbus_cli.simulation.powertrains import powertrain_of
+from hesbus_cli.simulation.powertrains.chain_forward import ChainForward
+from hesbus_cli.simulation.result import STANDARD_SERIES
+
+
+@pytest.fixture(scope="module")
+def tv():
+    return load_vehicle("tv")
+
+
+@pytest.fixture(scope="module")
+def ccbc():
+    return load_cycle("ccbc")
+
+
+@pytest.fixture(scope="module")
+def forward_tv(tv, ccbc):
+    return run_forward(tv, ccbc, dt_s=0.01)
+
+
+def test_energy_audit_closes_with_clutch_slip_and_lags(forward_tv):
+    audit = forward_tv.audit
+    assert abs(audit.residual_fraction) < 1e-6
+    assert audit.terms_kwh["clutch_loss"] > 0.01          # launches slip the clutch
+    assert forward_tv.clutch_slip_j / 3.6e6 == pytest.approx(audit.terms_kwh["clutch_loss"])
+
+
+def test_every_standard_series_per_step(forward_tv):
+    s = forward_tv.series
+    n = len(forward_tv.time_s) - 1
+    assert set(STANDARD_SERIES) <= set(s)
+    assert all(len(np.atleast_1d(s[k])) == n for k in STANDARD_SERIES)
+    assert np.allclose(np.diff(forward_tv.time_s), 0.01)
+
+
+def test_fuel_within_two_percent_of_the_backward_method(tv, ccbc, forward_tv):
+    back = summary(run(tv, ccbc))["fuel_l_per_100km"]
+    fwd = summary(forward_tv)["fuel_l_per_100km"]
+    assert abs(fwd / back - 1) < 0.02
+    # the forward bus drives the cycle: its distance within 0.5 % of the trace's
+    assert forward_tv.distance_m == pytest.approx(ccbc.distance_m, rel=5e-3)
+
+
+def test_halving_the_step_moves_fuel_by_less_than_half_a_percent(tv, ccbc, forward_tv):
+    half = run_forward(tv, ccbc, dt_s=0.005)
+    assert abs(half.fuel_kg / forward_tv.fuel_kg - 1) < 0.005
+
+
+def test_speed_followed_within_two_kmh(forward_tv):
+    assert forward_tv.max_speed_error_kmh < 2.0
+    assert forward_tv.rms_speed_error_kmh < 0.3
+
+
+@pytest.mark.xfail(strict=True, reason="issue 13's target: the TV's 0.6 s torque interruption at each "
+                   "upshift, at the CCBC's 0.8 m/s², leaves the bus 1.7 km/h behind the trace")
+def test_speed_followed_within_one_kmh(forward_tv):
+    assert forward_tv.max_speed_error_kmh < 1.0
+
+
+def _cruise(speed_kmh, seconds=120.0, ramp_s=40.0):
+    t = np.arange(0.0, seconds + 1.0)
+    v = np.minimum(t / ramp_s, 1.0) * speed_kmh / 3.6
+    return Cycle("cruise", t, v, np.zeros(len(t)))
+
+
+def test_a_steady_cruise_burns_what_the_backward_method_burns(tv):
+    """On the cruise's last 40 s both methods run the engine at the same steady point."""
+    cyc = _cruise(40.0)
+    fwd = run_forward(tv, cyc, dt_s=0.01)
+    back = run(tv, cyc)
+    tail_f = fwd.time_s[:-1] >= 80.0
+    tail_b = back.time_s[:-1] >= 80.0
+    rate_f = float(np.mean(fwd.series["fuel_rate"][tail_f]))
+    rate_b = float(np.mean(back.series["fuel_rate"][tail_b]))
+    assert rate_f == pytest.approx(rate_b, rel=2e-3)
+    assert abs(fwd.achieved_speed[-1] - 40 / 3.6) < 0.01
+
+
+def test_launch_slips_then_locks_and_a_shift_interrupts_for_the_shift_time(tv):
+    fwd = run_forward(tv, _cruise(30.0), dt_s=0.01)
+    clutch = fwd.extra_columns()["clutch"]
+    first = {state: clutch.index(state) for state in ("slipping", "engaged", "shifting")}
+    assert first["slipping"] < first["engaged"] < first["shifting"]
+    # each shift: as long as the gearbox's declared shift time
+    shift_time = tv.primary.gearbox.shift_time_s
+    runs, count = [], 0
+    for state in clutch:
+        if state == "shifting":
+            count += 1
+        elif count:
+            runs.append(count)
+            count = 0
+    assert runs and all(abs(c * 0.01 - shift_time) < 0.011 for c in runs)
+    # while shifting no engine torque reaches the wheels: the bus coasts
+    shifting = np.array([c == "shifting" for c in clutch])
+    assert np.all(fwd.series["accel"][shifting] < 0.0)
+
+
+def test_a_lock_keeps_angular_momentum_and_loses_energy(tv, ccbc):
+    plant = ChainForward(powertrain_of(tv), reference(ccbc, 0.01))
+    g, v = 1, 5.0
+    rho, j, r = plant.rho[g], plant.j, plant.r
+    w_engine = 1.4 * rho[0] * v / r                         # the engine 40 % faster than the driveline
+    v2, rotors, lost = plant._lock(v, [(0, w_engine)], 1, g)
+    big = plant.m_kin * r * r + sum(j[k] * rho[k] ** 2 for k in range(1, plant.n_el))
+    before = big * v / r + j[0] * rho[0] * w_engine
+    after = (big + j[0] * rho[0] ** 2) * v2 / r
+    assert after == pytest.approx(before, rel=1e-12)
+    assert v2 > v and lost > 0.0
+    # energy: what the vehicle and the rotors gained plus what the lock destroyed is what the engine gave
+    e_engine = 0.5 * j[0] * (w_engine ** 2 - (rho[0] * v2 / r) ** 2)
+    e_vehicle = 0.5 * plant.m_kin * (v2 ** 2 - v ** 2)
+    assert e_vehicle + (rotors + 0.5 * j[0] * (w_engine ** 2 - (rho[0] * v2 / r) ** 2)) + lost == pytest.approx(
+        e_engine, rel=1e-9)
+
+
+def test_the_tabulated_torque_curves_are_the_engines(tv, ccbc):
+    plant = ChainForward(powertrain_of(tv), reference(ccbc, 0.01))
+    eng = tv.primary.source
+    w = np.linspace(eng.idle_speed, eng.speed_max, 997)
+    assert np.max(np.abs([plant.t_max(x) for x in w] - eng.max_torque(w))) < 0.05
+    assert np.max(np.abs([plant.t_ct(x) for x in w] - eng.closed_throttle_torque(w))) < 0.05
+
+
+def test_forward_performance_shares_the_steady_physics(tv):
+    back = performance(tv)
+    fwd = forward_performance(tv)
+    # the grade and the top speed are steady states: the same physics in the same gear
+    assert fwd.max_grade_15kmh_pct == pytest.approx(back.max_grade_15kmh_pct, rel=1e-6)
+    assert fwd.top_speed_kmh == pytest.approx(back.top_speed_kmh, rel=1e-6)
+    # the launch: the same engine and gears, through slip, shifts and the lag
+    assert 0.8 < fwd.accel_0_40_s / back.accel_0_40_s < 1.1
+
+
+def test_halving_the_step_moves_the_launch_by_little(tv):
+    from hesbus_cli.analyses.performance import forward_acceleration
+    t1, _ = forward_acceleration(tv, dt_s=0.01)
+    t2, _ = forward_acceleration(tv, dt_s=0.005)
+    assert abs(t2 / t1 - 1) < 0.01
+
+
+def test_reference_divides_the_cycle_and_refuses_a_coarse_step(ccbc):
+    ref = reference(ccbc, 0.01)
+    assert isinstance(ref, Reference)
+    assert ref.time_s[0] == ccbc.time_s[0] and ref.time_s[-1] == ccbc.time_s[-1]
+    assert ref.step_s <= 0.01 + 1e-12
+    with pytest.raises(InputError, match="at most"):
+        reference(ccbc, 0.5)
+
+
+def test_api_forward_keys_and_columns():
+    run1 = api.simulate("tv", "ccbc", method="forward")
+    s = run1.summary
+    for key in ("method", "dt_s", "max_speed_error_kmh", "rms_speed_error_kmh", "clutch_slip_energy_kwh",
+                "fuel_l_per_100km", "equivalent_fuel_l_per_100km", "energy_audit_error"):
+        assert key in s
+    assert s["method"] == "forward" and s["dt_s"] == pytest.approx(0.01)
+    cols = run1.columns
+    assert len(cols["time_start_s"]) == 1313                # one row per second
+    assert np.allclose(np.diff(cols["time_start_s"]), 1.0)
+    # the rows' mean fuel rate over the run is the run's fuel
+    fuel_g = float(np.sum(cols["fuel_rate_g_per_s"] * (cols["time_end_s"] - cols["time_start_s"])))
+    assert fuel_g == pytest.approx(s["fuel_kg"] * 1000, rel=1e-9)
+    assert api.simulate("tv", "ccbc").summary["method"] == "backward"
+
+
+def test_cli_forward(cli, tmp_path):
+    out = tmp_path / "run.csv"
+    res = cli("simulate", "tv", "--cycle", "ccbc", "--method", "forward", "--json", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["method"] == "forward"
+    assert len(out.read_text().splitlines()) == 1314
+    res = cli("performance", "tv", "--method", "forward", "--json")
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["method"] == "forward"
+
+
+@pytest.mark.parametrize("args, words", [
+    (["simulate", "tv", "--cycle", "ccbc", "--dt", "0.01"], "--method forward"),
+    (["simulate", "tv", "--cycle", "ccbc", "--full"], "--method forward"),
+    (["simulate", "tv", "--cycle", "ccbc", "--method", "forward", "--dt", "0"], "above 0"),
+    (["simulate", "tv", "--cycle", "ccbc", "--method", "forward", "--dt", "0.5"], "at most 0.1"),
+    (["simulate", "tv", "--cycle", "ccbc", "--method", "sideways"], "backward, forward"),
+    (["simulate", "hev", "--cycle", "ccbc", "--method", "forward"], "not built yet"),
+    (["performance", "hesv", "--method", "forward"], "not built yet"),
+])
+def test_cli_refuses_with_exit_2(cli, tmp_path, args, words):
+    out = tmp_path / "run.csv"
+    res = cli(*args, "--out", str(out)) if args[0] == "simulate" else cli(*args)
+    assert res.returncode == 2
+    assert words in (res.stdout + res.stderr)
+    assert "Traceback" not in (res.stdout + res.stderr)
+    assert not out.exists()
