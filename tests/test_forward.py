@@ -210,6 +210,7 @@ def test_cli_forward(cli, tmp_path):
     (["simulate", "tv", "--cycle", "ccbc", "--method", "forward", "--dt", "0.5"], "at most 0.1"),
     (["simulate", "tv", "--cycle", "ccbc", "--method", "sideways"], "backward, forward"),
     (["simulate", "hev", "--cycle", "ccbc", "--method", "forward"], "not built yet"),
+    (["simulate", "hhv", "--cycle", "ccbc", "--method", "forward"], "not built yet"),
     (["performance", "hesv", "--method", "forward"], "not built yet"),
 ])
 def test_cli_refuses_with_exit_2(cli, tmp_path, args, words):
@@ -219,3 +220,42 @@ def test_cli_refuses_with_exit_2(cli, tmp_path, args, words):
     assert words in (res.stdout + res.stderr)
     assert "Traceback" not in (res.stdout + res.stderr)
     assert not out.exists()
+
+
+# ---------------------------------------------------------------------- the battery-electric bus
+@pytest.fixture(scope="module")
+def bev():
+    return load_vehicle("bev")
+
+
+@pytest.fixture(scope="module")
+def forward_bev(bev, ccbc):
+    return run_forward(bev, ccbc, dt_s=0.01)
+
+
+def test_bev_forward_audit_energy_and_speed(bev, ccbc, forward_bev):
+    assert abs(forward_bev.audit.residual_fraction) < 1e-6
+    back = summary(run(bev, ccbc))
+    fwd = summary(forward_bev)
+    assert fwd["method"] == "forward" and fwd["clutch_slip_energy_kwh"] == 0.0
+    # the machine's lag costs little: the energy at the battery within 2 % of the backward run's
+    assert abs(fwd["energy_kwh_per_km"] / back["energy_kwh_per_km"] - 1) < 0.02
+    assert fwd["regen_energy_kwh"] == pytest.approx(back["regen_energy_kwh"], rel=0.03)
+    # no shifts, no clutch: the driver follows the trace within 1 km/h
+    assert fwd["max_speed_error_kmh"] < 1.0
+    assert fwd["battery_life_cycles"] > 0
+
+
+def test_bev_halving_the_step(bev, ccbc, forward_bev):
+    half = run_forward(bev, ccbc, dt_s=0.005)
+    e1 = summary(forward_bev)["energy_kwh_per_km"]
+    e2 = summary(half)["energy_kwh_per_km"]
+    assert abs(e2 / e1 - 1) < 0.005
+
+
+def test_bev_forward_performance(bev):
+    back = performance(bev)
+    fwd = forward_performance(bev)
+    assert fwd.top_speed_kmh == pytest.approx(back.top_speed_kmh, rel=1e-6)
+    assert fwd.max_grade_15kmh_pct == pytest.approx(back.max_grade_15kmh_pct, rel=1e-6)
+    assert fwd.accel_0_40_s == pytest.approx(back.accel_0_40_s, rel=0.02)

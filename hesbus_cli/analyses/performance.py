@@ -156,14 +156,12 @@ FULL_DEMAND_MPS2 = 50.0      # what "full demand" asks of a forward plant: more 
 
 def _forward_plant(graph, ref):
     """The forward plant of the bus's registered powertrain over ``ref``."""
-    from hesbus_cli.simulation.forward import Reference  # noqa: F401  (the plant's input type)
-
     pt = powertrain_of(graph)
     plant_class = type(pt).forward_plant
     if plant_class is None:
         raise InputError(f"{graph.name}: the forward method (--method forward) is not built yet for a "
                          f"{graph.powertrain}; it runs the conventional bus (the backward method runs every bus)")
-    return plant_class(pt, ref, graph.strategy, None)
+    return plant_class(pt, ref, graph.strategy, pt.performance_levels())
 
 
 def forward_acceleration(graph, v_end_kmh: float = 40.0, dt_s: float = 0.01, t_max: float = 120.0):
@@ -198,8 +196,8 @@ def forward_performance(graph, dt_s: float = 0.01) -> Performance:
     v15 = 15.0 * KMH
 
     def climbs(alpha):
-        a, g = plant.full_load_acceleration(v15, math.tan(alpha))
-        return a is not None and a >= 0.0, g
+        a, mode = plant.full_load_acceleration(v15, math.tan(alpha))
+        return a is not None and a >= 0.0, mode
 
     grade, grade_mode = 0.0, None
     ok, g = climbs(0.0)
@@ -208,7 +206,7 @@ def forward_performance(graph, dt_s: float = 0.01) -> Performance:
         for _ in range(60):
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if climbs(mid)[0] else (lo, mid)
-        grade, grade_mode = 100 * math.tan(lo), f"gear_{climbs(lo)[1] + 1}"
+        grade, grade_mode = 100 * math.tan(lo), climbs(lo)[1]
     # top speed: the highest speed the plant holds on the flat
     v_max = powertrain_of(graph).speed_limit_mps()
     vs = np.linspace(0.5, v_max, 400)
@@ -219,14 +217,13 @@ def forward_performance(graph, dt_s: float = 0.01) -> Performance:
         return Performance(graph.name, t40, grade, grade_mode, 0.0, None, "power", trace)
     k = max(idx)
     if k == len(vs) - 1:
-        return Performance(graph.name, t40, grade, grade_mode, v_max * 3.6, f"gear_{holds[k][1][1] + 1}",
-                           "engine speed", trace)
+        return Performance(graph.name, t40, grade, grade_mode, v_max * 3.6, holds[k][1][1], "engine speed", trace)
     lo, hi = float(vs[k]), float(vs[k + 1])
     for _ in range(50):
         mid = 0.5 * (lo + hi)
         a, _ = plant.full_load_acceleration(mid, 0.0)
         lo, hi = (mid, hi) if a is not None and a >= 0.0 else (lo, mid)
     a_hi, _ = plant.full_load_acceleration(hi, 0.0)
-    _, g = plant.full_load_acceleration(lo, 0.0)
-    return Performance(graph.name, t40, grade, grade_mode, lo * 3.6, f"gear_{g + 1}",
+    _, mode = plant.full_load_acceleration(lo, 0.0)
+    return Performance(graph.name, t40, grade, grade_mode, lo * 3.6, mode,
                        "engine speed" if a_hi is None else "power", trace)

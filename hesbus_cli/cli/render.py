@@ -88,7 +88,7 @@ def _storage_rows(s: dict) -> list:
 
 
 def performance_table(p: dict) -> None:
-    _kv_table(f"{p['vehicle']} performance (paper Table 3)", [
+    _kv_table(f"{p['vehicle']} performance (paper Table 3){_method_note(p)}", [
         ("0-40 km/h", f"{p['accel_0_40_s']:.2f} s"),
         ("max grade at 15 km/h", f"{p['max_grade_15kmh_pct']:.2f} %"
                                  + (f"  (gear {p['max_grade_gear']})" if p["max_grade_gear"] else "")),
@@ -170,7 +170,8 @@ def _num(v, fmt: str) -> str:
 
 
 def performance_tables(rows: list[dict]) -> None:
-    t = Table(title="dynamic performance (paper Table 3)", header_style="bold")
+    t = Table(title=f"dynamic performance (paper Table 3){_method_note(rows[0]) if rows else ''}",
+              header_style="bold")
     _columns(t, ("vehicle", "0-40 km/h s", "max grade at 15 km/h %", "top speed km/h", "top speed limited by"),
              {"vehicle": [p["vehicle"] for p in rows]}, left=("top speed limited by",))
     for p in rows:
@@ -270,3 +271,8 @@ def reproduction_tables(rep, files: list[str]) -> None:
                   equation_text(r["hesbus_a_x"], r["hesbus_b_y"], r["hesbus_c"]))
     console.print(t)
     console.print("written: " + ", ".join(files))
+
+
+def _method_note(row: dict) -> str:
+    """How a performance row was computed, where it is not the default backward method."""
+    return f", forward method at {row['dt_s']:g} s" if row.get("method") == "forward" else ""

@@ -399,21 +399,21 @@ class ChainForward:
         """Steady state at speed ``v`` on ``grade`` with the driver asking for all there is:
         the clutch locked in the gear the schedule holds at that speed (reached from first
         gear), the engine's torque settled at full load (its lag done), the wheel torque
-        within the grip.  Returns (acceleration [m/s²], gear index) or (None, gear index)
-        where the engine would leave its speed range."""
+        within the grip.  Returns (acceleration [m/s²], mode: gear_N) or (None, mode) where
+        the engine would leave its speed range."""
         g = self.gearbox.next_gear(0, v) if self.gearbox is not None else 0
         rho, r = self.rho[g], self.r
         w_e = rho[0] * v / r
         eng = self.engine
         if w_e > eng.speed_max * (1 + 1e-9) or rho[self.ci + 1] * v / r < self.launch_speed:
-            return None, g
+            return None, f"gear_{g + 1}"
         ch = self.graph.chassis
         tau = float(eng.max_torque(np.array([w_e]))[0]) - self.p_acc / w_e
         grip = float(ch.adhesion_limit(grade)) * r
         if self._steady(tau, 0, g) > grip:
             tau = self._back(grip, 0, g)
         f_res = float(ch.road_force(v, grade)) + float(ch.grade_force(grade))
-        return self._solve(tau, 0, g, 0.0, f_res, 0.0)[0], g
+        return self._solve(tau, 0, g, 0.0, f_res, 0.0)[0], f"gear_{g + 1}"
 
     def _lock_engine(self, v, g):
         """The clutch locks: the engine's side joins the wheels (momentum kept)."""

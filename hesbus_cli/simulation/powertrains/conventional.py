@@ -102,6 +102,10 @@ class Conventional:
     def launch(self):
         return ChainLaunch(self)
 
+    def performance_levels(self):
+        """The storage levels the performance checks start from: none to set."""
+        return None
+
 
 class ChainLaunch:
     """Full-load launch along the engine's chain with the vehicle's shift schedule,
