@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""The forward dynamic simulation (issue 13), measured; printed as JSON.
+
+Per bus that runs forward, on the CCBC at the default 10 ms step:
+- in-process time of one forward run (median of ``--repeats`` after a warm-up;
+  targets: TV <= 2 s, each hybrid <= 5 s, on the 2-core machine);
+- its fuel (a diesel bus; equivalent fuel for a hybrid) or battery energy (a BEV)
+  beside the backward method's, and the difference (target: within 2 %);
+- the largest and the rms speed-following error (target: below 1 km/h);
+- the energy audit's residual (target: within 0.5 %) and the clutch's slip energy;
+- what halving the step does to the fuel or energy (target: below 0.5 %);
+- 0-40 km/h by the forward and by the backward method.
+
+Usage: python benchmarks/bench_forward.py [--repeats N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_core import median_time  # noqa: E402
+
+
+def figure(summary: dict):
+    """The run's consumption figure: L/100 km of (equivalent) fuel, or kWh/km at the battery."""
+    if summary.get("equivalent_fuel_l_per_100km") is not None:
+        return "equivalent_fuel_l_per_100km", summary["equivalent_fuel_l_per_100km"]
+    return "energy_kwh_per_km", summary["energy_kwh_per_km"]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+
+    from hesbus_cli import bundled
+    from hesbus_cli.analyses.fuel import summary
+    from hesbus_cli.analyses.performance import forward_acceleration, performance
+    from hesbus_cli.io.cycle_files import load_cycle
+    from hesbus_cli.loader.vehicle_files import load_vehicle
+    from hesbus_cli.simulation import run, run_forward
+    from hesbus_cli.simulation.powertrains import powertrain_of
+
+    ccbc = load_cycle("ccbc")
+    out = {"cycle": "ccbc", "dt_s": 0.01, "targets": {"time_s": {"tv": 2.0, "hybrid": 5.0},
+                                                      "fuel_difference_pct": 2.0, "max_speed_error_kmh": 1.0,
+                                                      "audit_residual": 0.005, "half_step_change_pct": 0.5}}
+    for name in bundled.names("vehicles"):
+        graph = load_vehicle(name)
+        if type(powertrain_of(graph)).forward_plant is None:
+            out[name] = {"forward": "not built yet"}
+            continue
+        fwd = run_forward(graph, ccbc, dt_s=0.01)
+        half = run_forward(graph, ccbc, dt_s=0.005)
+        back = summary(run(graph, ccbc))
+        s, s_half = summary(fwd), summary(half)
+        key, value = figure(s)
+        t = median_time(lambda: run_forward(graph, ccbc, dt_s=0.01), args.repeats, warm=1)
+        t40, _ = forward_acceleration(graph)
+        out[name] = {
+            "time_s": round(t, 3),
+            "figure": key,
+            "forward": round(value, 4),
+            "backward": round(figure(back)[1], 4),
+            "difference_pct": round(100 * (value / figure(back)[1] - 1), 3),
+            "half_step_change_pct": round(100 * (figure(s_half)[1] / value - 1), 4),
+            "max_speed_error_kmh": round(s["max_speed_error_kmh"], 3),
+            "rms_speed_error_kmh": round(s["rms_speed_error_kmh"], 3),
+            "energy_audit_error": s["energy_audit_error"],
+            "clutch_slip_energy_kwh": round(s["clutch_slip_energy_kwh"], 4),
+            "accel_0_40_s_forward": round(t40, 3),
+            "accel_0_40_s_backward": round(performance(graph).accel_0_40_s, 3),
+        }
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()
