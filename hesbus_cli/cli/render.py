@@ -33,6 +33,8 @@ def simulation_table(s: dict) -> None:
     """The summary of one run: the rows whose quantity this bus has."""
     a = s["energy_audit"]
     rows = [("distance", f"{s['distance_km']:.3f} km")]
+    if s.get("method") == "forward":
+        rows.insert(0, ("method", f"forward, step {s['dt_s']:g} s (clutch slip {s['clutch_slip_energy_kwh']:.3f} kWh)"))
     if s.get("electricity_kwh_per_100km") is not None:
         rows += [("electricity (battery terminals, net of regeneration)",
                   f"{s['electricity_kwh_per_100km']:.1f} kWh/100 km  ({s['battery_energy_kwh']:.3f} kWh)"),

@@ -113,7 +113,7 @@ def simulate_forward(powertrain, cycle, *, dt_s: float = DEFAULT_DT_S, driver: D
     plant_class = type(powertrain).forward_plant
     if plant_class is None:
         raise InputError(f"{powertrain.graph.name}: the forward method (--method forward) is not built yet for a "
-                         f"{powertrain.type}; it runs the conventional bus (the backward method runs every bus)")
+                         f"{powertrain.type}; it runs the TV, the parallel hybrids and the BEV (the backward method runs every bus)")
     plant = plant_class(powertrain, ref, strategy, initial_levels)
     h = ref.step_s
     ahead = np.minimum(ref.time_s + driver.preview_s, ref.time_s[-1])

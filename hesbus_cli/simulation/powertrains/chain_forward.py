@@ -48,9 +48,11 @@ from hesbus_cli.errors import InputError
 from hesbus_cli.simulation.audit import Ledger
 from hesbus_cli.simulation.forward import ForwardResult, driver_demand, road_coefficients
 
-LOCKED, SLIPPING, OPEN = "engaged", "slipping", "open"
+LOCKED, SLIPPING, OPEN, OFF = "engaged", "slipping", "open", "off"   # OFF: the engine stopped, its clutch open
 SPEED_CONTROL_TIME_S = 0.2       # the engine's speed controller: a speed error closes in about this long
+SYNC_TIME_S = 0.1                # ... and while the clutch waits on it to reach the clutch output's speed
 UNLOCK_SHARE = 0.95             # a locked clutch opens once the engine would turn this far below its launch speed
+SYNC_SHARE = 0.03               # an open clutch closes once the engine is this close to its output's speed
 SYNC_TOL_RAD_S = 1.0           # the clutch locks once its two sides turn within this of each other
 TABLE_STEP_RAD_S = 0.05          # the engine's torque limits tabulated at this speed step (error < 0.05 N·m at a kink)
 
@@ -140,6 +142,7 @@ class ChainForward:
         self.w_e = eng.idle_speed
         self.t_e = 0.0
         self.a_last = 0.0
+        self.kj = None                           # the shaft a machine joins at (a parallel hybrid)
         steps = ref.steps
         self.rec = {k: [0.0] * steps for k in ("vm", "accel", "f_road", "f_grade", "t_wheel", "w_wheel",
                                                "brake_torque", "engine_speed", "engine_torque", "gear")}
@@ -155,10 +158,13 @@ class ChainForward:
         in the acceleration, and each element's input torque, its slope and the factor
         (ratio × or / efficiency, by the torque's sign) it passes it on with."""
         rho, q, cp, cn = self.rho[g], self.jq[g], self.cpos[g], self.cneg[g]
-        n = self.n_el
+        n, kj = self.n_el, self.kj
         t = tau - q[k0] * a0
         d = -q[k0]
         ts, ds, cs = [], [], []
+        side = None
+        if kj == k0:
+            t, d, side = self._join(t, d, a0, g)
         for k in range(k0, n):
             ts.append(t)
             ds.append(d)
@@ -169,17 +175,26 @@ class ChainForward:
             if k + 1 < n:
                 t -= q[k + 1] * a0
                 d -= q[k + 1]
-        return t, d, ts, ds, cs, a0, k0, g
+                if k + 1 == kj:
+                    t, d, side = self._join(t, d, a0, g)
+        return t, d, ts, ds, cs, a0, k0, g, side
+
+    def _join(self, t, d, a0, g):
+        """A machine's torque joining the chain at its shaft (none on a conventional bus)."""
+        return t, d, None
 
     def _holds(self, pas, a) -> bool:
         """Whether the torques' signs (so the efficiencies) of a pass hold at ``a``: then its
         linear form is exact there."""
-        _, _, ts, ds, cs, a0, k0, g = pas
+        _, _, ts, ds, cs, a0, k0, g, side = pas
         cp, cn = self.cpos[g], self.cneg[g]
         for m, (t, d, c) in enumerate(zip(ts, ds, cs)):
             k = k0 + m
             if cp[k] != cn[k] and ((t + d * (a - a0)) >= 0) != (c == cp[k]):
                 return False
+        return side is None or self._side_holds(side, a - a0)
+
+    def _side_holds(self, side, da) -> bool:
         return True
 
     def _wheel_torque(self, pas, a) -> float:
@@ -188,6 +203,8 @@ class ChainForward:
 
     def _steady(self, tau, k0, g):
         """Torque at the wheels from ``tau`` at shaft k0, no shaft accelerating."""
+        if self.kj is not None:
+            return self._pass(tau, 0.0, k0, g)[0]
         t = tau
         cp, cn = self.cpos[g], self.cneg[g]
         for k in range(k0, self.n_el):
@@ -277,30 +294,33 @@ class ChainForward:
         w_out = rho[k_out] * v0 / r
         shifting = self.shift_left > 0.0
         state = self.clutch_state
-        if state == OPEN and not shifting and w_out >= self.launch_speed:
-            v0 = self._lock_engine(v0, g)               # rolling above the launch speed: the clutch closes
-            w_out = rho[k_out] * v0 / r
-            state = LOCKED
         # the driver's wheel torque: feed-forward road side + mass x asked acceleration
         k0 = 0 if state == LOCKED else k_out
         t_dem = (self.f_ff[i] + self.equivalent_mass(k0, g) * a_cmd) * r
         if t_dem > self.t_grip[i]:
             t_dem = self.t_grip[i]
         launching = w_out < self.launch_speed
+        # the engine's share of the wheel torque (a hybrid's strategy splits it, and may stop
+        # or start the engine); the rest is the machine's, or the brake's
+        t_eng, state = self._share(i, v0, t_dem, g, state, shifting)
         if state == LOCKED and w_out < UNLOCK_SHARE * self.launch_speed:
             self.w_e = rho[0] * v0 / r
-            state = SLIPPING if t_dem > 0.0 else OPEN
+            state = SLIPPING if t_eng > 0.0 else OPEN
         elif state in (OPEN, SLIPPING) and not shifting and launching:
-            state = SLIPPING if t_dem > 0.0 else OPEN
+            state = SLIPPING if t_eng > 0.0 else OPEN
         # a launch, or a clutch with no slip torque declared, slips as the controller asks
         controlled = launching or self.slip_torque is None
-        saturated = shifting
+        # open while rolling above the launch speed: the engine is brought to the clutch's output first
+        syncing = state == OPEN and not shifting and not launching
+        saturated = shifting or (syncing and t_eng > 0.0)
         w_e0 = rho[0] * v0 / r if state == LOCKED else self.w_e
         t_max, t_ct = self.t_max(w_e0), self.t_ct(w_e0)
         t_acc = self.p_acc / w_e0 if w_e0 > 0 else 0.0
         t_c = want_c = 0.0
-        if state == LOCKED:
-            t_cmd = self._back(t_dem, 0, g) + t_acc
+        if state == OFF:
+            t_cmd = t_max = t_ct = t_acc = 0.0
+        elif state == LOCKED:
+            t_cmd = self._back(t_eng, 0, g) + t_acc
             if t_cmd >= t_max:
                 t_cmd, saturated = t_max, True
             elif t_cmd < t_ct:
@@ -308,20 +328,23 @@ class ChainForward:
         else:
             # speed control: the launch speed while launching, the clutch output's in a shift
             # and while the clutch closes after it, idle with the clutch open
-            if state == OPEN and not shifting:
+            if state == OPEN and not shifting and not syncing:
                 w_target = eng.idle_speed
             else:
                 w_target = max(self.launch_speed, w_out)
             if state == SLIPPING:
                 if controlled:
-                    want_c = max(0.0, self._back(t_dem, k_out, g)) if w_e0 > w_out else 0.0
+                    want_c = max(0.0, self._back(t_eng, k_out, g)) if w_e0 > w_out else 0.0
                     if self.slip_torque is not None and want_c > self.slip_torque:
                         want_c, saturated = self.slip_torque, True
                 else:
                     # closing after a shift at its Eq. (12) slip torque, the faster side driving
                     want_c = math.copysign(self.slip_torque, w_e0 - w_out)
                     saturated = True
-            t_cmd = t_acc + want_c + self.j_e * (w_target - w_e0) / self.tau_speed
+            # holding a speed (idle, a launch) it is gentle; bringing the engine to its clutch's
+            # output (a shift, closing an open clutch) it is quick, the clutch waiting on it
+            tau_speed = SYNC_TIME_S if (shifting or syncing) else self.tau_speed
+            t_cmd = t_acc + want_c + self.j_e * (w_target - w_e0) / tau_speed
             t_cmd = min(max(t_cmd, t_ct), t_max)
         # Eq. (2): the torque rises behind the lag (the boost builds); cutting fuel drops it at once
         t_e = self.t_e + (t_cmd - self.t_e) * self.lag if t_cmd > self.t_e else t_cmd
@@ -342,6 +365,7 @@ class ChainForward:
             elif state == SLIPPING:
                 t_c = want_c
             tau = t_c
+        saturated = self._machine(i, v0, g, saturated)
         t_drive = self._steady(tau, k0, g)
         t_brake = min(0.0, t_dem - t_drive)
         a, pas = self._solve(tau, k0, g, t_brake, f_road + f_grade, self.a_last)
@@ -361,6 +385,8 @@ class ChainForward:
         # engine speed, the clutch's loss and the rotors' energy over the step
         if state == LOCKED:
             w_em = rho[0] * vm / r
+        elif state == OFF:
+            w_em = 0.0
         else:
             alpha_e = (t_e - t_acc - t_c) / self.j_e
             w_e1 = self.w_e + alpha_e * h
@@ -378,6 +404,7 @@ class ChainForward:
         rec["t_wheel"][i], rec["w_wheel"][i], rec["brake_torque"][i] = t_dem, vm / r, t_brake
         rec["engine_speed"][i], rec["engine_torque"][i], rec["gear"][i] = w_em, t_e, g + 1
         self.rec_clutch[i] = "shifting" if shifting else state
+        self._after(i, v0, vm, g, state)
         # the clutch's next state
         w_out1 = rho[k_out] * v1 / r
         if shifting:
@@ -388,12 +415,26 @@ class ChainForward:
                     v1, state = self._lock_engine(v1, g), LOCKED
                 else:
                     state = SLIPPING
+        elif syncing and abs(self.w_e - w_out1) <= max(SYNC_TOL_RAD_S, SYNC_SHARE * w_out1):
+            v1, state = self._lock_engine(v1, g), LOCKED        # synchronised: the clutch closes
         elif state == SLIPPING:
             before, after = w_e0 - w_out, self.w_e - w_out1
             if (after <= SYNC_TOL_RAD_S if controlled else (before * after <= 0.0 or abs(after) <= SYNC_TOL_RAD_S)):
                 v1, state = self._lock_engine(v1, g), LOCKED    # the speeds have met
         self.clutch_state = state
         return v1, saturated
+
+    # ------------------------------------------------------------------ a hybrid's hooks
+    def _share(self, i, v0, t_dem, g, state, shifting):
+        """(The engine's share of the wheel torque, the clutch's state): all of it."""
+        return t_dem, state
+
+    def _machine(self, i, v0, g, saturated) -> bool:
+        """Set the machine's torque for this step (none here); returns ``saturated``."""
+        return saturated
+
+    def _after(self, i, v0, vm, g, state):
+        """After the step: a hybrid moves its storage."""
 
     def full_load_acceleration(self, v: float, grade: float):
         """Steady state at speed ``v`` on ``grade`` with the driver asking for all there is:
@@ -410,9 +451,10 @@ class ChainForward:
         ch = self.graph.chassis
         tau = float(eng.max_torque(np.array([w_e]))[0]) - self.p_acc / w_e
         grip = float(ch.adhesion_limit(grade)) * r
-        if self._steady(tau, 0, g) > grip:
-            tau = self._back(grip, 0, g)
         f_res = float(ch.road_force(v, grade)) + float(ch.grade_force(grade))
+        if self._steady(tau, 0, g) > grip:
+            # the wheels at their grip: the rotors accelerate with the vehicle
+            return (grip / r - f_res) / self.m_eq[g][0], f"gear_{g + 1}"
         return self._solve(tau, 0, g, 0.0, f_res, 0.0)[0], f"gear_{g + 1}"
 
     def _lock_engine(self, v, g):
@@ -426,7 +468,7 @@ class ChainForward:
     def _record_chain(self, pas, a, vm):
         """Each element's loss and the rotors' energy over the step, at the mean speed, from
         the chain's pass that is exact at ``a``."""
-        _, _, ts, ds, cs, a0, k0, g = pas
+        _, _, ts, ds, cs, a0, k0, g, side = pas
         rho, h, r = self.rho[g], self.h, self.r
         scale = vm / r * h
         loss = self.loss
@@ -435,7 +477,11 @@ class ChainForward:
             t_in = t + d * (a - a0)
             loss[k] += t_in * (rho[k] - c * rho[k + 1]) * scale
         self.inertia_j += (self.m_eq[g][k0] - self.m_kin) * a * vm * h
+        if side is not None:
+            self._record_side(side, a - a0, a, vm, g)
 
+    def _record_side(self, side, da, a, vm, g):
+        """A joining machine's gear loss and rotor energy (none on a conventional bus)."""
     # ------------------------------------------------------------------ the result
     def result(self, cycle, ref, speeds, driver):
         rec = {k: np.asarray(v, float) for k, v in self.rec.items()}

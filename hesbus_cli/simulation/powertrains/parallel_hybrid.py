@@ -14,12 +14,13 @@ import numpy as np
 from hesbus_cli.components.hydraulic import Accumulator
 from hesbus_cli.simulation.chain import ChainRun
 from hesbus_cli.simulation.powertrains.conventional import Conventional, full_drive
+from hesbus_cli.simulation.powertrains.parallel_forward import ParallelForward
 
 
 class ParallelHybrid(Conventional):
     type = "parallel_hybrid"
     needs_strategy = True
-    forward_plant = None               # the forward method is not built for it yet (issue 13)
+    forward_plant = ParallelForward    # its dynamics for the forward method (``simulation.forward``)
     # what its runs ask the strategy at each step (``hybrid.decide_interval``, ``chain.ChainRun``)
     strategy_calls = ("machine_may_drive", "split_traction", "regeneration_allowed", "engine_runs")
 
@@ -38,6 +39,11 @@ class ParallelHybrid(Conventional):
     def start(self, cycle, strategy=None, initial_levels=None):
         level = (initial_levels or {}).get(self.balanced_storage)
         return ChainRun(self.graph, cycle, strategy=strategy, initial_level=level)
+
+    def performance_levels(self) -> dict:
+        """The storage levels the performance checks start from: as full as the strategy lets
+        it be (``regeneration_off_above``), as ``conventional.full_drive`` holds it."""
+        return {self.balanced_storage: self.graph.strategy.regeneration_off_above}
 
     def machine_force(self, v_mps) -> np.ndarray:
         """Largest steady drive force [N] of the machines at full storage: the

@@ -1,0 +1,290 @@
+"""The forward plant of a parallel hybrid (HEV, HHV): the conventional bus's engine,
+clutch and gearbox (``chain_forward``) with a machine and its storage joining the
+chain at the machine's shaft, shared by the bus's own strategy from the driver's
+demand.
+
+Each step the strategy (``hybrid.decide_interval``, the backward run's own call)
+splits the driver's wheel torque between the engine, within its full load in the
+present gear, and the machine, within what it and its storage give; it says whether
+the engine runs (``engine_runs``).  The engine's share drives the conventional
+plant's engine (lag, clutch, shifts); the machine's torque follows its request
+through Eq. (3)'s first-order lag (exact over a step) within its traction or
+regeneration limits this step, and joins the chain at its shaft (behind the
+gearbox on the bundled buses, so it drives through shifts).  The storage moves by
+the drive's own step (``ElectricDrive.apply``, ``HydraulicDrive.apply``: an
+accumulator running empty or full within the step gives less torque, which the
+vehicle then gets).
+
+An engine that stops opens its clutch and stands; one that starts is cranked for
+``CRANK_TIME_S`` from the storage as the backward run charges a start
+(``hybrid.ChainStarter``: the battery through the M/G, the accumulator through the
+P/M, or the engine's own fuel where the storage cannot), then idles and closes its
+clutch as the conventional plant does (its speed controller brings it to the
+clutch's output, or it launches through slip).  The crank's energy is the start's
+(the audit's ``engine_start``); the spin energy a stopping engine loses was counted
+where it was given.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hesbus_cli.errors import InputError
+from hesbus_cli.simulation.audit import Ledger, electric_terms, hydraulic_terms
+from hesbus_cli.simulation.core import STANDSTILL
+from hesbus_cli.simulation.drives import ElectricDrive
+from hesbus_cli.simulation.forward import ForwardResult
+from hesbus_cli.simulation.hybrid import ChainStarter, decide_interval, make_drive
+from hesbus_cli.simulation.powertrains.chain_forward import LOCKED, OFF, OPEN, ChainForward
+from hesbus_cli.simulation.result import accumulator_trace, battery_trace
+
+CRANK_TIME_S = 0.3        # a start: the engine brought from rest to idle in this long
+ENGINE_STOP_DELAY_S = 1.0  # an engine not needed stops after this long (the cycle's decision step)
+
+
+class ParallelForward(ChainForward):
+    """Forward plant of a parallel hybrid (see the module docstring)."""
+
+    def __init__(self, pt, ref, strategy=None, initial_levels=None):
+        super().__init__(pt, ref)
+        graph, path = self.graph, self.path
+        self.strategy = strategy = strategy if strategy is not None else graph.strategy
+        mp = self.mp = graph.machine_paths()[0]
+        self.drive = drive = make_drive(graph, mp, strategy)
+        self.electric = isinstance(drive, ElectricDrive)
+        self.storage = mp.source.storage
+        level0 = (initial_levels or {}).get(self.storage, graph.initial_levels[self.storage])
+        self.st = drive.state_of(level0)
+        shared = next(k for k, s in enumerate(mp.shafts) if s in path.shafts)
+        self.kj = path.shafts.index(mp.shafts[shared])
+        if self.kj <= self.ci:
+            raise InputError(f"{graph.name}: the forward method does not yet model a machine on the engine's "
+                             "side of the clutch")
+        m_els = mp.elements[:shared]
+        states = mp.constant_states(1, 0)[:shared]
+        ratio = [float(np.asarray(e.ratio_of(s))[0]) for e, s in zip(m_els, states)]
+        eff = [float(np.asarray(e.efficiency_of(s))[0]) for e, s in zip(m_els, states)]
+        self.m_ratio = math.prod(ratio)
+        self.cmp = math.prod(a * b for a, b in zip(ratio, eff))
+        self.cmn = math.prod(a / b for a, b in zip(ratio, eff))
+        self.m_gear_name = m_els[0].name if m_els else None
+        r = self.r
+        # the machine side's rotors, as one rotor on the machine's shaft
+        ch = graph.chassis
+        if ch.rotating_mass_factor is not None:
+            j_m = 0.0
+        else:
+            ratios, acc = [], 1.0
+            for k in range(shared - 1, -1, -1):
+                acc *= ratio[k]
+                ratios.insert(0, acc)          # shaft k's speed over the junction's
+            j_m = sum(graph.shaft_inertia.get(s, 0.0) * (x / self.m_ratio) ** 2
+                      for s, x in zip(mp.shafts[:shared], ratios))
+        self.rho_m = [self.m_ratio * rho[self.kj] for rho in self.rho]          # per gear
+        self.qm = [j_m * rm / r for rm in self.rho_m]
+        for g, rm in enumerate(self.rho_m):
+            self.m_eq[g] = [m + j_m * (rm / r) ** 2 for m in self.m_eq[g]]
+        # the strategy's view: the machine's ratio and efficiency to the wheels, per gear
+        self.eta_m = [self.cmp * math.prod(self.cpos[g][self.kj:]) / rm for g, rm in enumerate(self.rho_m)]
+        self.starter = ChainStarter(graph, path, drive, strategy)
+        tau_m = getattr(mp.source, "time_constant_s", 0.0)
+        self.lag_m = 1.0 if tau_m <= 0 else 1.0 - math.exp(-self.h / tau_m)
+        self._tm = self._tm_cmd = 0.0
+        self.crank_left, self.crank_power, self.cranked = 0.0, 0.0, False
+        self.unneeded_s = 0.0
+        self.m_loss = 0.0
+        engine_on = strategy.engine_runs(False, level0, self.p_acc, self.electric)
+        self.clutch_state = OPEN if engine_on else OFF
+        if not engine_on:
+            self.w_e = 0.0
+        n = ref.steps
+        self.mrec = {k: [0.0] * n for k in ("w_m", "t_m", "i", "p_el", "p_term", "q", "p_gas", "p_port",
+                                            "start_energy", "start_fuel", "regen_power")}
+        self.mrec["engine_on"] = [True] * n
+        self.mrec["engine_start"] = [False] * n
+        self.levels = [self.st] * (n + 1)
+        self._applied = None
+
+    # ------------------------------------------------------------------ the machine in the chain
+    def _join(self, t, d, a0, g):
+        tm = self._tm - self.qm[g] * a0
+        dm = -self.qm[g]
+        cm = self.cmp if tm >= 0 else self.cmn
+        return t + tm * cm, d + dm * cm, (tm, dm, cm)
+
+    def _side_holds(self, side, da) -> bool:
+        tm, dm, cm = side
+        return self.cmp == self.cmn or ((tm + dm * da) >= 0) == (cm == self.cmp)
+
+    def _record_side(self, side, da, a, vm, g):
+        tm, dm, cm = side
+        t_in = tm + dm * da
+        self.m_loss += t_in * (self.rho_m[g] - cm * self.rho[g][self.kj]) * vm / self.r * self.h
+
+    # ------------------------------------------------------------------ the strategy's split
+    def _engine_cap(self, v0, g, shifting) -> float:
+        """The engine's full load at the wheels in gear g [N·m] (0 while it shifts)."""
+        if shifting:
+            return 0.0
+        eng = self.engine
+        w_e = max(self.launch_speed, self.rho[g][0] * v0 / self.r)
+        if w_e > eng.speed_max * (1 + 1e-9):
+            return 0.0
+        t = self.t_max(w_e) - self.p_acc / w_e
+        for cp, cn in zip(self.cpos[g], self.cneg[g]):
+            t *= cp if t >= 0 else cn
+        return max(t, 0.0)
+
+    def _share(self, i, v0, t_dem, g, state, shifting):
+        h, r = self.h, self.r
+        drive, strategy = self.drive, self.strategy
+        w_m = self.rho_m[g] * v0 / r
+        args = (v0, h, t_dem, v0 / r)
+        res = decide_interval(strategy, drive, self.st, *args, self._engine_cap(v0, g, shifting),
+                              self.rho_m[g], self.eta_m[g], w_m)
+        level = drive.level_of(self.st)
+        needed = strategy.engine_runs(res[5], level, self.p_acc, self.electric)
+        # the engine stops once it has not been needed for ENGINE_STOP_DELAY_S (the cycle's own
+        # decision step: the driver's torque flickers within a second, a start costs its crank)
+        self.unneeded_s = 0.0 if needed else self.unneeded_s + h
+        on = needed or (state != OFF and self.unneeded_s < ENGINE_STOP_DELAY_S)
+        t_eng = res[0]
+        syncing = state == OPEN and self.rho[g][self.ci + 1] * v0 / r >= self.launch_speed
+        if on and (state == OFF or shifting or syncing) and t_eng > 0.0:
+            # the engine asked for cannot drive yet (it is being cranked, brought to its clutch's
+            # speed, or the gearbox shifts):
+            # the machine gives what it can of the whole demand meanwhile
+            res = decide_interval(strategy, drive, self.st, *args, 0.0, self.rho_m[g], self.eta_m[g], w_m)
+        self._tm_cmd = res[2]
+        if state == OFF and self.cranked:
+            self.cranked = False
+            self.w_e, self.t_e = self.engine.idle_speed, 0.0
+            state = OPEN                                   # running at idle, its clutch to close
+        elif state == OFF and self.crank_left > 0.0:
+            pass                                           # cranking
+        elif state == OFF and on:
+            self._crank(i, res, w_m)
+        elif state != OFF and not on and not shifting:
+            state, self.w_e, self.t_e = OFF, 0.0, 0.0     # the engine stops, its clutch open
+        return (t_eng if state != OFF else 0.0), state
+
+    def _crank(self, i, res, w_m):
+        """An engine start: its cost as the backward run charges it, spread over the crank."""
+        starter, m = self.starter, self.mrec
+        # the accumulator's draw from its state now (the machine's step follows, from what is left)
+        cost = starter.cost(res[:6] + (None,), self.st, CRANK_TIME_S, w_m, self.engine.idle_speed)
+        if cost is None:
+            from hesbus_cli.simulation.starts import crank_energy
+            cost = starter.fuel_only(crank_energy(starter.inertia, self.engine.idle_speed))
+        energy, p_extra, v_after, fuel = cost
+        if v_after is not None:
+            self.st = v_after                              # the accumulator gave up the cranking energy
+        self.crank_power = p_extra
+        self.crank_left = CRANK_TIME_S
+        m["engine_start"][i] = True
+        m["start_energy"][i] = energy
+        m["start_fuel"][i] = fuel
+
+    def _machine(self, i, v0, g, saturated) -> bool:
+        h, r = self.h, self.r
+        drive, strategy = self.drive, self.strategy
+        w_m = self.rho_m[g] * v0 / r
+        level = drive.level_of(self.st)
+        tm = self._tm + (self._tm_cmd - self._tm) * self.lag_m
+        if tm > 0.0:
+            cap = drive.traction_cap(w_m, self.st, h) if strategy.machine_may_drive(level) else 0.0
+            if tm > cap:
+                tm = cap
+        elif tm < 0.0:
+            cap = drive.regen_cap(w_m, self.st, h) if strategy.regeneration_allowed(v0, level) else 0.0
+            if tm < -cap:
+                tm = -cap
+        engine_on = self.clutch_state != OFF or self.crank_left > 0.0
+        if self.electric:
+            self._applied = drive.apply(w_m, tm, self.st, h, engine_on and self.crank_left <= 0.0,
+                                        self.crank_power)
+        else:
+            self._applied = drive.apply(w_m, tm, self.st, h, engine_on)
+            tm = self._applied[5]                          # an accumulator running empty or full gives less
+        self._tm = tm
+        return saturated or (self._tm_cmd > 0.0 and tm < self._tm_cmd - 1e-9)
+
+    def _after(self, i, v0, vm, g, state):
+        m, h = self.mrec, self.h
+        w_m = self.rho_m[g] * vm / self.r
+        m["w_m"][i], m["t_m"][i] = w_m, self._tm
+        m["engine_on"][i] = state != OFF
+        app = self._applied
+        if self.electric:
+            self.st, m["i"][i], m["p_el"][i], m["p_term"][i] = app[0], app[1], app[2], app[3]
+            if state == OFF:
+                self.acc_j += self.p_acc * h                # the battery powers the accessories
+            into = -app[3] if (self._tm < 0 and app[3] < 0) else 0.0
+        else:
+            self.st, m["q"][i], m["p_gas"][i], m["p_port"][i] = app[0], app[1], app[3], app[4]
+            into = -app[1] * app[4] if (self._tm < 0 and app[1] < 0) else 0.0
+        m["regen_power"][i] = into
+        self.levels[i + 1] = self.st
+        if self.crank_left > 0.0:
+            self.crank_left -= h
+            if self.crank_left <= 1e-9:
+                self.crank_left, self.crank_power, self.cranked = 0.0, 0.0, True
+
+    # ------------------------------------------------------------------ full load
+    def full_load_acceleration(self, v: float, grade: float):
+        """The conventional plant's steady full load with the machine at its traction limit
+        from the storage as this plant holds it, both within the grip."""
+        g = self.gearbox.next_gear(0, v) if self.gearbox is not None else 0
+        r = self.r
+        w_m = self.rho_m[g] * v / r
+        cap = self.drive.traction_cap(w_m, self.st, 1.0) if self.strategy.machine_may_drive(
+            self.drive.level_of(self.st)) else 0.0
+        saved = self._tm
+        self._tm = cap
+        try:
+            return super().full_load_acceleration(v, grade)
+        finally:
+            self._tm = saved
+
+    # ------------------------------------------------------------------ the result
+    def result(self, cycle, ref, speeds, driver):
+        base = super().result(cycle, ref, speeds, driver)
+        m = {k: np.asarray(v) for k, v in self.mrec.items()}
+        s = dict(base.series)
+        on = m["engine_on"].astype(bool)
+        dt = s["dt"]
+        s["fuel_rate"] = np.where(on, s["fuel_rate"], 0.0) + m["start_fuel"] / dt
+        s["engine_speed"] = np.where(on, s["engine_speed"], 0.0)
+        s["engine_torque"] = np.where(on, s["engine_torque"], 0.0)
+        s["engine_on"] = on
+        s["engine_idle"] = on & (np.asarray(self.rec_clutch) == OPEN)
+        s["engine_start"] = m["engine_start"].astype(bool)
+        s["engine_start_energy"] = m["start_energy"]
+        terms = dict(base.ledger.terms)
+        mach = self.mp.source
+        shaft_power = m["t_m"] * m["w_m"]
+        if self.m_gear_name is not None:
+            terms[f"{self.m_gear_name}_loss"] = terms.get(f"{self.m_gear_name}_loss", 0.0) + self.m_loss
+        level = np.asarray([self.drive.level_of(x) for x in self.levels])
+        if self.electric:
+            e_terms, released = electric_terms(mach.name, self.drive.battery, m["i"], m["p_el"], shaft_power, dt)
+            terms.update(e_terms)
+            terms["accessories"] = self.acc_j
+            storages = {self.storage: battery_trace(self.storage, self.drive.battery, level, m["i"], m["p_term"],
+                                                    m["regen_power"])}
+        else:
+            terms.update(hydraulic_terms(mach, m["q"], m["p_gas"], m["p_port"], shaft_power, dt))
+            acc = self.drive.acc
+            released = acc.stored_energy(self.levels[0]) - acc.stored_energy(self.levels[-1])
+            storages = {self.storage: accumulator_trace(self.storage, acc, level, m["q"], m["regen_power"])}
+        vm = s["vm"]
+        modes = [STANDSTILL if v <= 0 else (mode if e else "machine_alone")
+                 for v, mode, e in zip(vm.tolist(), base.modes, on.tolist())]
+        return ForwardResult(self.graph, cycle, ref, speeds, s,
+                             Ledger(terms, released, float(np.sum(m["start_fuel"]))), modes,
+                             strategy=self.strategy, storages=storages,
+                             machines={mach.name: (m["w_m"], m["t_m"])},
+                             fuel_properties=base.fuel_properties, extra=base.extra_columns(),
+                             clutch_slip_j=base.clutch_slip_j, driver=driver)
