@@ -212,6 +212,8 @@ def test_cli_forward(cli, tmp_path):
     (["simulate", "hesv", "--cycle", "ccbc", "--method", "forward"], "not built yet"),
     (["simulate", "hev", "--cycle", "ccbc", "--method", "forward", "--balance"], "charge sustaining"),
     (["performance", "hesv", "--method", "forward"], "not built yet"),
+    (["simulate", "hev", "--cycle", "ccbc", "--method", "forward", "--strategy", "ecms"], "rule-based"),
+    (["simulate", "hhv", "--cycle", "ccbc", "--method", "forward", "--strategy", "dp"], "rule-based"),
 ])
 def test_cli_refuses_with_exit_2(cli, tmp_path, args, words):
     out = tmp_path / "run.csv"

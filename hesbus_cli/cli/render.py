@@ -253,13 +253,16 @@ def cost_table(rep: dict) -> None:
 
 def reproduction_tables(rep, files: list[str]) -> None:
     for title, rows in (("Table 3: paper beside hesbus", rep.table3), ("Table 5: paper beside hesbus", rep.table5)):
+        forward = any("hesbus_forward" in r for r in rows)
         t = Table(title=title, header_style="bold")
-        _columns(t, ("bus", "quantity", "paper", "hesbus", "difference"), {"bus": [r["vehicle"] for r in rows]},
-                 left=("quantity",))
+        heads = ("bus", "quantity", "paper", "hesbus") + (("hesbus forward",) if forward else ()) + ("difference",)
+        _columns(t, heads, {"bus": [r["vehicle"] for r in rows]}, left=("quantity",))
         for r in rows:
             fmt = ",.0f" if "cycles" in r["quantity"] else ".2f"
-            t.add_row(r["vehicle"], escape(r["quantity"]), _num(r["paper"], fmt), _num(r["hesbus"], fmt),
-                      _num(r["difference_pct"], "+.1f") + (" %" if r["difference_pct"] is not None else ""))
+            cells = [r["vehicle"], escape(r["quantity"]), _num(r["paper"], fmt), _num(r["hesbus"], fmt)]
+            if forward:
+                cells.append(_num(r.get("hesbus_forward"), fmt))
+            t.add_row(*cells, _num(r["difference_pct"], "+.1f") + (" %" if r["difference_pct"] is not None else ""))
         console.print(t)
     from hesbus_cli.analyses.cost import equation_text
 

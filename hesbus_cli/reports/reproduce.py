@@ -29,7 +29,7 @@ def _diff_pct(hesbus, paper):
 @dataclass
 class Reproduction:
     cycle: str
-    table3: list = field(default_factory=list)      # rows: vehicle, quantity, paper, hesbus, difference_pct
+    table3: list = field(default_factory=list)      # rows: vehicle, quantity, paper, hesbus, hesbus_forward, difference_pct
     table5: list = field(default_factory=list)
     eq15: list = field(default_factory=list)
     cost_paper_inputs: dict = field(default_factory=dict)
@@ -58,8 +58,9 @@ def reproduce(cycle_name: str = "ccbc", costs_name: str = "paper_2019", profile=
     from hesbus_cli.analyses.compare import compare
     from hesbus_cli.analyses.engine_operation import bsfc_band_shares
     from hesbus_cli.analyses.fuel import time_series
-    from hesbus_cli.analyses.performance import performance
+    from hesbus_cli.analyses.performance import forward_performance, performance
     from hesbus_cli.components.engine import Engine
+    from hesbus_cli.simulation.powertrains import powertrain_of
     from hesbus_cli.io.cost_files import load_costs
     from hesbus_cli.io.cycle_files import load_cycle
     from hesbus_cli.io.result_files import ResultsSpec, load_performance_results, load_results
@@ -75,12 +76,15 @@ def reproduce(cycle_name: str = "ccbc", costs_name: str = "paper_2019", profile=
 
     for name, g in graphs:
         p = performance(g)
+        # the forward method's Table 3 beside (for the buses it runs)
+        pf = forward_performance(g) if type(powertrain_of(g)).forward_plant is not None else None
         ref = paper3.get(name)
         for key, label in (("accel_0_40_s", "0-40 km/h [s]"), ("max_grade_15kmh_pct", "max grade at 15 km/h [%]"),
                            ("top_speed_kmh", "top speed [km/h]")):
             paper = getattr(ref, key) if ref else None
             val = getattr(p, key)
             rep.table3.append({"vehicle": name, "quantity": label, "paper": paper, "hesbus": val,
+                               "hesbus_forward": getattr(pf, key) if pf is not None else None,
                                "difference_pct": _diff_pct(val, paper)})
 
     if profile is not None:
@@ -388,10 +392,13 @@ def report_markdown(rep: Reproduction) -> str:
              "Every value of the paper beside hesbus's, from the bundled vehicle, map and cycle files.",
              "Differences are (hesbus − paper) / paper.", "",
              "## Table 3: dynamic performance", "",
-             "| bus | quantity | paper | hesbus | difference |", "|---|---|---:|---:|---:|"]
+             "hesbus by its default backward method; beside it the forward method's (`--method forward`: "
+             "the launch through clutch slip, the shifts' torque interruption and the lags integrated at "
+             "10 ms; – where the bus does not run forward yet). The difference is the backward value's.", "",
+             "| bus | quantity | paper | hesbus | hesbus forward | difference |", "|---|---|---:|---:|---:|---:|"]
     for r in rep.table3:
         lines.append(f"| {r['vehicle']} | {r['quantity']} | {_cell(r['paper'])} | {_cell(r['hesbus'])} | "
-                     f"{_cell(r['difference_pct'], '+.1f')} % |")
+                     f"{_cell(r.get('hesbus_forward'))} | {_cell(r['difference_pct'], '+.1f')} % |")
     if rep.table3_profile:
         lines += ["", f"### Table 3 with the `{rep.profile_name}` assumption profile", "",
                   "The same buses with the profile's simplifications applied to every bus alike "

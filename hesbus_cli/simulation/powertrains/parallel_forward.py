@@ -51,6 +51,10 @@ class ParallelForward(ChainForward):
         super().__init__(pt, ref)
         graph, path = self.graph, self.path
         self.strategy = strategy = strategy if strategy is not None else graph.strategy
+        if strategy.needs_step_model:
+            raise InputError(f"{graph.name}: the forward method runs the rule-based strategy; the {strategy.type} "
+                             "strategy weighs its candidates on the backward method's interval step model, which "
+                             "the forward plant does not evaluate yet (run it with the backward method)")
         mp = self.mp = graph.machine_paths()[0]
         self.drive = drive = make_drive(graph, mp, strategy)
         self.electric = isinstance(drive, ElectricDrive)
