@@ -219,14 +219,15 @@ class ChainForward:
             t /= cp[k] if t >= 0 else cn[k]
         return t
 
-    def _solve(self, tau, k0, g, t_brake, f_res, a0):
+    def _solve(self, tau, k0, g, t_brake, f_res, a0, first=None):
         """Acceleration of the vehicle with ``tau`` at shaft k0 and the brake's torque, and the
         chain's pass that is exact at it: ``m a = (T_wheel(a) + T_brake) / r - F``, T_wheel
-        piecewise linear in a (a Newton step per piece, usually one)."""
+        piecewise linear in a (a Newton step per piece, usually one).  ``first``: a pass
+        already made (at its own acceleration) to start from."""
         r, m = self.r, self.m_kin
-        a = a0
-        for _ in range(8):
-            pas = self._pass(tau, a, k0, g)
+        a = a0 if first is None else first[5]
+        for it in range(8):
+            pas = first if (it == 0 and first is not None) else self._pass(tau, a, k0, g)
             t, d = pas[0], pas[1]
             a = (t - d * a + t_brake - r * f_res) / (r * m - d)
             if self._holds(pas, a):
@@ -366,9 +367,13 @@ class ChainForward:
                 t_c = want_c
             tau = t_c
         saturated = self._machine(i, v0, g, saturated)
-        t_drive = self._steady(tau, k0, g)
+        if self.kj is None:
+            t_drive, first = self._steady(tau, k0, g), None
+        else:
+            first = self._pass(tau, 0.0, k0, g)             # steady: the drive torque, and the solve's start
+            t_drive = first[0]
         t_brake = min(0.0, t_dem - t_drive)
-        a, pas = self._solve(tau, k0, g, t_brake, f_road + f_grade, self.a_last)
+        a, pas = self._solve(tau, k0, g, t_brake, f_road + f_grade, self.a_last, first)
         if not moving and a <= 0.0:
             # standing: the brake holds the bus; no road load on a standing bus
             a, f_road, f_grade = 0.0, 0.0, 0.0

@@ -196,12 +196,15 @@ class ParallelForward(ChainForward):
         drive, strategy = self.drive, self.strategy
         w_m = self.rho_m[g] * v0 / r
         level = drive.level_of(self.st)
-        tm = self._tm + (self._tm_cmd - self._tm) * self.lag_m
-        if tm > 0.0:
+        cmd = self._tm_cmd
+        tm = self._tm + (cmd - self._tm) * self.lag_m
+        # the command is within this step's limits (the strategy asked them); a torque still
+        # lagging down from beyond it may not be
+        if tm > 0.0 and tm > cmd:
             cap = drive.traction_cap(w_m, self.st, h) if strategy.machine_may_drive(level) else 0.0
             if tm > cap:
                 tm = cap
-        elif tm < 0.0:
+        elif tm < 0.0 and tm < cmd:
             cap = drive.regen_cap(w_m, self.st, h) if strategy.regeneration_allowed(v0, level) else 0.0
             if tm < -cap:
                 tm = -cap
