@@ -25,8 +25,16 @@ the next stop brings back, and a cycle, ending at standstill, ends with the
 storage near its target.  R(v) is computed once from the bus itself
 (``hybrid.braking_returns``: a stop at ``stop_deceleration_mps2`` through the
 run's own intervals, the machine's and the storage's limits included), so a
-small battery, a power-limited machine or an accumulator each get their own.  The candidates are evaluated as arrays by the
-run's own step model (``simulation.parallel_step``).
+small battery, a power-limited machine or an accumulator each get their own.
+What a stop returns also depends on how hard the cycle brakes (a battery's charge
+limit binds in a hard stop: the HEV's 10 kWh takes about 100 kW, so a stop at
+2 m/s² returns about 0.8 of one at 1.5, a gentle 0.7 m/s² stop about 1.5 times
+it), so one R(v) holds no cycle's end to 0.005 SOC.  With
+``learned_return_prior_kwh`` the feedback counts ρ R(v) instead, ρ what the run's
+own brakings have returned over what R(v) gave them (R(v) counting as that much
+energy of stops before the first): the reference is learned from the cycle as it
+is driven, the same parameters for every cycle.  The candidates are evaluated as
+arrays by the run's own step model (``simulation.parallel_step``).
 
 Braking is as in the rule-based strategy: the machine regenerates as much as it
 and its storage take, where that returns energy (above
@@ -75,6 +83,13 @@ class EcmsSpec(WindowSpec):
         description="the deceleration of a typical stop: the feedback holds the storage's energy plus what a "
                     "stop at it from the present speed would return at the target, so the storage is low "
                     "while the bus is fast and ends at the target when it stops")
+    learned_return_prior_kwh: Optional[Positive] = Field(
+        default=None,
+        description="R(v) learned from the run's own stops: the feedback counts rho R(v), rho the energy the "
+                    "run's braking has returned over what R(v) gave it (each braking between two traction "
+                    "intervals: R at its start speed less R at its end speed), R(v) itself counting as this "
+                    "much energy of stops (the prior); a cycle's stops, gentler or harder than "
+                    "stop_deceleration_mps2, then teach it what they return. Omitted: R(v) as computed")
     start_cost_horizon_s: Positive = Field(
         default=10.0, description="a start's cost is spread over this long (how long the engine runs once "
                                   "started): weighed in one step it would keep a stopped engine off too long")
@@ -95,6 +110,7 @@ class Ecms(StorageLevels):
     start_cost_horizon: float = 10.0  # s
     stop_speeds: tuple = ()           # m/s, and what a stop from each returns to the storage [J]
     stop_returns: tuple = ()
+    learned_return_prior: float = 0.0  # J; 0: R(v) as computed, not learned from the run
     energy_target: float = 0.0        # stored energy [J] at the target level
     energy_window: float = 1.0        # stored energy at regeneration_off_above less at machine_off_below [J]
     balance: object = None            # it holds the charge by feedback: nothing to search
@@ -129,6 +145,7 @@ class Ecms(StorageLevels):
                    equivalent_fuel_conversion_efficiency=spec.equivalent_fuel_conversion_efficiency,
                    level_kind=kind, stop_deceleration=spec.stop_deceleration_mps2,
                    start_cost_horizon=spec.start_cost_horizon_s,
+                   learned_return_prior=(spec.learned_return_prior_kwh or 0.0) * 3.6e6,
                    energy_target=energy(target), energy_window=energy(hi) - energy(lo), graph=graph)
         speeds, returns = braking_returns(graph, strat, spec.stop_deceleration_mps2, STOP_TOP_SPEED_MPS)
         return replace(strat, stop_speeds=tuple(speeds.tolist()), stop_returns=tuple(returns.tolist()))
@@ -143,7 +160,7 @@ class Ecms(StorageLevels):
         battery, every interval's candidates at once on the cycle's trace (a battery's
         outcome of a torque does not depend on its SOC): each step then weighs its row,
         where the forward check has not changed the interval."""
-        integral = ErrorIntegral(cycle.time_s)
+        integral = ErrorIntegral(cycle.time_s, cycle.speed_mps)
         if self.level_kind != "soc" or self.graph is None:
             return replace(self, integral=integral)
         model, pre = trace_intervals(self.graph, cycle, self)
@@ -151,18 +168,26 @@ class Ecms(StorageLevels):
                        integral=integral)
 
     # ------------------------------------------------------------------ what the runs ask
-    def equivalence(self, stored_energy_j: float, speed: float, i: int | None = None) -> float:
-        """s with this much energy stored at this speed at the start of interval i (never
-        below 0); the integral term counts where the run has an integral (``prepare``)."""
-        # the table's speeds are evenly spaced from 0: read it by index (per-step hot path)
+    def stop_return(self, speed: float) -> float:
+        """R(v): what a stop from this speed returns to the storage [J] (the table's speeds
+        are evenly spaced from 0: read by index, a per-step hot path)."""
         sp, ret = self.stop_speeds, self.stop_returns
         x = min(max(speed / sp[-1], 0.0), 1.0) * (len(sp) - 1)
         k = min(int(x), len(sp) - 2)
-        coming = ret[k] + (x - k) * (ret[k + 1] - ret[k])
+        return ret[k] + (x - k) * (ret[k + 1] - ret[k])
+
+    def equivalence(self, stored_energy_j: float, speed: float, i: int | None = None) -> float:
+        """s with this much energy stored at this speed at the start of interval i (never
+        below 0); the integral term and the learned returns count where the run has its
+        memory (``prepare``)."""
+        coming = self.stop_return(speed)
+        mem = self.integral if i is not None else None
+        if mem is not None and self.learned_return_prior > 0:
+            coming *= mem.return_ratio(i, stored_energy_j, speed, self.stop_return, self.learned_return_prior)
         error = (self.energy_target - stored_energy_j - coming) / self.energy_window
         s = self.equivalence_factor + self.feedback_gain * error
-        if self.integral is not None and i is not None and self.integral_gain > 0:
-            s += self.integral_gain * self.integral.at(i, error)
+        if mem is not None and self.integral_gain > 0:
+            s += self.integral_gain * mem.at(i, error)
         return max(0.0, s)
 
     def split_traction(self, speed, demand, wheel_speed, engine_cap, machine_cap, machine_ok, step=None):
@@ -218,33 +243,66 @@ def _fmt(level, kind):
 
 
 class ErrorIntegral:
-    """∫ e dt of the feedback's error over a run, kept by interval: the error seen at
-    each traction interval holds until the next one, and where the forward check runs
-    intervals again from k, the integral is taken up from the last interval before k
-    (what came after is discarded), so a run gets the same decisions however often
-    the check goes back."""
+    """The feedback's memory of a run, kept by traction interval: ∫ e dt of its error
+    (the error seen at each traction interval holds until the next one) and, for the
+    learned returns, the stored energy and what the brakings so far returned against
+    what R(v) gave them.  Where the forward check runs intervals again from k, the
+    memory is taken up from the last interval before k (what came after is
+    discarded), so a run gets the same decisions however often the check goes back."""
 
-    def __init__(self, time_s):
+    RATIO_RANGE = (0.3, 3.0)     # the learned ratio of what stops return to R(v) stays within these
+
+    def __init__(self, time_s, speed_mps=None):
         self.t = np.asarray(time_s, dtype=float).tolist()
         n = len(self.t)
+        self.v = None if speed_mps is None else np.asarray(speed_mps, dtype=float).tolist()
         self.value = [0.0] * n      # the integral at the start of interval i
         self.error = [0.0] * n      # the error seen there
+        self.energy = [0.0] * n     # the stored energy there
+        self.predicted = [0.0] * n  # R(v)'s energy of the brakings before interval i
+        self.returned = [0.0] * n   # what they returned
         self.seen = [False] * n
         self.last = -1
 
-    def at(self, i: int, error: float) -> float:
-        """The integral at the start of interval i, from the intervals before it; records
-        ``error`` as the error from i on."""
+    def _enter(self, i: int) -> int:
+        """Interval i entered (what came after it discarded): the last traction interval
+        before it, -1 for none."""
         j = self.last
         while j >= i:
             self.seen[j] = False
             j -= 1
         while j >= 0 and not self.seen[j]:
             j -= 1
-        value = 0.0 if j < 0 else self.value[j] + self.error[j] * (self.t[i] - self.t[j])
-        self.value[i], self.error[i], self.seen[i] = value, error, True
+        self.seen[i] = True
         self.last = i
+        return j
+
+    def at(self, i: int, error: float) -> float:
+        """The integral at the start of interval i, from the intervals before it; records
+        ``error`` as the error from i on."""
+        j = self._enter(i)
+        value = 0.0 if j < 0 else self.value[j] + self.error[j] * (self.t[i] - self.t[j])
+        self.value[i], self.error[i] = value, error
         return value
+
+    def return_ratio(self, i: int, energy: float, speed: float, stop_return, prior: float) -> float:
+        """What the run's brakings before interval i returned over what R(v) (``stop_return``)
+        gave them, R(v) counting as ``prior`` J of brakings: a braking is the intervals
+        between two traction ones (from the trace's speed after the earlier one to
+        ``speed``), its return the stored energy gained from the earlier one's start to
+        ``energy`` (the earlier traction interval's own step included)."""
+        j = self._enter(i)
+        predicted = returned = 0.0
+        if j >= 0:
+            predicted, returned = self.predicted[j], self.returned[j]
+            if i > j + 1 and self.v is not None:
+                gap = stop_return(self.v[j + 1]) - stop_return(speed)
+                if gap > 0:
+                    predicted += gap
+                    returned += energy - self.energy[j]
+        self.energy[i], self.predicted[i], self.returned[i] = energy, predicted, returned
+        lo, hi = self.RATIO_RANGE
+        return min(max((returned + prior) / (predicted + prior), lo), hi)
 
 
 class EcmsTable:
