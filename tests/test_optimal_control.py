@@ -25,7 +25,7 @@ from hesbus_cli import bundled
 from hesbus_cli.analyses.fuel import summary
 from hesbus_cli.analyses.optimize import optimize
 from hesbus_cli.errors import InputError
-from hesbus_cli.io.cycle_files import Cycle
+from hesbus_cli.io.cycle_files import Cycle, load_cycle
 from hesbus_cli.loader.strategy_files import load_strategy, with_strategy
 from hesbus_cli.loader.vehicle_files import load_vehicle
 from hesbus_cli.simulation import run
@@ -173,20 +173,53 @@ def test_a_higher_equivalence_factor_leaves_more_charge(hev, ccbc):
     assert ends[0] < ends[1] < ends[2]
 
 
-def test_ecms_table_decides_as_the_step_by_step_candidates(hev, ccbc):
-    """A battery's candidates tabulated before the run (``prepare``) against the same
-    candidates evaluated at each step."""
-    strat = _ecms(hev)
-    tabled = run(hev, ccbc, balance=False, strategy=strat)
+@pytest.mark.parametrize("name,cycles", [("hev", ["ccbc"]), ("hhv", ["ccbc", "manhattan_bus", "commuter_sae_j1376"])])
+def test_ecms_table_decides_as_the_step_by_step_candidates(name, cycles, request):
+    """The candidates tabulated before the run (``prepare``: a battery's all at once, an
+    accumulator's blocks of intervals from one gas volume) against the same candidates
+    evaluated at each step; the accumulator's are the same numbers, so its run is too."""
+    graph = request.getfixturevalue(name)
+    strat = _ecms(graph)
 
     class Untabled(type(strat)):
         def prepare(self, cycle, initial_levels=None):
             return dataclasses.replace(super().prepare(cycle, initial_levels), table=None)
 
-    plain = run(hev, ccbc, balance=False, strategy=Untabled(**{f.name: getattr(strat, f.name)
-                                                             for f in dataclasses.fields(strat)}))
-    assert tabled.fuel_kg == pytest.approx(plain.fuel_kg, rel=1e-6)
-    assert tabled.level[-1] == pytest.approx(plain.level[-1], abs=1e-6)
+    plain_strategy = Untabled(**{f.name: getattr(strat, f.name) for f in dataclasses.fields(strat)})
+    for cycle in cycles:
+        cycle = load_cycle(cycle)
+        tabled = run(graph, cycle, balance=False, strategy=strat)
+        plain = run(graph, cycle, balance=False, strategy=plain_strategy)
+        assert tabled.fuel_kg == pytest.approx(plain.fuel_kg, rel=1e-6)
+        assert tabled.level[-1] == pytest.approx(plain.level[-1], abs=1e-6)
+        if name == "hhv":
+            assert np.array_equal(tabled.machine["torque"], plain.machine["torque"])
+            assert np.array_equal(tabled.level, plain.level)
+
+
+def test_accumulator_apply_from_one_gas_volume_is_apply_array(hhv):
+    """``HydraulicDrive.apply_from`` (one gas volume, rows of intervals) gives, element by
+    element, the numbers of ``apply_array``, and ``limits_from`` the candidates' range."""
+    from hesbus_cli.simulation.hybrid import make_drive
+
+    drive = make_drive(hhv, hhv.machine_paths()[0], hhv.strategy)
+    rng = np.random.default_rng(12)
+    for trial in range(60):
+        v = drive.acc.gas_volume(rng.uniform(126e5, 330e5))
+        w = rng.uniform(0.0, 300.0, (4, 1))
+        w[0, 0] = 0.0 if trial % 5 == 0 else w[0, 0]
+        dt = rng.choice([0.5, 1.0, 2.0], (4, 1))
+        lo, hi = drive.torque_range_array(w, v)
+        limits = drive.limits_from(w, v)
+        assert np.array_equal(-limits[5], np.broadcast_to(lo, w.shape))
+        assert np.array_equal(limits[3], np.broadcast_to(hi, w.shape))
+        t = np.concatenate([lo + (hi - lo) * np.linspace(0.0, 1.0, 12), np.zeros((4, 1)),
+                            rng.uniform(-900.0, 900.0, (4, 2))], axis=1)
+        for corrections in (0, 1, 2):
+            expected = drive.apply_array(w, t, v, dt, corrections=corrections)
+            got = drive.apply_from(w, t, v, dt, corrections=corrections)
+            for a, b in zip(expected, got):
+                assert np.array_equal(np.broadcast_to(a, t.shape), b)
 
 
 @pytest.mark.parametrize("name", ["hev", "hhv"])

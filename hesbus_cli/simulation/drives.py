@@ -230,6 +230,75 @@ class HydraulicDrive:
                                   & (v_gas > self.v_fill_min * (1 + 1e-12))))
         return v_new, t_done, ok
 
+    def limits_from(self, w, v_gas: float) -> tuple:
+        """From one gas volume (a float), at speeds w: (pressure, motoring and pumping port
+        pressures as ``apply_array`` sees them, the largest motoring torque, the largest
+        pumping torque as ``apply_array`` bounds it, and as ``torque_range_array`` does
+        (its own rounding of the port pressure)) for ``apply_from`` and the candidates."""
+        acc, pm = self.acc, self.pm
+        w = np.abs(np.asarray(w, dtype=float))
+        p = acc.precharge_pressure * (acc.gas_volume_max / float(v_gas)) ** acc.polytropic_index
+        p_res = pm.reservoir_pressure
+        dp_m, dp_p = p * self.sqrt_eta - p_res, p * (1.0 / self.sqrt_eta) - p_res   # apply_array's p * factor
+        t_mot, _ = pm.torque_limits_array(w, dp_m)
+        _, t_pump = pm.torque_limits_array(w, dp_p)
+        _, t_pump_range = pm.torque_limits_array(w, p / self.sqrt_eta - p_res)
+        return p, dp_m, dp_p, t_mot, t_pump, t_pump_range
+
+    def apply_from(self, w, t, v_gas: float, dt, corrections: int = 2, limits=None):
+        """``apply_array`` from one gas volume (a float) for candidate torques t (rows x
+        candidates; w and dt per row, as columns), element by element the same numbers,
+        with less work: the pressure, the two port pressures (motoring, pumping) and the
+        unit's limits at them once per row (``limits_from``, or ``limits`` where the
+        caller has them), not per candidate.  Returns (gas volume after, torque done,
+        feasible) as ``apply_array``."""
+        acc, pm = self.acc, self.pm
+        w = np.abs(np.asarray(w, dtype=float))
+        t = np.asarray(t, dtype=float)
+        n, p0v0, v_max = acc.polytropic_index, acc.precharge_pressure * acc.gas_volume_max, acc.gas_volume_max
+        v = float(v_gas)
+        p, dp_m, dp_p, t_mot, t_pump, _ = limits if limits is not None else self.limits_from(w, v)
+        sq, inv, p_res = self.sqrt_eta, 1.0 / self.sqrt_eta, pm.reservoir_pressure
+        motoring = t > 0
+        e0 = (p * v - p0v0) / (n - 1)
+        d, c_v, c_f, c_h, c_s, c_b, c_st = pm._array_constants()
+        # the predictor: operate_array at the pressure at the start, two port pressures a row
+        hyd = c_h * w * w
+        fixed_m, fixed_p = c_v * w + c_f * dp_m, c_v * w + c_f * dp_p
+        den = d * dp_m - hyd
+        x = np.where(motoring, (t + fixed_m) / np.where(den != 0, den, np.inf),
+                     np.maximum(0.0, (-t - fixed_p) / (d * dp_p + hyd)))
+        dp = np.where(motoring, dp_m, dp_p)
+        q_loss = (c_s + x * c_b * w) * dp + np.where(motoring, c_st * math.sqrt(max(dp_m, 0.0)),
+                                                     c_st * math.sqrt(max(dp_p, 0.0)))
+        dw = x * d * w
+        q = np.where(motoring, dw + q_loss, q_loss - dw)
+        off = t == 0.0
+        if dp_m <= 0 or dp_p <= 0:
+            off = off | (dp <= 0)
+        q = np.where(off, 0.0, q)
+        factor = None
+        for k in range(1 + corrections):
+            if k > 0:
+                if factor is None:
+                    factor = np.where(motoring, sq, inv)
+                _, q = pm.operate_array(w, t, p * factor - p_res)
+            vq = v + q * dt
+            v_new = np.where(q < 0, np.minimum(v, np.maximum(self.v_fill_min, vq)),
+                             np.maximum(v, np.minimum(v_max, vq)))
+            if k == corrections:
+                break                       # the mean pressure after the last step is not used
+            dv = v_new - v
+            moved = np.abs(dv) >= 1e-15
+            p_new = acc.precharge_pressure * (v_max / v_new) ** n
+            p = np.where(moved, (e0 - (p_new * v_new - p0v0) / (n - 1)) / np.where(moved, dv, 1.0), p)
+        q_done = (v_new - v) / dt
+        clipped = np.abs(q_done - q) > 1e-12
+        t_done = np.where(clipped, t * (q_done / np.where(q != 0, q, np.inf)), t)
+        ok = np.where(motoring, t <= t_mot * (1 + 1e-9) + 1e-9,
+                      (t >= 0) | ((-t <= t_pump * (1 + 1e-9) + 1e-9) & (q < 0) & (v > self.v_fill_min * (1 + 1e-12))))
+        return v_new, t_done, ok
+
     def energy_array(self, v_gas):
         """Energy stored in the gas [J] at these gas volumes."""
         return self.acc.stored_energy_array(v_gas)

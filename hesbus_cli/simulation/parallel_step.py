@@ -63,12 +63,20 @@ class ParallelStepModel:
         """The machine's torque at the wheels for shaft torque t_m."""
         return np.where(t_m > 0, t_m * r_m * eta_m, t_m * r_m / eta_m)
 
-    def engine_fuel_rate(self, w_e, te0, slope, t_share):
-        """Fuel [kg/s] of the running engine giving ``t_share`` at the wheels."""
+    def engine_fuel_rate(self, w_e, te0, slope, t_share, bounds=None):
+        """Fuel [kg/s] of the running engine giving ``t_share`` at the wheels; ``bounds``:
+        ``engine_bounds(w_e)``, where the caller keeps them."""
         eng = self.engine
+        t_ct, t_max, w = bounds if bounds is not None else self.engine_bounds(w_e)
         t = te0 + slope * t_share
-        t = np.minimum(np.maximum(t, eng.closed_throttle_torque(w_e)), eng.max_torque(w_e))
-        return eng.fuel_rate(np.minimum(w_e, eng.speed_max), t)
+        t = np.minimum(np.maximum(t, t_ct), t_max)
+        return eng.fuel_rate(w, t)
+
+    def engine_bounds(self, w_e):
+        """The running engine's closed-throttle and full-load torque at w_e, and the speed
+        its fuel rate is read at (``engine_fuel_rate``)."""
+        eng = self.engine
+        return eng.closed_throttle_torque(w_e), eng.max_torque(w_e), np.minimum(w_e, eng.speed_max)
 
     def traction(self, state, dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope, t_m, starting=False,
                  corrections: int = 2):
@@ -94,11 +102,7 @@ class ParallelStepModel:
             state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt, extra)
         else:
             state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt, corrections=corrections)
-        t_mw = self.wheel_torque(t_done, r_m, eta_m)
-        t_e = demand - t_mw
-        on = t_e > TOL
-        ok = ok_s & (t_e >= -TOL) & (t_e <= cap_e * (1 + 1e-9) + TOL)
-        fuel = np.where(on, self.engine_fuel_rate(w_e, te0, slope, np.maximum(t_e, 0.0)), 0.0)
+        fuel, ok, t_mw, t_e, on = self._engine_side(t_done, ok_s, demand, cap_e, r_m, eta_m, w_e, te0, slope)
         start_fuel = 0.0
         if starting:
             start_fuel = np.where(on, self.declared_start_fuel, 0.0)
@@ -108,6 +112,51 @@ class ParallelStepModel:
                 start_fuel = start_fuel + np.where(on & ~cranked, self.crank_fuel_kg(w_e), 0.0)
                 state_new = np.where(on, after, state_new)
         return fuel, state_new, ok, t_mw, t_e, on, start_fuel
+
+    def _engine_side(self, t_done, ok_s, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds=None):
+        """What the engine gives beside the machine's torque done: (fuel rate, feasible, the
+        machine's wheel torque, the engine's wheel share, engine on)."""
+        t_mw = self.wheel_torque(t_done, r_m, eta_m)
+        t_e = demand - t_mw
+        on = t_e > TOL
+        ok = ok_s & (t_e >= -TOL) & (t_e <= cap_e * (1 + 1e-9) + TOL)
+        fuel = np.where(on, self.engine_fuel_rate(w_e, te0, slope, np.maximum(t_e, 0.0), bounds), 0.0)
+        return fuel, ok, t_mw, t_e, on
+
+    def trace_rows(self, pre: dict, rows, n: int) -> dict:
+        """What of the traction intervals ``rows`` of a precompute ``pre`` does not depend on
+        an accumulator's state, for ``traction_from``: the inputs as columns, the speeds,
+        the candidates that do not depend on it (the engine alone, the machine alone, the
+        engine at full load) and the engine's bounds."""
+        col = {k: np.asarray(pre[k], dtype=float)[rows][:, None]
+               for k in ("dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_e", "te0", "te_slope")}
+        zero = np.zeros(len(rows))
+        fixed = candidate_torques(zero, zero, col["t_wheel"][:, 0], col["cap_e"][:, 0], col["r_m"][:, 0],
+                                  col["eta_m"][:, 0], 1)[:, 1:]
+        col["fixed"] = fixed
+        col["u"] = np.linspace(0.0, 1.0, n)
+        col["w"] = col["w_m"][:, 0]
+        col["bounds"] = self.engine_bounds(col["w_e"])
+        return col
+
+    def traction_from(self, v_gas: float, rows: dict, a: int, b: int, corrections: int = 2):
+        """An accumulator's ``candidate_torques`` and their ``traction`` (an engine that ran
+        in the interval before) from one gas volume (a float), for the intervals a .. b - 1
+        of ``trace_rows``, element by element the numbers the two give, with less work
+        (``HydraulicDrive.apply_from``; what does not depend on the state, once): (candidates,
+        fuel rate, gas volume after, feasible, the machine's wheel torque, the engine's
+        wheel share), intervals as rows."""
+        drive = self.drive
+        p, dp_m, dp_p, t_mot, t_pump, t_pump_range = drive.limits_from(rows["w"][a:b], v_gas)
+        lo = -t_pump_range[:, None]
+        t_m = np.concatenate([lo + (t_mot[:, None] - lo) * rows["u"], rows["fixed"][a:b]], axis=1)
+        dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope = (rows[k][a:b] for k in (
+            "dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_e", "te0", "te_slope"))
+        state_new, t_done, ok_s = drive.apply_from(w_m, t_m, v_gas, dt, corrections,
+                                                   (p, dp_m, dp_p, t_mot[:, None], t_pump[:, None], None))
+        bounds = tuple(x[a:b] for x in rows["bounds"])
+        fuel, ok, t_mw, t_e, _ = self._engine_side(t_done, ok_s, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds)
+        return t_m, fuel, state_new, ok, t_mw, t_e
 
     def crank_power_w(self, w_e, dt):
         """The electric power [W] a battery gives over an interval to crank the engine to

@@ -61,6 +61,7 @@ from hesbus_cli.strategies.parallel_levels import (StorageLevels, WindowSpec, ch
 
 
 STOP_TOP_SPEED_MPS = 130 / 3.6      # the feedback's table of what a stop returns goes up to this speed
+CORRECTIONS = 1                     # an accumulator's mean-pressure corrections in the controller's estimate
 
 
 class EcmsSpec(WindowSpec):
@@ -156,16 +157,19 @@ class Ecms(StorageLevels):
         return self.target if self.level_kind == "pressure" else level
 
     def prepare(self, cycle, initial_levels: dict | None = None) -> "Ecms":
-        """A fresh integral of the feedback's error over this cycle's run and, for a
-        battery, every interval's candidates at once on the cycle's trace (a battery's
-        outcome of a torque does not depend on its SOC): each step then weighs its row,
-        where the forward check has not changed the interval."""
+        """A fresh memory of the feedback (``ErrorIntegral``) over this cycle's run and the
+        cycle's trace intervals tabulated: for a battery every interval's candidates at
+        once (a battery's outcome of a torque does not depend on its SOC), for an
+        accumulator what does not depend on its state, its candidates then evaluated in
+        blocks of intervals from one gas volume (``AccumulatorTable``).  Each step weighs
+        its row, where the forward check has not changed the interval."""
         integral = ErrorIntegral(cycle.time_s, cycle.speed_mps)
-        if self.level_kind != "soc" or self.graph is None:
+        if self.graph is None:
             return replace(self, integral=integral)
         model, pre = trace_intervals(self.graph, cycle, self)
-        return replace(self, table=EcmsTable(model, pre, self.candidates, self.start_cost_horizon),
-                       integral=integral)
+        table = (EcmsTable(model, pre, self.candidates, self.start_cost_horizon) if self.level_kind == "soc"
+                 else AccumulatorTable(model, pre, self.candidates))
+        return replace(self, table=table, integral=integral)
 
     # ------------------------------------------------------------------ what the runs ask
     def stop_return(self, speed: float) -> float:
@@ -198,9 +202,10 @@ class Ecms(StorageLevels):
         level = model.drive.level_of(state)
         tab = self.table
         r = tab.row(i, demand, step.w_m, dt) if tab is not None else -1
-        s = self.equivalence(model.drive.battery.energy_j * state if tab is not None
+        battery = isinstance(tab, EcmsTable)
+        s = self.equivalence(model.drive.battery.energy_j * state if battery
                              else float(model.stored_energy(state)), speed, i)
-        if r >= 0:
+        if r >= 0 and battery:
             t_m, t_e, t_mw = tab.t_m[r], tab.t_e[r], tab.t_mw[r]
             on = step.was_on
             cost = tab.fuel_w[r] + s * tab.p_storage[r]
@@ -211,12 +216,18 @@ class Ecms(StorageLevels):
             if state - tab.dsoc_max[r] < tab.soc_min or state - tab.dsoc_min[r] > tab.soc_max:
                 ok = ok & window_ok(model.drive.battery, state, state - d)
         else:
-            t_m = step.candidates(self.candidates)
-            # an accumulator's mean pressure with one correction, not two: the controller's
-            # estimate (the same choices on the CCBC; the run then moves the gas exactly)
-            fuel, plain_new, ok, t_mw, t_e, _, _ = step.evaluate(t_m, starting=False, corrections=1)
-            e0 = model.stored_energy(state)
-            cost = fuel * model.lhv + s * (e0 - model.stored_energy(plain_new)) / dt
+            if r >= 0:
+                # an accumulator's row of the block evaluated from this gas volume
+                t_m, fuel_w, plain_new, e_new, p_storage, ok, t_mw, t_e = tab.at(r, state, model)
+            else:
+                t_m = step.candidates(self.candidates)
+                # an accumulator's mean pressure with one correction, not two: the controller's
+                # estimate (the same choices on the CCBC; the run then moves the gas exactly)
+                fuel, plain_new, ok, t_mw, t_e, _, _ = step.evaluate(t_m, starting=False, corrections=CORRECTIONS)
+                fuel_w = fuel * model.lhv
+                e_new = model.stored_energy(plain_new)
+                p_storage = (model.stored_energy(state) - e_new) / dt
+            cost = fuel_w + s * p_storage
             if not step.was_on:
                 if model.drive.kind == "soc":
                     # feasible and what it costs with the start (the crank's power on the battery's)
@@ -228,7 +239,7 @@ class Ecms(StorageLevels):
                                                                       0.0, model.crank_fuel_kg(step.w_e))
                 # an engine that was stopped must start to run: its cost (the stored energy at s,
                 # the fuel as fuel) spread over how long it then runs
-                start_w = (s * (model.stored_energy(plain_new) - model.stored_energy(start_new))
+                start_w = (s * (e_new - model.stored_energy(start_new))
                            + start_fuel * model.lhv) / self.start_cost_horizon
                 cost = cost + np.where(t_e > 1e-6, start_w, 0.0)
         if not machine_ok:
@@ -305,7 +316,61 @@ class ErrorIntegral:
         return min(max((returned + prior) / (predicted + prior), lo), hi)
 
 
-class EcmsTable:
+class _TraceRows:
+    """The traction intervals of a cycle's trace as rows, and which a run's interval takes."""
+
+    def _rows(self, pre) -> np.ndarray:
+        rows = np.flatnonzero(np.asarray(pre["t_wheel"]) > 0)
+        self.row_of = [-1] * len(pre["t_wheel"])
+        for r, i in enumerate(rows.tolist()):
+            self.row_of[i] = r
+        self.demand, self.w_m, self.dt = (np.asarray(pre[k])[rows].tolist() for k in ("t_wheel", "w_m", "dt"))
+        return rows
+
+    def row(self, i: int, demand: float, w_m: float, dt: float) -> int:
+        """Interval i's row, or -1 where it has none or the run's interval is not the trace's."""
+        r = self.row_of[i] if i < len(self.row_of) else -1
+        if r >= 0 and (self.demand[r] != demand or self.w_m[r] != w_m or self.dt[r] != dt):
+            return -1
+        return r
+
+
+class AccumulatorTable(_TraceRows):
+    """An accumulator's traction intervals of a cycle's trace, what of them does not
+    depend on its state, and the latest block of rows evaluated from one gas volume
+    (``ParallelStepModel.traction_from``, element by element what the step-by-step
+    candidates give): a run's interval takes its row of the block where the gas volume
+    is the block's (the engine alone or at a standstill moves no gas), else a new block
+    is evaluated from the interval's, longer the longer the last one served."""
+
+    MAX_BLOCK = 32
+
+    def __init__(self, model, pre, n: int):
+        self.rows = model.trace_rows(pre, self._rows(pre), n)
+        self.block = None           # (gas volume, first row, end row, arrays)
+        self.used = 1               # rows the latest block served
+        self.size = 2
+
+    def at(self, r: int, state: float, model):
+        """Row r's (candidates, fuel power W, gas volume after, its stored energy, storage
+        power W, feasible, the machine's wheel torque, the engine's wheel share) from gas
+        volume ``state``."""
+        b = self.block
+        if b is None or b[0] != state or not (b[1] <= r < b[2]):
+            if b is not None:
+                self.size = min(self.MAX_BLOCK, max(2, 2 * self.used))
+            end = min(len(self.demand), r + self.size)
+            t_m, fuel, new, ok, t_mw, t_e = model.traction_from(state, self.rows, r, end, corrections=CORRECTIONS)
+            e_new = model.stored_energy(new)
+            p_storage = (model.stored_energy(state) - e_new) / self.rows["dt"][r:end]
+            b = self.block = (state, r, end, (t_m, fuel * model.lhv, new, e_new, p_storage, ok, t_mw, t_e))
+            self.used = 0
+        k = r - b[1]
+        self.used = max(self.used, k + 1)
+        return tuple(a[k] for a in b[3])
+
+
+class EcmsTable(_TraceRows):
     """A battery's traction candidates of every traction interval of a cycle's trace, at
     once (``parallel_step.traction_table``: a battery's outcome of a torque does not
     depend on its SOC, only the window's bounds do), folded for the per-step choice:
@@ -316,15 +381,11 @@ class EcmsTable:
 
     def __init__(self, model, pre, n: int, horizon_s: float):
         battery = model.drive.battery
-        rows = np.flatnonzero(np.asarray(pre["t_wheel"]) > 0)
+        rows = self._rows(pre)
         sub = {k: (np.asarray(v)[rows] if k != "states" else [st[rows] for st in v]) for k, v in pre.items()}
         mid = 0.5 * (battery.soc_min + battery.soc_max)
         on, start = (traction_table(model, sub, n, mid, starting) for starting in (False, True))
         dt = sub["dt"][:, None]
-        self.row_of = [-1] * len(pre["t_wheel"])
-        for r, i in enumerate(rows.tolist()):
-            self.row_of[i] = r
-        self.demand, self.w_m, self.dt = (sub[k].tolist() for k in ("t_wheel", "w_m", "dt"))
         self.t_m, self.t_e, self.t_mw = on["t_m"], on["t_e"], on["t_mw"]
         self.fuel_w = on["fuel"] * model.lhv
         self.p_storage = battery.energy_j * on["dsoc"] / dt
@@ -338,10 +399,3 @@ class EcmsTable:
         both = np.concatenate([on["dsoc"], start["dsoc"]], axis=1)
         self.dsoc_max, self.dsoc_min = both.max(axis=1).tolist(), both.min(axis=1).tolist()
         self.soc_min, self.soc_max = battery.soc_min, battery.soc_max
-
-    def row(self, i: int, demand: float, w_m: float, dt: float) -> int:
-        """Interval i's row, or -1 where it has none or the run's interval is not the trace's."""
-        r = self.row_of[i] if i < len(self.row_of) else -1
-        if r >= 0 and (self.demand[r] != demand or self.w_m[r] != w_m or self.dt[r] != dt):
-            return -1
-        return r

@@ -4,6 +4,7 @@ cheapest weighed candidate (the ECMS and dynamic programming)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,8 +69,8 @@ def cheapest(cost, ok, t_e, t_mw, demand: float, engine_cap: float, machine_cap:
     feasible, the engine as far as it can and the machine the rest (the run's forward
     check then lowers the speed if even that falls short)."""
     cost = np.where(ok, cost, np.inf)
-    j = int(np.argmin(cost))
-    if not np.isfinite(cost[j]):
+    j = cost.argmin()                   # the method: a per-step hot path
+    if not math.isfinite(cost[j]):
         te = min(demand, engine_cap)
         return te, min(demand - te, machine_cap)
     return float(t_e[j]), float(t_mw[j])
