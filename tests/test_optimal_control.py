@@ -163,6 +163,17 @@ def _ecms(graph, **kw):
     return dataclasses.replace(load_strategy("ecms", graph), **kw)
 
 
+@pytest.mark.parametrize("name", ["hev", "hhv"])
+def test_engine_fuel_curve_is_fuel_rate(name, request):
+    """``Engine.fuel_curve`` (the speed's terms once) gives ``fuel_rate``'s numbers."""
+    engine = request.getfixturevalue(name).engine_path.source
+    rng = np.random.default_rng(3)
+    w = rng.uniform(engine.idle_speed, engine.speed_max, (9, 1))
+    torque = rng.uniform(-200.0, 900.0, (4, 7))
+    curve = engine.fuel_curve(w)
+    assert np.array_equal(curve(torque, slice(2, 6)), engine.fuel_rate(w[2:6], torque))
+
+
 def test_a_higher_equivalence_factor_leaves_more_charge(hev, ccbc):
     """Pure ECMS (no feedback): the dearer battery energy is, the less of it is used."""
     ends = []

@@ -76,6 +76,13 @@ class EngineModel(ABC):
     def fuel_rate(self, w, torque):
         """See the class docstring."""
 
+    def fuel_curve(self, w):
+        """``fuel_rate`` at these speeds for torques given later, what depends on the speed
+        alone worked out once (a caller that asks at many torques a speed):
+        ``curve(torque, rows)``, ``rows`` a slice of w's first axis."""
+        w = np.asarray(w, dtype=float)
+        return lambda torque, rows: self.fuel_rate(w[rows], torque)
+
     def rated_power(self, samples: int = 2001) -> tuple[float, float]:
         """Peak of full-load power over the speed range: (power W, speed rad/s)."""
         w = np.linspace(self.speed_min, self.speed_max, samples)
@@ -126,6 +133,24 @@ class WillansEngineModel(EngineModel):
         if self.curvature_per_pa:
             out = out + _poly(self.curvature_per_pa, cm) * pme * pme
         return out
+
+    def fuel_curve(self, w):
+        """``EngineModel.fuel_curve``: the friction, efficiency and curvature terms of the
+        mean piston speed once, the same numbers as ``fuel_rate``."""
+        w = np.asarray(w, dtype=float)
+        cm = self.mean_piston_speed(w)
+        friction, inverse = _poly(self.friction_mep_pa, cm), _poly(self.inverse_efficiency, cm)
+        curvature = _poly(self.curvature_per_pa, cm) if self.curvature_per_pa else None
+        per_s = w / (2.0 * math.pi * (self.strokes_per_cycle / 2))
+        k, displacement, lhv = self._mep_per_nm, self.displacement_m3, self.lhv_j_per_kg
+
+        def curve(torque, rows):
+            pme = k * torque
+            out = (pme + friction[rows]) * inverse[rows]
+            if curvature is not None:
+                out = out + curvature[rows] * pme * pme
+            return np.maximum(out, 0.0) * displacement * per_s[rows] / lhv
+        return curve
 
     def fuel_rate(self, w, torque):
         """Fuel mass flow [kg/s]; zero at and below the zero-fuel (friction) line."""
@@ -197,6 +222,10 @@ class ScaledEngineModel(EngineModel):
     def fuel_rate(self, w, torque):
         return self.s_n * self.s_t * self.base.fuel_rate(w / self.s_n, torque / self.s_t)
 
+    def fuel_curve(self, w):
+        base = self.base.fuel_curve(np.asarray(w, dtype=float) / self.s_n)
+        return lambda torque, rows: self.s_n * self.s_t * base(torque / self.s_t, rows)
+
 
 @dataclass
 class Engine:
@@ -223,6 +252,9 @@ class Engine:
 
     def fuel_rate(self, w, torque):
         return self.model.fuel_rate(w, torque)
+
+    def fuel_curve(self, w):
+        return self.model.fuel_curve(w)
 
     def bsfc_g_per_kwh(self, w, torque):
         p = np.asarray(w) * np.asarray(torque)

@@ -95,13 +95,21 @@ class PumpMotor:
                                        d / m.bulk, m.cst * d ** (2 / 3) * math.sqrt(2 / m.rho))
         return c
 
-    def torque_limits_array(self, w, dp):
-        """``torque_limits`` on arrays (w and dp broadcast)."""
-        d, c_v, c_f, c_h, _, _, _ = self._array_constants()
-        w, dp = np.abs(w), np.asarray(dp, dtype=float)
+    def speed_terms_array(self, w) -> tuple:
+        """What of ``torque_limits_array`` depends on the speed alone, for a caller that asks
+        at several pressures: (|w|, the rating, the speed's torque loss, within the speed limit)."""
+        _, c_v, _, c_h, _, _, _ = self._array_constants()
+        w = np.abs(w)
         rating = np.minimum(self.max_torque, self.max_power / np.maximum(w, 1e-9))
-        loss = (c_v + c_h * w) * w + c_f * dp
-        ok = (w <= self.max_speed * (1 + 1e-9)) & (dp > 0)
+        return w, rating, (c_v + c_h * w) * w, w <= self.max_speed * (1 + 1e-9)
+
+    def torque_limits_array(self, w, dp, terms=None):
+        """``torque_limits`` on arrays (w and dp broadcast); ``terms``: ``speed_terms_array(w)``."""
+        d, _, c_f, _, _, _, _ = self._array_constants()
+        w, rating, loss_w, fast_ok = terms if terms is not None else self.speed_terms_array(w)
+        dp = np.asarray(dp, dtype=float)
+        loss = loss_w + c_f * dp
+        ok = fast_ok & (dp > 0)
         t_mot = np.where(ok, np.minimum(np.maximum(0.0, d * dp - loss), rating), 0.0)
         t_pump = np.where(ok, np.minimum(d * dp + loss, rating), 0.0)
         return t_mot, t_pump

@@ -230,19 +230,21 @@ class HydraulicDrive:
                                   & (v_gas > self.v_fill_min * (1 + 1e-12))))
         return v_new, t_done, ok
 
-    def limits_from(self, w, v_gas: float) -> tuple:
+    def limits_from(self, w, v_gas: float, terms=None) -> tuple:
         """From one gas volume (a float), at speeds w: (pressure, motoring and pumping port
         pressures as ``apply_array`` sees them, the largest motoring torque, the largest
         pumping torque as ``apply_array`` bounds it, and as ``torque_range_array`` does
-        (its own rounding of the port pressure)) for ``apply_from`` and the candidates."""
+        (its own rounding of the port pressure)) for ``apply_from`` and the candidates;
+        ``terms``: the unit's ``speed_terms_array(w)``, where the caller keeps them."""
         acc, pm = self.acc, self.pm
         w = np.abs(np.asarray(w, dtype=float))
+        terms = terms if terms is not None else pm.speed_terms_array(w)
         p = acc.precharge_pressure * (acc.gas_volume_max / float(v_gas)) ** acc.polytropic_index
         p_res = pm.reservoir_pressure
         dp_m, dp_p = p * self.sqrt_eta - p_res, p * (1.0 / self.sqrt_eta) - p_res   # apply_array's p * factor
-        t_mot, _ = pm.torque_limits_array(w, dp_m)
-        _, t_pump = pm.torque_limits_array(w, dp_p)
-        _, t_pump_range = pm.torque_limits_array(w, p / self.sqrt_eta - p_res)
+        t_mot, _ = pm.torque_limits_array(w, dp_m, terms)
+        _, t_pump = pm.torque_limits_array(w, dp_p, terms)
+        _, t_pump_range = pm.torque_limits_array(w, p / self.sqrt_eta - p_res, terms)
         return p, dp_m, dp_p, t_mot, t_pump, t_pump_range
 
     def apply_from(self, w, t, v_gas: float, dt, corrections: int = 2, limits=None):

@@ -63,14 +63,15 @@ class ParallelStepModel:
         """The machine's torque at the wheels for shaft torque t_m."""
         return np.where(t_m > 0, t_m * r_m * eta_m, t_m * r_m / eta_m)
 
-    def engine_fuel_rate(self, w_e, te0, slope, t_share, bounds=None):
+    def engine_fuel_rate(self, w_e, te0, slope, t_share, bounds=None, curve=None):
         """Fuel [kg/s] of the running engine giving ``t_share`` at the wheels; ``bounds``:
-        ``engine_bounds(w_e)``, where the caller keeps them."""
+        ``engine_bounds(w_e)``, and ``curve``: its fuel rate as a function of the torque at
+        their speed (``Engine.fuel_curve``), where the caller keeps them."""
         eng = self.engine
         t_ct, t_max, w = bounds if bounds is not None else self.engine_bounds(w_e)
         t = te0 + slope * t_share
         t = np.minimum(np.maximum(t, t_ct), t_max)
-        return eng.fuel_rate(w, t)
+        return curve(t) if curve is not None else eng.fuel_rate(w, t)
 
     def engine_bounds(self, w_e):
         """The running engine's closed-throttle and full-load torque at w_e, and the speed
@@ -113,21 +114,22 @@ class ParallelStepModel:
                 state_new = np.where(on, after, state_new)
         return fuel, state_new, ok, t_mw, t_e, on, start_fuel
 
-    def _engine_side(self, t_done, ok_s, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds=None):
+    def _engine_side(self, t_done, ok_s, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds=None, curve=None):
         """What the engine gives beside the machine's torque done: (fuel rate, feasible, the
         machine's wheel torque, the engine's wheel share, engine on)."""
         t_mw = self.wheel_torque(t_done, r_m, eta_m)
         t_e = demand - t_mw
         on = t_e > TOL
         ok = ok_s & (t_e >= -TOL) & (t_e <= cap_e * (1 + 1e-9) + TOL)
-        fuel = np.where(on, self.engine_fuel_rate(w_e, te0, slope, np.maximum(t_e, 0.0), bounds), 0.0)
+        fuel = np.where(on, self.engine_fuel_rate(w_e, te0, slope, np.maximum(t_e, 0.0), bounds, curve), 0.0)
         return fuel, ok, t_mw, t_e, on
 
     def trace_rows(self, pre: dict, rows, n: int) -> dict:
         """What of the traction intervals ``rows`` of a precompute ``pre`` does not depend on
         an accumulator's state, for ``traction_from``: the inputs as columns, the speeds,
         the candidates that do not depend on it (the engine alone, the machine alone, the
-        engine at full load) and the engine's bounds."""
+        engine at full load), the engine's bounds and fuel curve (``Engine.fuel_curve``)
+        and, for an accumulator, the unit's speed terms (``PumpMotor.speed_terms_array``)."""
         col = {k: np.asarray(pre[k], dtype=float)[rows][:, None]
                for k in ("dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_e", "te0", "te_slope")}
         zero = np.zeros(len(rows))
@@ -137,6 +139,9 @@ class ParallelStepModel:
         col["u"] = np.linspace(0.0, 1.0, n)
         col["w"] = col["w_m"][:, 0]
         col["bounds"] = self.engine_bounds(col["w_e"])
+        col["fuel_curve"] = self.engine.fuel_curve(col["bounds"][2])
+        if self.drive.kind != "soc":
+            col["terms"] = self.drive.pm.speed_terms_array(col["w"])
         return col
 
     def traction_from(self, v_gas: float, rows: dict, a: int, b: int, corrections: int = 2):
@@ -147,7 +152,8 @@ class ParallelStepModel:
         fuel rate, gas volume after, feasible, the machine's wheel torque, the engine's
         wheel share), intervals as rows."""
         drive = self.drive
-        p, dp_m, dp_p, t_mot, t_pump, t_pump_range = drive.limits_from(rows["w"][a:b], v_gas)
+        p, dp_m, dp_p, t_mot, t_pump, t_pump_range = drive.limits_from(rows["w"][a:b], v_gas,
+                                                                       tuple(x[a:b] for x in rows["terms"]))
         lo = -t_pump_range[:, None]
         t_m = np.concatenate([lo + (t_mot[:, None] - lo) * rows["u"], rows["fixed"][a:b]], axis=1)
         dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope = (rows[k][a:b] for k in (
@@ -155,7 +161,9 @@ class ParallelStepModel:
         state_new, t_done, ok_s = drive.apply_from(w_m, t_m, v_gas, dt, corrections,
                                                    (p, dp_m, dp_p, t_mot[:, None], t_pump[:, None], None))
         bounds = tuple(x[a:b] for x in rows["bounds"])
-        fuel, ok, t_mw, t_e, _ = self._engine_side(t_done, ok_s, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds)
+        curve, block = rows["fuel_curve"], slice(a, b)
+        fuel, ok, t_mw, t_e, _ = self._engine_side(t_done, ok_s, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds,
+                                                   lambda t: curve(t, block))
         return t_m, fuel, state_new, ok, t_mw, t_e
 
     def crank_power_w(self, w_e, dt):
