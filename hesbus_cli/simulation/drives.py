@@ -83,25 +83,31 @@ class ElectricDrive:
         i_chg = np.minimum(b.max_current, np.maximum(0.0, (b.soc_max - soc) * q / dt))
         return v * i_dis - r * i_dis * i_dis, v * i_chg + r * i_chg * i_chg
 
-    def apply_array(self, w, t, soc, dt, extra=0.0):
+    def apply_array(self, w, t, soc, dt, extra=0.0, memo=None):
         """``apply`` for candidate torques t (broadcast against soc): (SOC after, the
         torque done: t, feasible).  ``extra``: terminal power drawn besides (the
         accessories while the engine is stopped).  Feasible: within the machine's
         envelope, a generating torque no more than the one that returns the most power
-        and returning power, the terminal power within the battery's limits."""
+        and returning power, the terminal power within the battery's limits.  ``memo``
+        (a dict): the machine's part (its electric power, its envelope's feasibility),
+        kept there for a second call with the same w and t (another ``extra``)."""
         m = self.machine
         t = np.asarray(t, dtype=float)
-        p_el = np.where(t == 0.0, 0.0, m.electric_power_array(w, t))    # not energised at 0, as ``apply``
+        if memo is not None and "machine" in memo:
+            p_el, ok_m = memo["machine"]
+        else:
+            p_el = np.where(t == 0.0, 0.0, m.electric_power_array(w, t))    # not energised at 0, as ``apply``
+            tau = np.abs(t)
+            best = m.model.best_regen_torque_array(w)
+            ok_m = (tau <= m.max_torque_array(w) * (1 + 1e-9) + 1e-9) \
+                & (~(t < 0) | ((tau <= best * (1 + 1e-9) + 1e-9) & (p_el < 0)))
+            if memo is not None:
+                memo["machine"] = (p_el, ok_m)
         p_term = p_el + extra
         current = self.battery.current_array(p_term)
         soc_new = soc - current * dt / (self.battery.capacity_ah * 3600.0)
         p_dis, p_chg = self.power_limits_array(soc, dt)
-        tau = np.abs(t)
-        ok = (tau <= m.max_torque_array(w) * (1 + 1e-9) + 1e-9) & (p_term <= p_dis * (1 + 1e-9) + 1e-6) \
-            & (p_term >= -p_chg * (1 + 1e-9) - 1e-6)
-        gen = t < 0
-        best = m.model.best_regen_torque_array(w)
-        ok = ok & (~gen | ((tau <= best * (1 + 1e-9) + 1e-9) & (p_el < 0)))
+        ok = ok_m & (p_term <= p_dis * (1 + 1e-9) + 1e-6) & (p_term >= -p_chg * (1 + 1e-9) - 1e-6)
         return soc_new, np.broadcast_to(t, np.shape(soc_new)), ok
 
     def torque_range_array(self, w, soc):

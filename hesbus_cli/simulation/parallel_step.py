@@ -80,7 +80,7 @@ class ParallelStepModel:
         return eng.closed_throttle_torque(w_e), eng.max_torque(w_e), np.minimum(w_e, eng.speed_max)
 
     def traction(self, state, dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope, t_m, starting=False,
-                 corrections: int = 2):
+                 corrections: int = 2, memo=None):
         """For candidate shaft torques ``t_m`` (broadcast against ``state``) of an interval
         with a positive wheel torque demand: (fuel rate kg/s, state after, feasible, the
         machine's wheel torque, the engine's wheel share, engine on, start fuel kg).
@@ -90,7 +90,10 @@ class ParallelStepModel:
         crank's electric power on top of the machine's, within its discharge limit; an
         accumulator's gas gives the crank energy after the machine's step, or, where it
         cannot, fuel cranks; the declared start fuel burns in either case.  ``corrections``:
-        an accumulator's mean-pressure corrections (``HydraulicDrive.apply_array``)."""
+        an accumulator's mean-pressure corrections (``HydraulicDrive.apply_array``).
+        ``memo`` (a dict, a battery only): what does not depend on ``starting`` (the
+        machine's electric power, the engine's side: a battery does the torque asked),
+        kept there for a second call with the same intervals and candidates."""
         drive = self.drive
         if drive.kind == "soc":
             # the torque asked is the torque done (the battery's limits are feasibility);
@@ -100,10 +103,17 @@ class ParallelStepModel:
             extra = np.where(running, 0.0, self.graph.chassis.accessory_power_w)
             if starting:
                 extra = extra + np.where(running, self.crank_power_w(w_e, dt), 0.0)
-            state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt, extra)
+            state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt, extra, memo=memo)
         else:
+            memo = None
             state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt, corrections=corrections)
-        fuel, ok, t_mw, t_e, on = self._engine_side(t_done, ok_s, demand, cap_e, r_m, eta_m, w_e, te0, slope)
+        if memo is not None and "engine" in memo:
+            fuel, ok_e, t_mw, t_e, on = memo["engine"]
+        else:
+            fuel, ok_e, t_mw, t_e, on = self._engine_side(t_done, demand, cap_e, r_m, eta_m, w_e, te0, slope)
+            if memo is not None:
+                memo["engine"] = (fuel, ok_e, t_mw, t_e, on)
+        ok = ok_s & ok_e
         start_fuel = 0.0
         if starting:
             start_fuel = np.where(on, self.declared_start_fuel, 0.0)
@@ -114,13 +124,13 @@ class ParallelStepModel:
                 state_new = np.where(on, after, state_new)
         return fuel, state_new, ok, t_mw, t_e, on, start_fuel
 
-    def _engine_side(self, t_done, ok_s, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds=None, curve=None):
-        """What the engine gives beside the machine's torque done: (fuel rate, feasible, the
-        machine's wheel torque, the engine's wheel share, engine on)."""
+    def _engine_side(self, t_done, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds=None, curve=None):
+        """What the engine gives beside the machine's torque done: (fuel rate, within the
+        engine's reach, the machine's wheel torque, the engine's wheel share, engine on)."""
         t_mw = self.wheel_torque(t_done, r_m, eta_m)
         t_e = demand - t_mw
         on = t_e > TOL
-        ok = ok_s & (t_e >= -TOL) & (t_e <= cap_e * (1 + 1e-9) + TOL)
+        ok = (t_e >= -TOL) & (t_e <= cap_e * (1 + 1e-9) + TOL)
         fuel = np.where(on, self.engine_fuel_rate(w_e, te0, slope, np.maximum(t_e, 0.0), bounds, curve), 0.0)
         return fuel, ok, t_mw, t_e, on
 
@@ -162,9 +172,9 @@ class ParallelStepModel:
                                                    (p, dp_m, dp_p, t_mot[:, None], t_pump[:, None], None))
         bounds = tuple(x[a:b] for x in rows["bounds"])
         curve, block = rows["fuel_curve"], slice(a, b)
-        fuel, ok, t_mw, t_e, _ = self._engine_side(t_done, ok_s, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds,
-                                                   lambda t: curve(t, block))
-        return t_m, fuel, state_new, ok, t_mw, t_e
+        fuel, ok_e, t_mw, t_e, _ = self._engine_side(t_done, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds,
+                                                     lambda t: curve(t, block))
+        return t_m, fuel, state_new, ok_s & ok_e, t_mw, t_e
 
     def crank_power_w(self, w_e, dt):
         """The electric power [W] a battery gives over an interval to crank the engine to
@@ -270,14 +280,16 @@ class TractionStep:
                                    corrections=corrections)
 
 
-def traction_table(model: ParallelStepModel, pre: dict, n: int, state, starting: bool = False) -> dict:
+def traction_table(model: ParallelStepModel, pre: dict, n: int, state, starting: bool = False,
+                   memo: dict | None = None) -> dict:
     """Every interval's traction candidates at once, from a battery state ``state`` where
     its window does not bind (the battery's outcome of a torque is the same at any SOC;
     only the window's bounds are not: ``window_ok`` checks them for a run's SOC):
     the candidates (intervals × n + 3), the fuel rate, the SOC a candidate takes
     (``dsoc``), feasibility apart from the window, the wheel shares and the start fuel,
     for an engine that ran in the interval before or (``starting``) did not (each
-    interval's crank power its own)."""
+    interval's crank power its own).  ``memo``: a dict shared by the calls for the same
+    intervals (with and without ``starting``): what they share is worked out once."""
     if model.drive.kind != "soc":
         raise ValueError("a table of traction candidates holds for a battery only")
     col = {k: np.asarray(pre[k], dtype=float)[:, None] for k in ("dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m",
@@ -286,7 +298,7 @@ def traction_table(model: ParallelStepModel, pre: dict, n: int, state, starting:
     t_m = candidate_torques(lo, hi, pre["t_wheel"], pre["cap_e"], pre["r_m"], pre["eta_m"], n)
     fuel, state_new, ok, t_mw, t_e, on, start_fuel = model.traction(
         state, col["dt"], col["t_wheel"], col["cap_e"], col["r_m"], col["eta_m"], col["w_m"], col["w_e"],
-        col["te0"], col["te_slope"], t_m, starting=starting)
+        col["te0"], col["te_slope"], t_m, starting=starting, memo=memo)
     start_fuel = np.broadcast_to(start_fuel, t_m.shape)
     return {"t_m": t_m, "fuel": fuel, "dsoc": state - state_new, "ok": ok, "t_mw": t_mw, "t_e": t_e,
             "start_fuel": start_fuel, "demand": np.asarray(pre["t_wheel"], dtype=float),

@@ -384,7 +384,8 @@ class EcmsTable(_TraceRows):
         rows = self._rows(pre)
         sub = {k: (np.asarray(v)[rows] if k != "states" else [st[rows] for st in v]) for k, v in pre.items()}
         mid = 0.5 * (battery.soc_min + battery.soc_max)
-        on, start = (traction_table(model, sub, n, mid, starting) for starting in (False, True))
+        memo = {}
+        on, start = (traction_table(model, sub, n, mid, starting, memo) for starting in (False, True))
         dt = sub["dt"][:, None]
         self.t_m, self.t_e, self.t_mw = on["t_m"], on["t_e"], on["t_mw"]
         self.fuel_w = on["fuel"] * model.lhv
