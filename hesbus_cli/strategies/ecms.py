@@ -34,7 +34,10 @@ it), so one R(v) holds no cycle's end to 0.005 SOC.  With
 own brakings have returned over what R(v) gave them (R(v) counting as that much
 energy of stops before the first): the reference is learned from the cycle as it
 is driven, the same parameters for every cycle.  The candidates are evaluated as
-arrays by the run's own step model (``simulation.parallel_step``).
+arrays by the run's own step model (``simulation.parallel_step``), tabulated by
+``prepare`` on the cycle's trace: a battery's all at once (``EcmsTable``), an
+accumulator's state-free part once and its candidates in blocks of intervals from
+one gas volume (``AccumulatorTable``), the numbers the step-by-step evaluation gives.
 
 Braking is as in the rule-based strategy: the machine regenerates as much as it
 and its storage take, where that returns energy (above
