@@ -250,7 +250,8 @@ class HydraulicDrive:
         dp_m, dp_p = p * self.sqrt_eta - p_res, p * (1.0 / self.sqrt_eta) - p_res   # apply_array's p * factor
         t_mot, _ = pm.torque_limits_array(w, dp_m, terms)
         _, t_pump = pm.torque_limits_array(w, dp_p, terms)
-        _, t_pump_range = pm.torque_limits_array(w, p / self.sqrt_eta - p_res, terms)
+        dp_r = p / self.sqrt_eta - p_res
+        t_pump_range = t_pump if dp_r == dp_p else pm.torque_limits_array(w, dp_r, terms)[1]
         return p, dp_m, dp_p, t_mot, t_pump, t_pump_range
 
     def apply_from(self, w, t, v_gas: float, dt, corrections: int = 2, limits=None):
@@ -271,8 +272,8 @@ class HydraulicDrive:
         e0 = (p * v - p0v0) / (n - 1)
         d, c_v, c_f, c_h, c_s, c_b, c_st = pm._array_constants()
         # the predictor: operate_array at the pressure at the start, two port pressures a row
-        hyd = c_h * w * w
-        fixed_m, fixed_p = c_v * w + c_f * dp_m, c_v * w + c_f * dp_p
+        hyd, cvw = c_h * w * w, c_v * w
+        fixed_m, fixed_p = cvw + c_f * dp_m, cvw + c_f * dp_p
         den = d * dp_m - hyd
         x = np.where(motoring, (t + fixed_m) / np.where(den != 0, den, np.inf),
                      np.maximum(0.0, (-t - fixed_p) / (d * dp_p + hyd)))
@@ -281,16 +282,23 @@ class HydraulicDrive:
                                                      c_st * math.sqrt(max(dp_p, 0.0)))
         dw = x * d * w
         q = np.where(motoring, dw + q_loss, q_loss - dw)
-        off = t == 0.0
-        if dp_m <= 0 or dp_p <= 0:
-            off = off | (dp <= 0)
+        off_t = t == 0.0
+        off = off_t | (dp <= 0) if dp_m <= 0 or dp_p <= 0 else off_t
         q = np.where(off, 0.0, q)
         factor = None
         for k in range(1 + corrections):
             if k > 0:
+                # operate_array at the mean pressures, the row's speed terms kept
                 if factor is None:
                     factor = np.where(motoring, sq, inv)
-                _, q = pm.operate_array(w, t, p * factor - p_res)
+                dp = p * factor - p_res
+                fixed = cvw + c_f * dp
+                den = d * dp - hyd
+                x = np.where(motoring, (t + fixed) / np.where(den != 0, den, np.inf),
+                             np.maximum(0.0, (-t - fixed) / (d * dp + hyd)))
+                q_loss = (c_s + x * c_b * w) * dp + c_st * np.sqrt(np.maximum(dp, 0.0))
+                dw = x * d * w
+                q = np.where(off_t | (dp <= 0), 0.0, np.where(motoring, dw + q_loss, q_loss - dw))
             vq = v + q * dt
             v_new = np.where(q < 0, np.minimum(v, np.maximum(self.v_fill_min, vq)),
                              np.maximum(v, np.minimum(v_max, vq)))
@@ -302,7 +310,7 @@ class HydraulicDrive:
             p = np.where(moved, (e0 - (p_new * v_new - p0v0) / (n - 1)) / np.where(moved, dv, 1.0), p)
         q_done = (v_new - v) / dt
         clipped = np.abs(q_done - q) > 1e-12
-        t_done = np.where(clipped, t * (q_done / np.where(q != 0, q, np.inf)), t)
+        t_done = np.where(clipped, t * (q_done / np.where(q != 0, q, np.inf)), t) if clipped.any() else t
         ok = np.where(motoring, t <= t_mot * (1 + 1e-9) + 1e-9,
                       (t >= 0) | ((-t <= t_pump * (1 + 1e-9) + 1e-9) & (q < 0) & (v > self.v_fill_min * (1 + 1e-12))))
         return v_new, t_done, ok

@@ -344,15 +344,20 @@ class AccumulatorTable(_TraceRows):
     (``ParallelStepModel.traction_from``, element by element what the step-by-step
     candidates give): a run's interval takes its row of the block where the gas volume
     is the block's (the engine alone or at a standstill moves no gas), else a new block
-    is evaluated from the interval's, longer the longer the last one served."""
+    is evaluated from the interval's, up to ``BLOCK`` rows and not past the trace's next
+    braking (regeneration moves the gas)."""
 
-    MAX_BLOCK = 32
+    BLOCK = 16                  # rows of a block (at most: it ends where the trace brakes next)
 
     def __init__(self, model, pre, n: int):
-        self.rows = model.trace_rows(pre, self._rows(pre), n)
+        rows = self._rows(pre)
+        self.rows = model.trace_rows(pre, rows, n)
+        # a block ends where the trace brakes next (regeneration moves the gas)
+        braking = np.flatnonzero(np.asarray(pre["t_wheel"]) < 0)
+        nxt = np.searchsorted(braking, rows, side="right")
+        after = np.where(nxt < len(braking), braking[np.minimum(nxt, len(braking) - 1)], len(pre["t_wheel"]))
+        self.cut = np.searchsorted(rows, after, side="right").tolist()
         self.block = None           # (gas volume, first row, end row, arrays)
-        self.used = 1               # rows the latest block served
-        self.size = 2
 
     def at(self, r: int, state: float, model):
         """Row r's (candidates, fuel power W, gas volume after, its stored energy, storage
@@ -360,16 +365,12 @@ class AccumulatorTable(_TraceRows):
         volume ``state``."""
         b = self.block
         if b is None or b[0] != state or not (b[1] <= r < b[2]):
-            if b is not None:
-                self.size = min(self.MAX_BLOCK, max(2, 2 * self.used))
-            end = min(len(self.demand), r + self.size)
+            end = min(self.cut[r], r + self.BLOCK)
             t_m, fuel, new, ok, t_mw, t_e = model.traction_from(state, self.rows, r, end, corrections=CORRECTIONS)
             e_new = model.stored_energy(new)
             p_storage = (model.stored_energy(state) - e_new) / self.rows["dt"][r:end]
             b = self.block = (state, r, end, (t_m, fuel * model.lhv, new, e_new, p_storage, ok, t_mw, t_e))
-            self.used = 0
         k = r - b[1]
-        self.used = max(self.used, k + 1)
         return tuple(a[k] for a in b[3])
 
 
