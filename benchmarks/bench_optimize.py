@@ -19,11 +19,12 @@ Measured on branch ecms-targets against 4c0d76d (shared 2-core machine, noisy):
 charge sustaining, HEV 12/17 within 0.005 SOC (worst +0.0099, CCBC x4) -> 17/17
 (worst -0.0049, wvu_suburban), HHV 17/17 within 2 bar both (worst -1.17 bar); CCBC
 ECMS fuel, HEV 21.59 (+1.7 %, its +0.0094 SOC credited) -> 21.85 (+2.9 %), HHV 23.13
-unchanged; ECMS / rule-based single pass, HEV 2.99 -> 2.6-3.1 here (alternately with
-the old code, medians of 9: 2.93 / 2.96 / 3.20 -> 2.74 / 2.27 / 2.76), HHV 14.8 ->
-8.7 (alternately: 14.0 / 14.1 -> 7.5 / 8.3): the HHV's target of 3 is not met (each
-of the ~270 traction intervals of the CCBC whose gas volume differs from the one
-before is evaluated anew, about 0.2 ms of numpy calls each).
+unchanged; ECMS / rule-based single pass, HEV 2.99 -> 2.2-3.1 here (alternately with
+the old code, medians of 9: 2.93 / 2.96 / 3.20 / 3.22 / 4.01 -> 2.74 / 2.27 / 2.76 /
+2.85 / 3.10), HHV 14.8 -> 7.5 (alternately: 13.7 / 13.8 -> 7.1 / 7.0): the HHV's
+target of 3 is not met (each of the ~280 traction intervals of the CCBC whose gas
+volume differs from the one before is evaluated anew, about 0.1-0.2 ms of numpy calls
+each), and the HEV's only just.
 """
 
 from __future__ import annotations
