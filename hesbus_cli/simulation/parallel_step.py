@@ -63,15 +63,24 @@ class ParallelStepModel:
         """The machine's torque at the wheels for shaft torque t_m."""
         return np.where(t_m > 0, t_m * r_m * eta_m, t_m * r_m / eta_m)
 
-    def engine_fuel_rate(self, w_e, te0, slope, t_share):
-        """Fuel [kg/s] of the running engine giving ``t_share`` at the wheels."""
+    def engine_fuel_rate(self, w_e, te0, slope, t_share, bounds=None, curve=None):
+        """Fuel [kg/s] of the running engine giving ``t_share`` at the wheels; ``bounds``:
+        ``engine_bounds(w_e)``, and ``curve``: its fuel rate as a function of the torque at
+        their speed (``Engine.fuel_curve``), where the caller keeps them."""
         eng = self.engine
+        t_ct, t_max, w = bounds if bounds is not None else self.engine_bounds(w_e)
         t = te0 + slope * t_share
-        t = np.minimum(np.maximum(t, eng.closed_throttle_torque(w_e)), eng.max_torque(w_e))
-        return eng.fuel_rate(np.minimum(w_e, eng.speed_max), t)
+        t = np.minimum(np.maximum(t, t_ct), t_max)
+        return curve(t) if curve is not None else eng.fuel_rate(w, t)
+
+    def engine_bounds(self, w_e):
+        """The running engine's closed-throttle and full-load torque at w_e, and the speed
+        its fuel rate is read at (``engine_fuel_rate``)."""
+        eng = self.engine
+        return eng.closed_throttle_torque(w_e), eng.max_torque(w_e), np.minimum(w_e, eng.speed_max)
 
     def traction(self, state, dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope, t_m, starting=False,
-                 corrections: int = 2):
+                 corrections: int = 2, memo=None):
         """For candidate shaft torques ``t_m`` (broadcast against ``state``) of an interval
         with a positive wheel torque demand: (fuel rate kg/s, state after, feasible, the
         machine's wheel torque, the engine's wheel share, engine on, start fuel kg).
@@ -81,7 +90,10 @@ class ParallelStepModel:
         crank's electric power on top of the machine's, within its discharge limit; an
         accumulator's gas gives the crank energy after the machine's step, or, where it
         cannot, fuel cranks; the declared start fuel burns in either case.  ``corrections``:
-        an accumulator's mean-pressure corrections (``HydraulicDrive.apply_array``)."""
+        an accumulator's mean-pressure corrections (``HydraulicDrive.apply_array``).
+        ``memo`` (a dict, a battery only): what does not depend on ``starting`` (the
+        machine's electric power, the engine's side: a battery does the torque asked),
+        kept there for a second call with the same intervals and candidates."""
         drive = self.drive
         if drive.kind == "soc":
             # the torque asked is the torque done (the battery's limits are feasibility);
@@ -91,14 +103,17 @@ class ParallelStepModel:
             extra = np.where(running, 0.0, self.graph.chassis.accessory_power_w)
             if starting:
                 extra = extra + np.where(running, self.crank_power_w(w_e, dt), 0.0)
-            state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt, extra)
+            state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt, extra, memo=memo)
         else:
+            memo = None
             state_new, t_done, ok_s = drive.apply_array(w_m, t_m, state, dt, corrections=corrections)
-        t_mw = self.wheel_torque(t_done, r_m, eta_m)
-        t_e = demand - t_mw
-        on = t_e > TOL
-        ok = ok_s & (t_e >= -TOL) & (t_e <= cap_e * (1 + 1e-9) + TOL)
-        fuel = np.where(on, self.engine_fuel_rate(w_e, te0, slope, np.maximum(t_e, 0.0)), 0.0)
+        if memo is not None and "engine" in memo:
+            fuel, ok_e, t_mw, t_e, on = memo["engine"]
+        else:
+            fuel, ok_e, t_mw, t_e, on = self._engine_side(t_done, demand, cap_e, r_m, eta_m, w_e, te0, slope)
+            if memo is not None:
+                memo["engine"] = (fuel, ok_e, t_mw, t_e, on)
+        ok = ok_s & ok_e
         start_fuel = 0.0
         if starting:
             start_fuel = np.where(on, self.declared_start_fuel, 0.0)
@@ -108,6 +123,58 @@ class ParallelStepModel:
                 start_fuel = start_fuel + np.where(on & ~cranked, self.crank_fuel_kg(w_e), 0.0)
                 state_new = np.where(on, after, state_new)
         return fuel, state_new, ok, t_mw, t_e, on, start_fuel
+
+    def _engine_side(self, t_done, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds=None, curve=None):
+        """What the engine gives beside the machine's torque done: (fuel rate, within the
+        engine's reach, the machine's wheel torque, the engine's wheel share, engine on)."""
+        t_mw = self.wheel_torque(t_done, r_m, eta_m)
+        t_e = demand - t_mw
+        on = t_e > TOL
+        ok = (t_e >= -TOL) & (t_e <= cap_e * (1 + 1e-9) + TOL)
+        fuel = np.where(on, self.engine_fuel_rate(w_e, te0, slope, np.maximum(t_e, 0.0), bounds, curve), 0.0)
+        return fuel, ok, t_mw, t_e, on
+
+    def trace_rows(self, pre: dict, rows, n: int) -> dict:
+        """What of the traction intervals ``rows`` of a precompute ``pre`` does not depend on
+        an accumulator's state, for ``traction_from``: the inputs as columns, the speeds,
+        the candidates that do not depend on it (the engine alone, the machine alone, the
+        engine at full load), the engine's bounds and fuel curve (``Engine.fuel_curve``)
+        and, for an accumulator, the unit's speed terms (``PumpMotor.speed_terms_array``)."""
+        col = {k: np.asarray(pre[k], dtype=float)[rows][:, None]
+               for k in ("dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_e", "te0", "te_slope")}
+        zero = np.zeros(len(rows))
+        fixed = candidate_torques(zero, zero, col["t_wheel"][:, 0], col["cap_e"][:, 0], col["r_m"][:, 0],
+                                  col["eta_m"][:, 0], 1)[:, 1:]
+        col["fixed"] = fixed
+        col["u"] = np.linspace(0.0, 1.0, n)
+        col["w"] = col["w_m"][:, 0]
+        col["bounds"] = self.engine_bounds(col["w_e"])
+        col["fuel_curve"] = self.engine.fuel_curve(col["bounds"][2])
+        if self.drive.kind != "soc":
+            col["terms"] = self.drive.pm.speed_terms_array(col["w"])
+        return col
+
+    def traction_from(self, v_gas: float, rows: dict, a: int, b: int, corrections: int = 2):
+        """An accumulator's ``candidate_torques`` and their ``traction`` (an engine that ran
+        in the interval before) from one gas volume (a float), for the intervals a .. b - 1
+        of ``trace_rows``, element by element the numbers the two give, with less work
+        (``HydraulicDrive.apply_from``; what does not depend on the state, once): (candidates,
+        fuel rate, gas volume after, feasible, the machine's wheel torque, the engine's
+        wheel share), intervals as rows."""
+        drive = self.drive
+        p, dp_m, dp_p, t_mot, t_pump, t_pump_range = drive.limits_from(rows["w"][a:b], v_gas,
+                                                                       tuple(x[a:b] for x in rows["terms"]))
+        lo = -t_pump_range[:, None]
+        t_m = np.concatenate([lo + (t_mot[:, None] - lo) * rows["u"], rows["fixed"][a:b]], axis=1)
+        dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope = (rows[k][a:b] for k in (
+            "dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_e", "te0", "te_slope"))
+        state_new, t_done, ok_s = drive.apply_from(w_m, t_m, v_gas, dt, corrections,
+                                                   (p, dp_m, dp_p, t_mot[:, None], t_pump[:, None], None))
+        bounds = tuple(x[a:b] for x in rows["bounds"])
+        curve, block = rows["fuel_curve"], slice(a, b)
+        fuel, ok_e, t_mw, t_e, _ = self._engine_side(t_done, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds,
+                                                     lambda t: curve(t, block))
+        return t_m, fuel, state_new, ok_s & ok_e, t_mw, t_e
 
     def crank_power_w(self, w_e, dt):
         """The electric power [W] a battery gives over an interval to crank the engine to
@@ -213,14 +280,16 @@ class TractionStep:
                                    corrections=corrections)
 
 
-def traction_table(model: ParallelStepModel, pre: dict, n: int, state, starting: bool = False) -> dict:
+def traction_table(model: ParallelStepModel, pre: dict, n: int, state, starting: bool = False,
+                   memo: dict | None = None) -> dict:
     """Every interval's traction candidates at once, from a battery state ``state`` where
     its window does not bind (the battery's outcome of a torque is the same at any SOC;
     only the window's bounds are not: ``window_ok`` checks them for a run's SOC):
     the candidates (intervals × n + 3), the fuel rate, the SOC a candidate takes
     (``dsoc``), feasibility apart from the window, the wheel shares and the start fuel,
     for an engine that ran in the interval before or (``starting``) did not (each
-    interval's crank power its own)."""
+    interval's crank power its own).  ``memo``: a dict shared by the calls for the same
+    intervals (with and without ``starting``): what they share is worked out once."""
     if model.drive.kind != "soc":
         raise ValueError("a table of traction candidates holds for a battery only")
     col = {k: np.asarray(pre[k], dtype=float)[:, None] for k in ("dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m",
@@ -229,7 +298,7 @@ def traction_table(model: ParallelStepModel, pre: dict, n: int, state, starting:
     t_m = candidate_torques(lo, hi, pre["t_wheel"], pre["cap_e"], pre["r_m"], pre["eta_m"], n)
     fuel, state_new, ok, t_mw, t_e, on, start_fuel = model.traction(
         state, col["dt"], col["t_wheel"], col["cap_e"], col["r_m"], col["eta_m"], col["w_m"], col["w_e"],
-        col["te0"], col["te_slope"], t_m, starting=starting)
+        col["te0"], col["te_slope"], t_m, starting=starting, memo=memo)
     start_fuel = np.broadcast_to(start_fuel, t_m.shape)
     return {"t_m": t_m, "fuel": fuel, "dsoc": state - state_new, "ok": ok, "t_mw": t_mw, "t_e": t_e,
             "start_fuel": start_fuel, "demand": np.asarray(pre["t_wheel"], dtype=float),

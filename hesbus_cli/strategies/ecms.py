@@ -25,8 +25,19 @@ the next stop brings back, and a cycle, ending at standstill, ends with the
 storage near its target.  R(v) is computed once from the bus itself
 (``hybrid.braking_returns``: a stop at ``stop_deceleration_mps2`` through the
 run's own intervals, the machine's and the storage's limits included), so a
-small battery, a power-limited machine or an accumulator each get their own.  The candidates are evaluated as arrays by the
-run's own step model (``simulation.parallel_step``).
+small battery, a power-limited machine or an accumulator each get their own.
+What a stop returns also depends on how hard the cycle brakes (a battery's charge
+limit binds in a hard stop: the HEV's 10 kWh takes about 100 kW, so a stop at
+2 m/s² returns about 0.8 of one at 1.5, a gentle 0.7 m/s² stop about 1.5 times
+it), so one R(v) holds no cycle's end to 0.005 SOC.  With
+``learned_return_prior_kwh`` the feedback counts ρ R(v) instead, ρ what the run's
+own brakings have returned over what R(v) gave them (R(v) counting as that much
+energy of stops before the first): the reference is learned from the cycle as it
+is driven, the same parameters for every cycle.  The candidates are evaluated as
+arrays by the run's own step model (``simulation.parallel_step``), tabulated by
+``prepare`` on the cycle's trace: a battery's all at once (``EcmsTable``), an
+accumulator's state-free part once and its candidates in blocks of intervals from
+one gas volume (``AccumulatorTable``), the numbers the step-by-step evaluation gives.
 
 Braking is as in the rule-based strategy: the machine regenerates as much as it
 and its storage take, where that returns energy (above
@@ -53,6 +64,7 @@ from hesbus_cli.strategies.parallel_levels import (StorageLevels, WindowSpec, ch
 
 
 STOP_TOP_SPEED_MPS = 130 / 3.6      # the feedback's table of what a stop returns goes up to this speed
+CORRECTIONS = 1                     # an accumulator's mean-pressure corrections in the controller's estimate
 
 
 class EcmsSpec(WindowSpec):
@@ -75,6 +87,13 @@ class EcmsSpec(WindowSpec):
         description="the deceleration of a typical stop: the feedback holds the storage's energy plus what a "
                     "stop at it from the present speed would return at the target, so the storage is low "
                     "while the bus is fast and ends at the target when it stops")
+    learned_return_prior_kwh: Optional[Positive] = Field(
+        default=None,
+        description="R(v) learned from the run's own stops: the feedback counts rho R(v), rho the energy the "
+                    "run's braking has returned over what R(v) gave it (each braking between two traction "
+                    "intervals: R at its start speed less R at its end speed), R(v) itself counting as this "
+                    "much energy of stops (the prior); a cycle's stops, gentler or harder than "
+                    "stop_deceleration_mps2, then teach it what they return. Omitted: R(v) as computed")
     start_cost_horizon_s: Positive = Field(
         default=10.0, description="a start's cost is spread over this long (how long the engine runs once "
                                   "started): weighed in one step it would keep a stopped engine off too long")
@@ -95,6 +114,7 @@ class Ecms(StorageLevels):
     start_cost_horizon: float = 10.0  # s
     stop_speeds: tuple = ()           # m/s, and what a stop from each returns to the storage [J]
     stop_returns: tuple = ()
+    learned_return_prior: float = 0.0  # J; 0: R(v) as computed, not learned from the run
     energy_target: float = 0.0        # stored energy [J] at the target level
     energy_window: float = 1.0        # stored energy at regeneration_off_above less at machine_off_below [J]
     balance: object = None            # it holds the charge by feedback: nothing to search
@@ -129,6 +149,7 @@ class Ecms(StorageLevels):
                    equivalent_fuel_conversion_efficiency=spec.equivalent_fuel_conversion_efficiency,
                    level_kind=kind, stop_deceleration=spec.stop_deceleration_mps2,
                    start_cost_horizon=spec.start_cost_horizon_s,
+                   learned_return_prior=(spec.learned_return_prior_kwh or 0.0) * 3.6e6,
                    energy_target=energy(target), energy_window=energy(hi) - energy(lo), graph=graph)
         speeds, returns = braking_returns(graph, strat, spec.stop_deceleration_mps2, STOP_TOP_SPEED_MPS)
         return replace(strat, stop_speeds=tuple(speeds.tolist()), stop_returns=tuple(returns.tolist()))
@@ -139,30 +160,41 @@ class Ecms(StorageLevels):
         return self.target if self.level_kind == "pressure" else level
 
     def prepare(self, cycle, initial_levels: dict | None = None) -> "Ecms":
-        """A fresh integral of the feedback's error over this cycle's run and, for a
-        battery, every interval's candidates at once on the cycle's trace (a battery's
-        outcome of a torque does not depend on its SOC): each step then weighs its row,
-        where the forward check has not changed the interval."""
-        integral = ErrorIntegral(cycle.time_s)
-        if self.level_kind != "soc" or self.graph is None:
+        """A fresh memory of the feedback (``ErrorIntegral``) over this cycle's run and the
+        cycle's trace intervals tabulated: for a battery every interval's candidates at
+        once (a battery's outcome of a torque does not depend on its SOC), for an
+        accumulator what does not depend on its state, its candidates then evaluated in
+        blocks of intervals from one gas volume (``AccumulatorTable``).  Each step weighs
+        its row, where the forward check has not changed the interval."""
+        integral = ErrorIntegral(cycle.time_s, cycle.speed_mps)
+        if self.graph is None:
             return replace(self, integral=integral)
         model, pre = trace_intervals(self.graph, cycle, self)
-        return replace(self, table=EcmsTable(model, pre, self.candidates, self.start_cost_horizon),
-                       integral=integral)
+        table = (EcmsTable(model, pre, self.candidates, self.start_cost_horizon) if self.level_kind == "soc"
+                 else AccumulatorTable(model, pre, self.candidates))
+        return replace(self, table=table, integral=integral)
 
     # ------------------------------------------------------------------ what the runs ask
-    def equivalence(self, stored_energy_j: float, speed: float, i: int | None = None) -> float:
-        """s with this much energy stored at this speed at the start of interval i (never
-        below 0); the integral term counts where the run has an integral (``prepare``)."""
-        # the table's speeds are evenly spaced from 0: read it by index (per-step hot path)
+    def stop_return(self, speed: float) -> float:
+        """R(v): what a stop from this speed returns to the storage [J] (the table's speeds
+        are evenly spaced from 0: read by index, a per-step hot path)."""
         sp, ret = self.stop_speeds, self.stop_returns
         x = min(max(speed / sp[-1], 0.0), 1.0) * (len(sp) - 1)
         k = min(int(x), len(sp) - 2)
-        coming = ret[k] + (x - k) * (ret[k + 1] - ret[k])
+        return ret[k] + (x - k) * (ret[k + 1] - ret[k])
+
+    def equivalence(self, stored_energy_j: float, speed: float, i: int | None = None) -> float:
+        """s with this much energy stored at this speed at the start of interval i (never
+        below 0); the integral term and the learned returns count where the run has its
+        memory (``prepare``)."""
+        coming = self.stop_return(speed)
+        mem = self.integral if i is not None else None
+        if mem is not None and self.learned_return_prior > 0:
+            coming *= mem.return_ratio(i, stored_energy_j, speed, self.stop_return, self.learned_return_prior)
         error = (self.energy_target - stored_energy_j - coming) / self.energy_window
         s = self.equivalence_factor + self.feedback_gain * error
-        if self.integral is not None and i is not None and self.integral_gain > 0:
-            s += self.integral_gain * self.integral.at(i, error)
+        if mem is not None and self.integral_gain > 0:
+            s += self.integral_gain * mem.at(i, error)
         return max(0.0, s)
 
     def split_traction(self, speed, demand, wheel_speed, engine_cap, machine_cap, machine_ok, step=None):
@@ -173,9 +205,10 @@ class Ecms(StorageLevels):
         level = model.drive.level_of(state)
         tab = self.table
         r = tab.row(i, demand, step.w_m, dt) if tab is not None else -1
-        s = self.equivalence(model.drive.battery.energy_j * state if tab is not None
+        battery = isinstance(tab, EcmsTable)
+        s = self.equivalence(model.drive.battery.energy_j * state if battery
                              else float(model.stored_energy(state)), speed, i)
-        if r >= 0:
+        if r >= 0 and battery:
             t_m, t_e, t_mw = tab.t_m[r], tab.t_e[r], tab.t_mw[r]
             on = step.was_on
             cost = tab.fuel_w[r] + s * tab.p_storage[r]
@@ -186,12 +219,18 @@ class Ecms(StorageLevels):
             if state - tab.dsoc_max[r] < tab.soc_min or state - tab.dsoc_min[r] > tab.soc_max:
                 ok = ok & window_ok(model.drive.battery, state, state - d)
         else:
-            t_m = step.candidates(self.candidates)
-            # an accumulator's mean pressure with one correction, not two: the controller's
-            # estimate (the same choices on the CCBC; the run then moves the gas exactly)
-            fuel, plain_new, ok, t_mw, t_e, _, _ = step.evaluate(t_m, starting=False, corrections=1)
-            e0 = model.stored_energy(state)
-            cost = fuel * model.lhv + s * (e0 - model.stored_energy(plain_new)) / dt
+            if r >= 0:
+                # an accumulator's row of the block evaluated from this gas volume
+                t_m, fuel_w, plain_new, e_new, p_storage, ok, t_mw, t_e = tab.at(r, state, model)
+            else:
+                t_m = step.candidates(self.candidates)
+                # an accumulator's mean pressure with one correction, not two: the controller's
+                # estimate (the same choices on the CCBC; the run then moves the gas exactly)
+                fuel, plain_new, ok, t_mw, t_e, _, _ = step.evaluate(t_m, starting=False, corrections=CORRECTIONS)
+                fuel_w = fuel * model.lhv
+                e_new = model.stored_energy(plain_new)
+                p_storage = (model.stored_energy(state) - e_new) / dt
+            cost = fuel_w + s * p_storage
             if not step.was_on:
                 if model.drive.kind == "soc":
                     # feasible and what it costs with the start (the crank's power on the battery's)
@@ -203,7 +242,7 @@ class Ecms(StorageLevels):
                                                                       0.0, model.crank_fuel_kg(step.w_e))
                 # an engine that was stopped must start to run: its cost (the stored energy at s,
                 # the fuel as fuel) spread over how long it then runs
-                start_w = (s * (model.stored_energy(plain_new) - model.stored_energy(start_new))
+                start_w = (s * (e_new - model.stored_energy(start_new))
                            + start_fuel * model.lhv) / self.start_cost_horizon
                 cost = cost + np.where(t_e > 1e-6, start_w, 0.0)
         if not machine_ok:
@@ -218,36 +257,124 @@ def _fmt(level, kind):
 
 
 class ErrorIntegral:
-    """∫ e dt of the feedback's error over a run, kept by interval: the error seen at
-    each traction interval holds until the next one, and where the forward check runs
-    intervals again from k, the integral is taken up from the last interval before k
-    (what came after is discarded), so a run gets the same decisions however often
-    the check goes back."""
+    """The feedback's memory of a run, kept by traction interval: ∫ e dt of its error
+    (the error seen at each traction interval holds until the next one) and, for the
+    learned returns, the stored energy and what the brakings so far returned against
+    what R(v) gave them.  Where the forward check runs intervals again from k, the
+    memory is taken up from the last interval before k (what came after is
+    discarded), so a run gets the same decisions however often the check goes back."""
 
-    def __init__(self, time_s):
+    RATIO_RANGE = (0.3, 3.0)     # the learned ratio of what stops return to R(v) stays within these
+
+    def __init__(self, time_s, speed_mps=None):
         self.t = np.asarray(time_s, dtype=float).tolist()
         n = len(self.t)
+        self.v = None if speed_mps is None else np.asarray(speed_mps, dtype=float).tolist()
         self.value = [0.0] * n      # the integral at the start of interval i
         self.error = [0.0] * n      # the error seen there
+        self.energy = [0.0] * n     # the stored energy there
+        self.predicted = [0.0] * n  # R(v)'s energy of the brakings before interval i
+        self.returned = [0.0] * n   # what they returned
         self.seen = [False] * n
         self.last = -1
 
-    def at(self, i: int, error: float) -> float:
-        """The integral at the start of interval i, from the intervals before it; records
-        ``error`` as the error from i on."""
+    def _enter(self, i: int) -> int:
+        """Interval i entered (what came after it discarded): the last traction interval
+        before it, -1 for none."""
         j = self.last
         while j >= i:
             self.seen[j] = False
             j -= 1
         while j >= 0 and not self.seen[j]:
             j -= 1
-        value = 0.0 if j < 0 else self.value[j] + self.error[j] * (self.t[i] - self.t[j])
-        self.value[i], self.error[i], self.seen[i] = value, error, True
+        self.seen[i] = True
         self.last = i
+        return j
+
+    def at(self, i: int, error: float) -> float:
+        """The integral at the start of interval i, from the intervals before it; records
+        ``error`` as the error from i on."""
+        j = self._enter(i)
+        value = 0.0 if j < 0 else self.value[j] + self.error[j] * (self.t[i] - self.t[j])
+        self.value[i], self.error[i] = value, error
         return value
 
+    def return_ratio(self, i: int, energy: float, speed: float, stop_return, prior: float) -> float:
+        """What the run's brakings before interval i returned over what R(v) (``stop_return``)
+        gave them, R(v) counting as ``prior`` J of brakings: a braking is the intervals
+        between two traction ones (from the trace's speed after the earlier one to
+        ``speed``), its return the stored energy gained from the earlier one's start to
+        ``energy`` (the earlier traction interval's own step included)."""
+        j = self._enter(i)
+        predicted = returned = 0.0
+        if j >= 0:
+            predicted, returned = self.predicted[j], self.returned[j]
+            if i > j + 1 and self.v is not None:
+                gap = stop_return(self.v[j + 1]) - stop_return(speed)
+                if gap > 0:
+                    predicted += gap
+                    returned += energy - self.energy[j]
+        self.energy[i], self.predicted[i], self.returned[i] = energy, predicted, returned
+        lo, hi = self.RATIO_RANGE
+        return min(max((returned + prior) / (predicted + prior), lo), hi)
 
-class EcmsTable:
+
+class _TraceRows:
+    """The traction intervals of a cycle's trace as rows, and which a run's interval takes."""
+
+    def _rows(self, pre) -> np.ndarray:
+        rows = np.flatnonzero(np.asarray(pre["t_wheel"]) > 0)
+        self.row_of = [-1] * len(pre["t_wheel"])
+        for r, i in enumerate(rows.tolist()):
+            self.row_of[i] = r
+        self.demand, self.w_m, self.dt = (np.asarray(pre[k])[rows].tolist() for k in ("t_wheel", "w_m", "dt"))
+        return rows
+
+    def row(self, i: int, demand: float, w_m: float, dt: float) -> int:
+        """Interval i's row, or -1 where it has none or the run's interval is not the trace's."""
+        r = self.row_of[i] if i < len(self.row_of) else -1
+        if r >= 0 and (self.demand[r] != demand or self.w_m[r] != w_m or self.dt[r] != dt):
+            return -1
+        return r
+
+
+class AccumulatorTable(_TraceRows):
+    """An accumulator's traction intervals of a cycle's trace, what of them does not
+    depend on its state, and the latest block of rows evaluated from one gas volume
+    (``ParallelStepModel.traction_from``, element by element what the step-by-step
+    candidates give): a run's interval takes its row of the block where the gas volume
+    is the block's (the engine alone or at a standstill moves no gas), else a new block
+    is evaluated from the interval's, up to ``BLOCK`` rows and not past the trace's next
+    braking (regeneration moves the gas)."""
+
+    BLOCK = 16                  # rows of a block (at most: it ends where the trace brakes next)
+
+    def __init__(self, model, pre, n: int):
+        rows = self._rows(pre)
+        self.rows = model.trace_rows(pre, rows, n)
+        # a block ends where the trace brakes next (regeneration moves the gas)
+        braking = np.flatnonzero(np.asarray(pre["t_wheel"]) < 0)
+        nxt = np.searchsorted(braking, rows, side="right")
+        after = np.where(nxt < len(braking), braking[np.minimum(nxt, len(braking) - 1)], len(pre["t_wheel"]))
+        self.cut = np.searchsorted(rows, after, side="right").tolist()
+        self.block = None           # (gas volume, first row, end row, arrays)
+
+    def at(self, r: int, state: float, model):
+        """Row r's (candidates, fuel power W, gas volume after, its stored energy, storage
+        power W, feasible, the machine's wheel torque, the engine's wheel share) from gas
+        volume ``state``."""
+        b = self.block
+        if b is None or b[0] != state or not (b[1] <= r < b[2]):
+            end = min(self.cut[r], r + self.BLOCK)
+            t_m, fuel, new, ok, t_mw, t_e = model.traction_from(state, self.rows, r, end, corrections=CORRECTIONS)
+            e_new = model.stored_energy(new)
+            p_storage = (model.stored_energy(state) - e_new) / self.rows["dt"][r:end]
+            b = self.block = (state, r, end, (t_m, fuel * model.lhv, new, e_new, p_storage, ok, t_mw, t_e))
+        k = r - b[1]
+        return tuple(a[k] for a in b[3])
+
+
+class EcmsTable(_TraceRows):
     """A battery's traction candidates of every traction interval of a cycle's trace, at
     once (``parallel_step.traction_table``: a battery's outcome of a torque does not
     depend on its SOC, only the window's bounds do), folded for the per-step choice:
@@ -258,15 +385,12 @@ class EcmsTable:
 
     def __init__(self, model, pre, n: int, horizon_s: float):
         battery = model.drive.battery
-        rows = np.flatnonzero(np.asarray(pre["t_wheel"]) > 0)
+        rows = self._rows(pre)
         sub = {k: (np.asarray(v)[rows] if k != "states" else [st[rows] for st in v]) for k, v in pre.items()}
         mid = 0.5 * (battery.soc_min + battery.soc_max)
-        on, start = (traction_table(model, sub, n, mid, starting) for starting in (False, True))
+        memo = {}
+        on, start = (traction_table(model, sub, n, mid, starting, memo) for starting in (False, True))
         dt = sub["dt"][:, None]
-        self.row_of = [-1] * len(pre["t_wheel"])
-        for r, i in enumerate(rows.tolist()):
-            self.row_of[i] = r
-        self.demand, self.w_m, self.dt = (sub[k].tolist() for k in ("t_wheel", "w_m", "dt"))
         self.t_m, self.t_e, self.t_mw = on["t_m"], on["t_e"], on["t_mw"]
         self.fuel_w = on["fuel"] * model.lhv
         self.p_storage = battery.energy_j * on["dsoc"] / dt
@@ -280,10 +404,3 @@ class EcmsTable:
         both = np.concatenate([on["dsoc"], start["dsoc"]], axis=1)
         self.dsoc_max, self.dsoc_min = both.max(axis=1).tolist(), both.min(axis=1).tolist()
         self.soc_min, self.soc_max = battery.soc_min, battery.soc_max
-
-    def row(self, i: int, demand: float, w_m: float, dt: float) -> int:
-        """Interval i's row, or -1 where it has none or the run's interval is not the trace's."""
-        r = self.row_of[i] if i < len(self.row_of) else -1
-        if r >= 0 and (self.demand[r] != demand or self.w_m[r] != w_m or self.dt[r] != dt):
-            return -1
-        return r
