@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from hesbus_cli.analyses.fuel import summary
@@ -88,6 +88,10 @@ def test_audit_closes_storages_stay_inside_fuel_never_negative(bus, cycle, mass,
 
 
 @given(cycle=cycles(lowest_grade=0.0), more=st.floats(0.05, 0.3))
+# most random uphill trips are more than the TV can follow (the assume below drops them);
+# hypothesis's filtering health check then fails or not by what ran before in the session
+# (the same 60 examples, the same results), so it is not asked here
+@settings(suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
 def test_heavier_bus_burns_more(cycle, more):
     """The TV on random trips on the flat or uphill (downhill gravity does the work).
 
