@@ -191,6 +191,34 @@ def planetary_parts(graph):
     return eng, mg, pm, battery, acc, reports, gear_of, fd
 
 
+def mode_inertias(graph, reports) -> tuple[dict, dict]:
+    """Per mode (by name): the rotating inertia [kg·m²] turning with the drive shaft in a
+    one-degree-of-freedom mode, and a two-degree-of-freedom mode's rotors as (A, B, C) of
+    ½ (A ω_d² + 2 B ω_d ω_e + C ω_e²) (none where the chassis lumps them in a rotating-mass
+    factor)."""
+    ch = graph.chassis
+    skip = {graph.wheel_shaft, graph.ratio_reference_shaft}
+    split_inertia = {}
+    for m in reports.values():
+        rel = {sh: ab for sh, ab in m.shaft_relations.items() if sh not in skip}
+        js = [(graph.shaft_inertia.get(sh, 0.0) if ch.rotating_mass_factor is None else 0.0, a, b)
+              for sh, (a, b) in rel.items()]
+        split_inertia[m.name] = (sum(j * a * a for j, a, _ in js), sum(j * a * b for j, a, b in js),
+                                 sum(j * b * b for j, _, b in js))
+    j_mode = {m.name: (0.0 if ch.rotating_mass_factor is not None else
+                       sum(graph.shaft_inertia.get(sh, 0.0) * ratio * ratio
+                           for sh, ratio in m.shaft_ratios.items() if sh not in skip))
+              for m in reports.values()}
+    return j_mode, split_inertia
+
+
+def engine_clutch_slip_torque(graph, eng):
+    """The Eq. (12) slip torque [N·m] of the clutch on the engine's shaft, which limits a
+    slipping engine (None: no such clutch)."""
+    return next((c.slip_torque for c in graph.components.values()
+                 if isinstance(c, ShaftClutch) and eng.shaft in c.shafts), None)
+
+
 def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc, s_vgas, pressure, dt, st,
                        names, engine_clutch_slip=None, fallback=False):
     """Drive-shaft shares in a one-degree-of-freedom mode: P/M, then M/G, then
@@ -227,7 +255,7 @@ def _parallel_traction(rep, role, t_d, w_d, eng, hyd, ele, eta_pm, eta_mg, s_soc
 
 
 def _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc, dt, st,
-                    inertia=(0.0, 0.0, 0.0), al_d=0.0, w_e_prev=None, reserve=0.0):
+                    inertia=(0.0, 0.0, 0.0), al_d=0.0, w_e_prev=None, reserve=0.0, engine_speed=None):
     """The power split: the engine torque follows from the output torque, its
     speed from the minimum-BSFC line, moved towards no M/G power where the
     battery cannot take or give what the line would ask.
@@ -237,7 +265,10 @@ def _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc
     shaft's speed relation ω = a ω_d + b ω_e); Lagrange's equations with the
     drive-shaft acceleration of the cycle and the engine's from its speed in
     the interval before (when that was in the split too) give the M/G and
-    engine torques:  a_mg T_mg − T_d = A α_d + B α_e,  T_e + b_mg T_mg = B α_d + C α_e."""
+    engine torques:  a_mg T_mg − T_d = A α_d + B α_e,  T_e + b_mg T_mg = B α_d + C α_e.
+
+    ``engine_speed``: the engine speed a strategy that weighs candidates chose (instead of
+    the minimum-BSFC line's)."""
     if rep.free_speed != eng.name or mg.name not in rep.speed_relations:
         return {}, rep.name, False, None
     tb = rep.torque_balance
@@ -247,7 +278,8 @@ def _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc
     w_zero = min(hi, max(lo, -a_mg * w_d / b_mg))
     # near the minimum-BSFC line, but never below the speed at which the M/G stops
     # generating: in the split "the remainder is converted into electric energy" (Section 2.2)
-    w_e = min(hi, max(lo, float(np.interp(t_e_steady, ool_t, ool_w)), w_zero))
+    w_e = min(hi, max(lo, float(np.interp(t_e_steady, ool_t, ool_w)), w_zero)) if engine_speed is None \
+        else engine_speed
     j_a, j_b, j_c = inertia
 
     def operating_point(w_e):
@@ -307,23 +339,8 @@ class PlanetaryRun:
         # the wheels, is lumped with the wheel shaft's in Eq. (13) (``quasi_static.wheel_demand``)
         self.j_extra = graph.shaft_inertia.get(fd.input, 0.0) * i_fd ** 2
         by_name = {m.name: m for m in reports.values()}
-        # rotating inertia turning with the drive shaft in each one-degree-of-freedom mode
-        skip = {graph.wheel_shaft, graph.ratio_reference_shaft}
-        # the two-degree-of-freedom modes' rotors: (A, B, C) of ½ (A ω_d² + 2 B ω_d ω_e + C ω_e²)
-        split_inertia = {}
-        for m in reports.values():
-            rel = {sh: ab for sh, ab in m.shaft_relations.items() if sh not in skip}
-            js = [(graph.shaft_inertia.get(sh, 0.0) if ch.rotating_mass_factor is None else 0.0, a, b)
-                  for sh, (a, b) in rel.items()]
-            split_inertia[m.name] = (sum(j * a * a for j, a, _ in js), sum(j * a * b for j, a, b in js),
-                                     sum(j * b * b for j, _, b in js))
-        j_mode = {m.name: (0.0 if ch.rotating_mass_factor is not None else
-                           sum(graph.shaft_inertia.get(sh, 0.0) * ratio * ratio
-                               for sh, ratio in m.shaft_ratios.items() if sh not in skip))
-                  for m in reports.values()}
-        # the clutch on the engine's shaft, whose Eq. (12) slip torque limits a slipping engine
-        engine_clutch_slip = next((c.slip_torque for c in graph.components.values()
-                                   if isinstance(c, ShaftClutch) and eng.shaft in c.shafts), None)
+        j_mode, split_inertia = mode_inertias(graph, reports)
+        engine_clutch_slip = engine_clutch_slip_torque(graph, eng)
         # the mode reports name sources by component; the rules below speak of their kinds
         names = {"engine": eng.name, "motor_generator": mg.name, "pump_motor": pm.name}
 
