@@ -309,6 +309,26 @@ def _split_traction(rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc
     return {"engine_split": t_d}, rep.name, feasible, (w_e, t_e, w_sun, t_sun, p_rotors, mesh_loss)
 
 
+def _chosen_traction(chosen, rep, t_d_road, j_mode, al_d, w_d, k, mode_of, rec, split_traction, names):
+    """The drive-shaft shares of a control a strategy chose (``choose_traction``: role, P/M and
+    M/G drive-shaft torques [N·m], the split's engine speed [rad/s]): in a one-degree-of-
+    freedom mode the engine gives the rest of the drive-shaft torque; the power split at the
+    chosen engine speed (``_split_traction``)."""
+    role, t_pm, t_mg, w_e = chosen
+    t_d = t_d_road + j_mode[rep.name] * al_d
+    if role == "power_split":
+        within = k > 0 and mode_of[k - 1] == rep.name
+        return split_traction(rep, t_d, rec["w_e"][k - 1] if within else None, w_e)
+    contrib = {}
+    for src, c in (("pump_motor", t_pm), ("motor_generator", t_mg)):
+        if c != 0.0 and rep.ratios.get(names[src]):
+            contrib[src] = c
+    rest = t_d - sum(contrib.values())
+    if rest > 1e-9 and rep.ratios.get(names["engine"]):
+        contrib["engine"] = rest
+    return contrib, rep.name, rest <= 1e-6 or "engine" in contrib, None
+
+
 def _machine_power(member_power, eta):
     """Shaft power of a machine behind a gear pair of efficiency eta."""
     return member_power / eta if member_power > 0 else member_power * eta
@@ -418,9 +438,22 @@ class PlanetaryRun:
             else:
                 t_d = t_w / (i_fd * eta_fd) if t_w >= 0 else t_w * eta_fd / i_fd
                 if t_d > 0:
-                    # the strategy's band and the modes to try in order
-                    tried, (band, dwell) = st.traction_roles(vm, dt, (band, dwell))
                     t_d_road = t_d
+                    # a strategy that weighs candidate controls chooses the mode and the split
+                    chosen = st.choose_traction(k, dem, dt, s_soc, s_vgas,
+                                                (k == 0 or bool(rec["engine_on"][k - 1]),
+                                                 rec["w_e"][k - 1] if k > 0 else 0.0,
+                                                 mode_of[k - 1] if k > 0 else MODE_NONE))
+                    if chosen is not None:
+                        contrib, mode, feasible, split = _chosen_traction(
+                            chosen, reports[st.modes[chosen[0]]], t_d_road, j_mode, al_d, w_d, k, mode_of, rec,
+                            lambda rep, t_d, w_prev, w_e: _split_traction(
+                                rep, t_d, w_d, eng, mg, battery, ool_t, ool_w, eta_mg, s_soc, dt, st,
+                                split_inertia[rep.name], al_d, w_prev, reserve, engine_speed=w_e), names)
+                    # the strategy's band and the modes to try in order (where none was chosen, or
+                    # the choice cannot be done after all)
+                    tried, (band, dwell) = st.traction_roles(vm, dt, (band, dwell)) \
+                        if chosen is None or not feasible else ((), (band, dwell))
                     for role in tried:
                         rep = reports[st.modes[role]]
                         t_d = t_d_road + j_mode[rep.name] * al_d

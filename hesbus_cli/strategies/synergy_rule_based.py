@@ -117,48 +117,7 @@ class SynergyRuleBased:
     @classmethod
     def build(cls, spec: SynergyStrategySpec, graph, doc) -> "SynergyRuleBased":
         """The strategy from its file section, each mode role checked against the graph's kinematics."""
-        if graph.powertrain != "planetary_hybrid":
-            raise doc.error(["strategy", "type"], "synergy_rule_based drives a planetary_hybrid")
-        declared = {m.name: m for m in graph.modes}
-        for role, name in spec.modes.model_dump().items():
-            if name is None:
-                continue
-            if name not in declared:
-                raise doc.error(["strategy", "modes", role], f"no mode {name!r} in this vehicle "
-                                f"(modes: {', '.join(declared)})")
-            report = analyse_mode(graph, declared[name], graph.ratio_reference_shaft)
-            if not report.feasible:
-                raise doc.error(["strategy", "modes", role], f"mode {name!r} cannot be used: "
-                                + "; ".join(report.problems))
-            want = 2 if role == "power_split" else 1
-            if report.dof != want:
-                raise doc.error(["strategy", "modes", role], f"mode {name!r} has {report.dof} degrees of "
-                                f"freedom; the {role} role needs {want}")
-            mode = declared[name]
-            kinds = {graph.components[s].__class__.__name__ for s in mode.sources_on}
-            needs = {"electric": ({"ElectricMachine", "PumpMotor"}, {"Engine"}, True),
-                     "electric_with_engine": ({"Engine", "ElectricMachine", "PumpMotor"}, set(), True),
-                     "power_split": ({"Engine", "ElectricMachine"}, set(), True),
-                     "direct": ({"Engine"}, set(), True),
-                     "regeneration_low_speed": (set(), {"Engine"}, True),
-                     "regeneration_high_speed": (set(), {"Engine"}, True),
-                     "parking_charge": ({"Engine", "PumpMotor"}, set(), False)}[role]
-            must, must_not, drives = needs
-            if mode.drives_wheels != drives:
-                raise doc.error(["strategy", "modes", role], f"mode {name!r} "
-                                + ("does not drive the wheels" if drives else "drives the wheels")
-                                + f"; the {role} role needs one that " + ("does" if drives else "does not"))
-            if not must <= kinds or kinds & must_not:
-                raise doc.error(["strategy", "modes", role], f"mode {name!r} runs {', '.join(sorted(mode.sources_on))}; "
-                                f"the {role} role needs {'+'.join(sorted(must)) or 'no engine'} on"
-                                + (f" and no {'/'.join(sorted(must_not))}" if must_not else ""))
-        if spec.parking_charge_below_bar is not None and spec.modes.parking_charge is None:
-            raise doc.error(["strategy", "parking_charge_below_bar"], "give strategy.modes.parking_charge too")
-        eng = graph.engine_component()
-        n_park = spec.parking_engine_speed_rpm * RPM
-        if not (eng.idle_speed <= n_park <= eng.speed_max):
-            raise doc.error(["strategy", "parking_engine_speed_rpm"], f"must lie in the engine's speed range "
-                            f"{eng.idle_speed / RPM:.0f}-{eng.speed_max / RPM:.0f} rpm")
+        declared = check_modes(spec, graph, doc, "synergy_rule_based")
         check_balance_thresholds(spec.balance, ("electric_below_kmh", "parallel_2_above_kmh"),
                                  "a synergy strategy", doc)
         return from_spec(spec, set(declared))
@@ -169,6 +128,12 @@ class SynergyRuleBased:
 
     def prepare(self, cycle, initial_levels: dict | None = None) -> "SynergyRuleBased":
         return self
+
+    def choose_traction(self, k: int, dem, dt: float, soc: float, v_gas: float, before: tuple):
+        """A strategy that weighs candidate controls gives the interval's (role, P/M and M/G
+        drive-shaft torques, split engine speed) here; the rules give none: their modes and
+        source order decide (``traction_roles``, ``source_order``)."""
+        return None
 
     # where a band's mode cannot deliver: parallel mode 1 with the engine (all three
     # sources), then parallel mode 2
@@ -231,6 +196,55 @@ class SynergyRuleBased:
                 return "electric"
             return "direct" if speed > self.v2 + h else "power_split"
         return "electric" if speed < self.v1 else ("power_split" if speed < self.v2 else "direct")
+
+
+def check_modes(spec, graph, doc, who: str) -> dict:
+    """The strategy section's mode roles (``spec.modes``), each checked against the graph's
+    kinematics (feasible, its degrees of freedom, the sources it runs), and the parking
+    charge's settings; returns the vehicle's declared modes by name."""
+    if graph.powertrain != "planetary_hybrid":
+        raise doc.error(["strategy", "type"], f"{who} drives a planetary_hybrid")
+    declared = {m.name: m for m in graph.modes}
+    for role, name in spec.modes.model_dump().items():
+        if name is None:
+            continue
+        if name not in declared:
+            raise doc.error(["strategy", "modes", role], f"no mode {name!r} in this vehicle "
+                            f"(modes: {', '.join(declared)})")
+        report = analyse_mode(graph, declared[name], graph.ratio_reference_shaft)
+        if not report.feasible:
+            raise doc.error(["strategy", "modes", role], f"mode {name!r} cannot be used: "
+                            + "; ".join(report.problems))
+        want = 2 if role == "power_split" else 1
+        if report.dof != want:
+            raise doc.error(["strategy", "modes", role], f"mode {name!r} has {report.dof} degrees of "
+                            f"freedom; the {role} role needs {want}")
+        mode = declared[name]
+        kinds = {graph.components[s].__class__.__name__ for s in mode.sources_on}
+        needs = {"electric": ({"ElectricMachine", "PumpMotor"}, {"Engine"}, True),
+                 "electric_with_engine": ({"Engine", "ElectricMachine", "PumpMotor"}, set(), True),
+                 "power_split": ({"Engine", "ElectricMachine"}, set(), True),
+                 "direct": ({"Engine"}, set(), True),
+                 "regeneration_low_speed": (set(), {"Engine"}, True),
+                 "regeneration_high_speed": (set(), {"Engine"}, True),
+                 "parking_charge": ({"Engine", "PumpMotor"}, set(), False)}[role]
+        must, must_not, drives = needs
+        if mode.drives_wheels != drives:
+            raise doc.error(["strategy", "modes", role], f"mode {name!r} "
+                            + ("does not drive the wheels" if drives else "drives the wheels")
+                            + f"; the {role} role needs one that " + ("does" if drives else "does not"))
+        if not must <= kinds or kinds & must_not:
+            raise doc.error(["strategy", "modes", role], f"mode {name!r} runs {', '.join(sorted(mode.sources_on))}; "
+                            f"the {role} role needs {'+'.join(sorted(must)) or 'no engine'} on"
+                            + (f" and no {'/'.join(sorted(must_not))}" if must_not else ""))
+    if spec.parking_charge_below_bar is not None and spec.modes.parking_charge is None:
+        raise doc.error(["strategy", "parking_charge_below_bar"], "give strategy.modes.parking_charge too")
+    eng = graph.engine_component()
+    n_park = spec.parking_engine_speed_rpm * RPM
+    if not (eng.idle_speed <= n_park <= eng.speed_max):
+        raise doc.error(["strategy", "parking_engine_speed_rpm"], f"must lie in the engine's speed range "
+                        f"{eng.idle_speed / RPM:.0f}-{eng.speed_max / RPM:.0f} rpm")
+    return declared
 
 
 def from_spec(spec, mode_names: set) -> SynergyRuleBased:

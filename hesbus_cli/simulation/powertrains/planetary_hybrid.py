@@ -32,7 +32,7 @@ class PlanetaryHybrid:
     needs_strategy = True
     # what its runs ask the strategy at each step (``planetary.PlanetaryRun``)
     strategy_calls = ("traction_roles", "source_order", "may_drive", "regeneration_role", "regeneration_allowed",
-                      "may_regenerate", "parking_charge_wanted")
+                      "may_regenerate", "parking_charge_wanted", "choose_traction")
 
     def __init__(self, graph):
         self.graph = graph

@@ -1,0 +1,261 @@
+"""Adaptive ECMS of the hydraulic/electric synergy bus (two storages, two equivalence factors).
+
+Paganelli et al. (2002); the adaptation by feedback on the storage level after Onori,
+Serrao and Rizzoni, *Hybrid Electric Vehicles: Energy Management Strategies* (Springer
+2016), ch. 5, here with one factor per storage.  Each traction interval it weighs, on
+arrays (``simulation.planetary_step``: the run's own mode kinematics and drives), every
+candidate control of Table 1's traction modes
+
+- parallel mode 1 without the engine: the P/M's share, the M/G the rest;
+- parallel mode 1 with the engine: the P/M's share × the M/G's share (either may charge
+  its storage from the engine), the engine the rest;
+- parallel mode 2: the M/G's share (driving or charging), the engine the rest;
+- the power split: the engine speed (the M/G's power follows from it)
+
+by
+
+    fuel power + s_b · battery power + s_a · accumulator power,
+    s_x = s_x0 + k_x · e_x + k_x,i · ∫ e_x dt,   e_x = (E_x,target − E_x) / (E_x,high − E_x,low)
+
+the fuel power the engine's fuel rate × its lower heating value, a storage's power the
+rate its energy E falls (the battery's open-circuit voltage × charge, the accumulator's
+gas energy), the window its strategy levels (machine off .. regeneration off), and
+takes the cheapest.  Each factor's PI feedback on its own storage holds that storage
+near its target on every cycle with one parameter set.  A start's cranking (the M/G
+from the battery) and start fuel are spread over ``start_cost_horizon_s``.
+
+Braking, standing and the limits of the storages are the rule-based strategy's
+(``synergy_rule_based``: P/M first, then the M/G, then friction; regeneration 1 or 2 by
+speed; the parking charge of the accumulator): this class is that strategy with its
+traction rules replaced.  Where no candidate is feasible the run falls back to parallel
+mode 1 with every source, then parallel mode 2 (``traction_roles``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Annotated, ClassVar, Literal, Optional
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from hesbus_cli.io.schema import Spec
+from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, Positive
+from hesbus_cli.simulation.planetary_step import ROLES, Controls, PlanetaryStepModel, controls
+from hesbus_cli.strategies.ecms import ErrorIntegral
+from hesbus_cli.strategies.synergy_rule_based import KMH, RPM, SynergyModes, SynergyRuleBased, check_modes
+
+Soc = Annotated[float, Field(ge=0, le=1)]
+
+
+class SynergyEcmsSpec(Spec):
+    """Adaptive ECMS of the hydraulic/electric synergy bus: two equivalence factors, each
+    with PI feedback on its own storage; braking and standing as the rule-based strategy."""
+
+    type: Literal["synergy_ecms"]
+    modes: SynergyModes
+    regeneration_1_above_kmh: Positive
+    regeneration_min_speed_kmh: NonNegative = 5.0
+    pump_motor_off_below_bar: Positive
+    pump_motor_regeneration_off_above_bar: Positive
+    machine_off_below_soc: Soc
+    regeneration_off_above_soc: Soc
+    parking_charge_below_bar: Optional[Positive] = None
+    parking_engine_speed_rpm: Positive = 1500.0
+    battery_equivalence_factor: Positive = Field(
+        description="s_b0: fuel energy per unit of battery energy at the target (about 1 / (engine x "
+                    "M/G path efficiency), 2-4)")
+    battery_feedback_gain: NonNegative = Field(
+        description="k_b: how much s_b rises per unit of SOC error, the error as a share of the window "
+                    "machine_off_below_soc .. regeneration_off_above_soc")
+    battery_integral_gain_per_s: NonNegative = 0.0
+    target_soc: Optional[Soc] = Field(default=None, description="the SOC the feedback holds; omitted: the "
+                                                                 "battery's initial SOC")
+    accumulator_equivalence_factor: Positive = Field(
+        description="s_a0: fuel energy per unit of gas energy at the target (about 1 / (engine x P/M "
+                    "path efficiency))")
+    accumulator_feedback_gain: NonNegative = Field(
+        description="k_a: how much s_a rises per unit of energy error, the error as a share of the gas "
+                    "energy between pump_motor_off_below_bar and pump_motor_regeneration_off_above_bar")
+    accumulator_integral_gain_per_s: NonNegative = 0.0
+    target_pressure_bar: Positive = Field(description="the gas pressure the feedback holds")
+    start_cost_horizon_s: Positive = Field(
+        default=10.0, description="a start's cost is spread over this long (how long the engine runs once "
+                                  "started): weighed in one step it would keep a stopped engine off too long")
+    torque_candidates: int = Field(default=9, ge=3, le=60, description="shares weighed per machine and mode")
+    split_candidates: int = Field(default=16, ge=3, le=100, description="engine speeds weighed in the split")
+    equivalent_fuel_conversion_efficiency: Efficiency
+    notes: Notes = None
+
+    @model_validator(mode="after")
+    def _order(self):
+        if self.pump_motor_regeneration_off_above_bar <= self.pump_motor_off_below_bar:
+            raise ValueError("pump_motor_regeneration_off_above_bar (p_h) must be above pump_motor_off_below_bar (p1)")
+        if self.regeneration_off_above_soc <= self.machine_off_below_soc:
+            raise ValueError("regeneration_off_above_soc must be above machine_off_below_soc")
+        return self
+
+
+ROLE_FALLBACK = ("electric_with_engine", "direct", "power_split")
+
+
+@dataclass(frozen=True)
+class SynergyEcms(SynergyRuleBased):
+    """The rule-based strategy's braking and standing, its traction weighed (ECMS).  The
+    traction bands' fields (v1, v2, hysteresis, dwell) are unused: traction is chosen."""
+
+    type: ClassVar[str] = "synergy_ecms"
+    Spec: ClassVar[type] = SynergyEcmsSpec
+
+    battery_equivalence_factor: float = 2.5
+    battery_feedback_gain: float = 0.0
+    battery_integral_gain: float = 0.0      # 1/s
+    target_soc: float = 0.6
+    accumulator_equivalence_factor: float = 2.0
+    accumulator_feedback_gain: float = 0.0
+    accumulator_integral_gain: float = 0.0  # 1/s
+    target_pressure: float = 250e5          # Pa
+    start_cost_horizon: float = 10.0        # s
+    torque_candidates: int = 9
+    split_candidates: int = 16
+    graph: object = field(default=None, repr=False, compare=False)
+    model: object = field(default=None, repr=False, compare=False)          # prepare's step model
+    integrals: tuple = field(default=(), repr=False, compare=False)         # prepare's (battery, accumulator)
+
+    @classmethod
+    def build(cls, spec: SynergyEcmsSpec, graph, doc) -> "SynergyEcms":
+        check_modes(spec, graph, doc, "synergy_ecms")
+        where = ["strategy"]
+        mg_storage = next(c.storage for c in graph.components.values() if c.__class__.__name__ == "ElectricMachine")
+        target_soc = spec.target_soc if spec.target_soc is not None else graph.initial_levels[mg_storage]
+        if not (spec.machine_off_below_soc <= target_soc <= spec.regeneration_off_above_soc):
+            raise doc.error(where + ["target_soc"], f"the target SOC must lie between machine_off_below_soc and "
+                            f"regeneration_off_above_soc ({spec.machine_off_below_soc:g} .. "
+                            f"{spec.regeneration_off_above_soc:g}), not {target_soc:g}")
+        if not (spec.pump_motor_off_below_bar <= spec.target_pressure_bar <= spec.pump_motor_regeneration_off_above_bar):
+            raise doc.error(where + ["target_pressure_bar"], f"the target pressure must lie between "
+                            f"pump_motor_off_below_bar and pump_motor_regeneration_off_above_bar "
+                            f"({spec.pump_motor_off_below_bar:g} .. {spec.pump_motor_regeneration_off_above_bar:g} "
+                            f"bar), not {spec.target_pressure_bar:g}")
+        return cls(modes={k: v for k, v in spec.modes.model_dump().items() if v is not None},
+                   v1=0.0, v2=0.0, hysteresis=0.0, min_dwell_s=0.0,
+                   v_regen_1=spec.regeneration_1_above_kmh * KMH, regen_min_speed=spec.regeneration_min_speed_kmh * KMH,
+                   p1=spec.pump_motor_off_below_bar * 1e5, p_h=spec.pump_motor_regeneration_off_above_bar * 1e5,
+                   soc_off=spec.machine_off_below_soc, soc_full=spec.regeneration_off_above_soc,
+                   parking_charge_below=None if spec.parking_charge_below_bar is None
+                   else spec.parking_charge_below_bar * 1e5,
+                   parking_engine_speed=spec.parking_engine_speed_rpm * RPM,
+                   equivalent_fuel_conversion_efficiency=spec.equivalent_fuel_conversion_efficiency,
+                   balance=None,
+                   battery_equivalence_factor=spec.battery_equivalence_factor,
+                   battery_feedback_gain=spec.battery_feedback_gain,
+                   battery_integral_gain=spec.battery_integral_gain_per_s, target_soc=target_soc,
+                   accumulator_equivalence_factor=spec.accumulator_equivalence_factor,
+                   accumulator_feedback_gain=spec.accumulator_feedback_gain,
+                   accumulator_integral_gain=spec.accumulator_integral_gain_per_s,
+                   target_pressure=spec.target_pressure_bar * 1e5, start_cost_horizon=spec.start_cost_horizon_s,
+                   torque_candidates=spec.torque_candidates, split_candidates=spec.split_candidates, graph=graph)
+
+    def with_threshold(self, name, value):
+        raise KeyError(name)      # it holds its storages by feedback: no threshold to search
+
+    def cyclic_start(self, level: float) -> float:
+        """Where a search for the accumulator's cyclic steady state starts: the target the
+        feedback holds (a run from it ends near it)."""
+        return self.target_pressure
+
+    def prepare(self, cycle, initial_levels: dict | None = None) -> "SynergyEcms":
+        """The step model, and a fresh integral of each feedback's error over this run."""
+        model = self.model if self.model is not None else PlanetaryStepModel(self.graph, self)
+        return replace(self, model=model, integrals=(ErrorIntegral(cycle.time_s), ErrorIntegral(cycle.time_s)))
+
+    # ------------------------------------------------------------------ what the runs ask
+    def traction_roles(self, speed: float, dt: float, band_state: tuple):
+        """Where no weighed candidate is feasible: parallel mode 1 with every source, then
+        parallel mode 2, then the split (the rules' sources in their order)."""
+        return ROLE_FALLBACK, band_state
+
+    def equivalence(self, soc: float, v_gas: float, i: int | None = None) -> tuple[float, float]:
+        """(s_b, s_a) with this SOC and gas volume at the start of interval i (never below 0)."""
+        m = self.model
+        b, acc = m.battery, m.acc
+        e_b = (self.target_soc - soc) / (self.soc_full - self.soc_off)
+        e_lo, e_hi = acc.stored_energy(acc.gas_volume(self.p1)), acc.stored_energy(acc.gas_volume(self.p_h))
+        e_a = (acc.stored_energy(acc.gas_volume(self.target_pressure)) - acc.stored_energy(v_gas)) / (e_hi - e_lo)
+        s_b = self.battery_equivalence_factor + self.battery_feedback_gain * e_b
+        s_a = self.accumulator_equivalence_factor + self.accumulator_feedback_gain * e_a
+        if self.integrals and i is not None:
+            if self.battery_integral_gain > 0:
+                s_b += self.battery_integral_gain * self.integrals[0].at(i, e_b)
+            if self.accumulator_integral_gain > 0:
+                s_a += self.accumulator_integral_gain * self.integrals[1].at(i, e_a)
+        return max(0.0, s_b), max(0.0, s_a)
+
+    def candidates(self, dem, soc: float, v_gas: float, dt: float) -> Controls:
+        """Every role's candidate splits at this interval, within each machine's range (its
+        drive and charge caps) and the strategy's storage limits."""
+        m = self.model
+        w_d, al_d, t_road = m.drive_shaft(dem)
+        n = self.torque_candidates
+        pressure = m.acc.pressure(v_gas)
+        parts = []
+        for role in ("electric", "electric_with_engine", "direct"):
+            t_d = t_road + m.j_role[ROLES.index(role)] * al_d
+            caps = m.source_caps(role, dem, soc, v_gas, dt)
+            pm_lo, pm_hi = caps.get("pump_motor", (0.0, 0.0))
+            mg_lo, mg_hi = caps.get("motor_generator", (0.0, 0.0))
+            if not self.may_drive("pump_motor", pressure):
+                pm_hi = 0.0
+            if not self.may_drive("motor_generator", soc):
+                mg_hi = 0.0
+            if not self.may_regenerate("pump_motor", pressure):
+                pm_lo = 0.0
+            if not self.may_regenerate("motor_generator", soc):
+                mg_lo = 0.0
+            if role == "electric":
+                pm = _grid(0.0, min(pm_hi, t_d), n)
+                parts.append(controls(role, pm, t_d - pm))
+            elif role == "electric_with_engine":
+                pm = _grid(pm_lo, min(pm_hi, t_d), n)
+                mg = _grid(mg_lo, mg_hi, n)
+                parts.append(controls(role, pm[:, None], mg[None, :]))
+                # the rules' split: the P/M first, then the M/G, the engine the rest
+                p = min(pm_hi, t_d)
+                parts.append(controls(role, p, min(mg_hi, t_d - p)))
+            else:
+                parts.append(controls(role, 0.0, _grid(mg_lo, min(mg_hi, t_d), n)))
+        lo, hi = m.split_speeds(dem)
+        if hi > lo:
+            speeds = np.append(np.linspace(lo, hi, self.split_candidates), min(hi, max(lo, m.split_zero_speed(dem))))
+            parts.append(controls("power_split", engine_speed=speeds))
+        return Controls.join(parts)
+
+    def choose_traction(self, k: int, dem, dt: float, soc: float, v_gas: float, before: tuple):
+        """The candidate control of least fuel power + s_b · battery power + s_a · accumulator
+        power (a start's cost spread over the horizon); None where none is feasible."""
+        m = self.model
+        was_on, w_e_before, mode_before = before
+        c = self.candidates(dem, soc, v_gas, dt)
+        out = m.traction(c, dem, soc, v_gas, dt, was_on, w_e_before,
+                         mode_before == m.reports["power_split"].name)
+        s_b, s_a = self.equivalence(soc, v_gas, k)
+        p_b = m.battery.energy_j * (soc - out["soc"]) / dt
+        p_a = (m.acc.stored_energy(v_gas) - m.acc.stored_energy_array(out["gas_volume"])) / dt
+        cost = out["fuel_rate"] * m.lhv + s_b * p_b + s_a * p_a
+        if not was_on:
+            # a start's cranking energy and fuel, weighed as spread over the horizon
+            start_w = s_b * out["crank_power_w"] + m.start_fuel / dt * m.lhv
+            cost = cost + np.where(out["starting"], start_w * (dt / self.start_cost_horizon - 1.0), 0.0)
+        cost = np.where(out["ok"], cost, np.inf)
+        j = int(np.argmin(cost))
+        if not np.isfinite(cost[j]):
+            return None
+        return c.at(j)
+
+
+def _grid(lo: float, hi: float, n: int) -> np.ndarray:
+    """n values from lo to hi, with 0 among them where it lies between."""
+    if hi <= lo:
+        return np.array([max(lo, min(hi, 0.0))])
+    g = np.linspace(lo, hi, n)
+    return np.union1d(g, [0.0]) if lo < 0.0 < hi else g
