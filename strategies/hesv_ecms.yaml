@@ -35,6 +35,7 @@ strategy:
   accumulator_feedback_gain: 2       # the gas energy is small (~0.1 kWh between p1 and p_h): a gentle feedback
   accumulator_integral_gain_per_s: 0
   target_pressure_bar: 250           # where the P/M works efficiently and a stop's energy still fits in
+  stop_return_share: 0.4             # ~ what a stop returns of the kinetic energy (CCBC rule-based run: 1.85 kWh of regeneration over 14 stops); the feedback counts it as stored, so the storages end at their targets when the bus stops
   start_cost_horizon_s: 10           # a start's cranking energy spread over 10 s of running
   torque_candidates: 9               # shares per machine and mode (parallel mode 1: 9 x 9 with the engine)
   split_candidates: 16               # engine speeds in the power split

@@ -79,6 +79,11 @@ class SynergyEcmsSpec(Spec):
                     "energy between pump_motor_off_below_bar and pump_motor_regeneration_off_above_bar")
     accumulator_integral_gain_per_s: NonNegative = 0.0
     target_pressure_bar: Positive = Field(description="the gas pressure the feedback holds")
+    stop_return_share: Efficiency = Field(
+        default=0.5, description="the share of the bus's kinetic energy a stop returns to the storages (the "
+                                 "P/M's accumulator first, up to p_h from the target, the battery the rest): "
+                                 "each feedback holds its storage's energy plus what a stop from the present "
+                                 "speed would return at its target, so a cycle ending at a stop ends there")
     start_cost_horizon_s: Positive = Field(
         default=10.0, description="a start's cost is spread over this long (how long the engine runs once "
                                   "started): weighed in one step it would keep a stopped engine off too long")
@@ -115,6 +120,7 @@ class SynergyEcms(SynergyRuleBased):
     accumulator_feedback_gain: float = 0.0
     accumulator_integral_gain: float = 0.0  # 1/s
     target_pressure: float = 250e5          # Pa
+    stop_return_share: float = 0.5          # of the kinetic energy, returned by a stop
     start_cost_horizon: float = 10.0        # s
     torque_candidates: int = 9
     split_candidates: int = 16
@@ -154,6 +160,7 @@ class SynergyEcms(SynergyRuleBased):
                    accumulator_feedback_gain=spec.accumulator_feedback_gain,
                    accumulator_integral_gain=spec.accumulator_integral_gain_per_s,
                    target_pressure=spec.target_pressure_bar * 1e5, start_cost_horizon=spec.start_cost_horizon_s,
+                   stop_return_share=spec.stop_return_share,
                    torque_candidates=spec.torque_candidates, split_candidates=spec.split_candidates, graph=graph)
 
     def with_threshold(self, name, value):
@@ -175,13 +182,19 @@ class SynergyEcms(SynergyRuleBased):
         parallel mode 2, then the split (the rules' sources in their order)."""
         return ROLE_FALLBACK, band_state
 
-    def equivalence(self, soc: float, v_gas: float, i: int | None = None) -> tuple[float, float]:
-        """(s_b, s_a) with this SOC and gas volume at the start of interval i (never below 0)."""
+    def equivalence(self, soc: float, v_gas: float, speed: float = 0.0, i: int | None = None) -> tuple[float, float]:
+        """(s_b, s_a) with this SOC and gas volume at this speed [m/s] at the start of interval i
+        (never below 0).  What a stop from this speed returns (``stop_return_share`` of the
+        kinetic energy, the accumulator first up to p_h from its target) counts as stored."""
         m = self.model
         b, acc = m.battery, m.acc
-        e_b = (self.target_soc - soc) / (self.soc_full - self.soc_off)
         e_lo, e_hi = acc.stored_energy(acc.gas_volume(self.p1)), acc.stored_energy(acc.gas_volume(self.p_h))
-        e_a = (acc.stored_energy(acc.gas_volume(self.target_pressure)) - acc.stored_energy(v_gas)) / (e_hi - e_lo)
+        e_target = acc.stored_energy(acc.gas_volume(self.target_pressure))
+        coming = self.stop_return_share * 0.5 * m.graph.chassis.mass_kg * speed * speed
+        coming_a = min(coming, e_hi - e_target)
+        coming_b = coming - coming_a
+        e_b = (b.energy_j * (self.target_soc - soc) - coming_b) / (b.energy_j * (self.soc_full - self.soc_off))
+        e_a = (e_target - acc.stored_energy(v_gas) - coming_a) / (e_hi - e_lo)
         s_b = self.battery_equivalence_factor + self.battery_feedback_gain * e_b
         s_a = self.accumulator_equivalence_factor + self.accumulator_feedback_gain * e_a
         if self.integrals and i is not None:
@@ -238,7 +251,7 @@ class SynergyEcms(SynergyRuleBased):
         c = self.candidates(dem, soc, v_gas, dt)
         out = m.traction(c, dem, soc, v_gas, dt, was_on, w_e_before,
                          mode_before == m.reports["power_split"].name)
-        s_b, s_a = self.equivalence(soc, v_gas, k)
+        s_b, s_a = self.equivalence(soc, v_gas, dem[0], k)
         p_b = m.battery.energy_j * (soc - out["soc"]) / dt
         p_a = (m.acc.stored_energy(v_gas) - m.acc.stored_energy_array(out["gas_volume"])) / dt
         cost = out["fuel_rate"] * m.lhv + s_b * p_b + s_a * p_a
