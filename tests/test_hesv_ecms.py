@@ -73,3 +73,85 @@ def test_step_model_holds_the_runs_step_for_the_rule_based_choice(hesv, ccbc):
             checked.add("start")
     # every traction role and an engine start were met
     assert checked >= {"electric", "electric_with_engine", "direct", "power_split", "start"}, checked
+
+
+# ---------------------------------------------------------------- the ECMS
+@pytest.fixture(scope="module")
+def hesv_ecms(hesv):
+    from hesbus_cli.loader.strategy_files import with_strategy
+    return with_strategy(hesv, "ecms")
+
+
+def test_ecms_choices_are_what_the_run_does(hesv_ecms, ccbc):
+    """Every traction interval of an ECMS run does what the step model said its chosen
+    control would do: the same fuel rate, SOC and gas volume (one definition of the physics)."""
+    from hesbus_cli.strategies import synergy_ecms as se
+
+    seen = {}
+    choose = se.SynergyEcms.choose_traction
+
+    def record(self, k, dem, dt, soc, v_gas, before):
+        chosen = choose(self, k, dem, dt, soc, v_gas, before)
+        if chosen is not None:
+            was_on, w_before, mode_before = before
+            out = self.model.traction(controls(chosen[0], chosen[1], chosen[2], chosen[3]), dem, soc, v_gas, dt,
+                                      was_on, w_before, mode_before == self.model.reports["power_split"].name)
+            seen[k] = (float(out["fuel_rate"][0]), float(out["soc"][0]), float(out["gas_volume"][0]))
+        return chosen
+
+    se.SynergyEcms.choose_traction = record
+    try:
+        r = run(hesv_ecms, ccbc, balance=False)
+    finally:
+        se.SynergyEcms.choose_traction = choose
+    assert r.corrected_steps == 0 and len(seen) > 500
+    for k, (fuel, soc, v_gas) in seen.items():
+        assert r.rec["fuel_rate"][k] == pytest.approx(fuel, rel=1e-9, abs=1e-12), k
+        assert r.soc[k + 1] == pytest.approx(soc, abs=1e-12), k
+        assert r.gas_volume[k + 1] == pytest.approx(v_gas, rel=1e-12), k
+
+
+def test_ecms_equivalence_factors_follow_their_storages(hesv_ecms, ccbc):
+    """Each factor rises as its own storage falls below its target (and the other's stays)."""
+    st = hesv_ecms.strategy.prepare(ccbc)
+    acc = st.model.acc
+    v = acc.gas_volume(st.target_pressure)
+    sb_lo, sa_same = st.equivalence(st.target_soc - 0.05, v)
+    sb_hi, sa_same2 = st.equivalence(st.target_soc + 0.05, v)
+    assert sb_lo > st.battery_equivalence_factor > sb_hi and sa_same == sa_same2
+    _, sa_lo = st.equivalence(st.target_soc, acc.gas_volume(st.target_pressure - 30e5))
+    _, sa_hi = st.equivalence(st.target_soc, acc.gas_volume(st.target_pressure + 30e5))
+    assert sa_lo > st.accumulator_equivalence_factor > sa_hi
+
+
+def test_ecms_sustains_both_storages_on_the_ccbc_and_saves_fuel():
+    rule = run_cli("simulate", "hesv", "--cycle", "ccbc", "--json")
+    ecms = run_cli("simulate", "hesv", "--cycle", "ccbc", "--strategy", "ecms", "--json")
+    assert rule.returncode == 0 and ecms.returncode == 0, ecms.stderr
+    import json
+    r, e = json.loads(rule.stdout), json.loads(ecms.stdout)
+    assert e["strategy"] == "ecms" and e["corrected_steps"] == 0
+    assert abs(e["soc_final"] - e["soc_initial"]) <= 0.02
+    assert abs(e["pressure_final_bar"] - e["pressure_initial_bar"]) <= 2.0
+    assert e["equivalent_fuel_l_per_100km"] < r["equivalent_fuel_l_per_100km"]
+    assert abs(e["energy_audit_error"]) < 1e-6
+
+
+def test_ecms_from_the_command_line_and_bad_files(tmp_path):
+    p = run_cli("compare", "hesv", "--cycle", "ccbc", "--strategy", "rule,ecms", "--json")
+    assert p.returncode == 0, p.stderr
+    p = run_cli("performance", "hesv", "--strategy", "ecms", "--json")
+    assert p.returncode == 0, p.stderr
+    from hesbus_cli import bundled
+    text = bundled.resolve("strategies", "hesv_ecms", what="strategy").read_text()
+    for old, new, field in (("target_pressure_bar: 250", "target_pressure_bar: 340", "target_pressure_bar"),
+                            ("battery_equivalence_factor: 2.5", "battery_equivalence_factor: -1",
+                             "battery_equivalence_factor"),
+                            ("target_soc: 0.6", "target_soc: 0.9", "target_soc"),
+                            ("torque_candidates: 9", "torque_candidates: 9\n  unknown_key: 1", "unknown_key")):
+        assert old in text
+        bad = tmp_path / "bad_ecms.yaml"
+        bad.write_text(text.replace(old, new))
+        p = run_cli("simulate", "hesv", "--cycle", "ccbc", "--strategy", str(bad))
+        assert p.returncode == 2 and "bad_ecms.yaml" in p.stderr and field in p.stderr, (field, p.stderr)
+        assert "Traceback" not in p.stderr

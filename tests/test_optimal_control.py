@@ -265,7 +265,7 @@ def test_cli_compare_under_several_strategies():
     assert p.returncode == 0, p.stderr
     doc = json.loads(p.stdout)
     rows = [(r["vehicle"], r.get("strategy")) for r in doc["vehicles"]]
-    assert rows == [("tv", None), ("hev", "rule"), ("hev", "ecms"), ("hesv", "rule")]
+    assert rows == [("tv", None), ("hev", "rule"), ("hev", "ecms"), ("hesv", "rule"), ("hesv", "ecms")]
     assert any(w["code"] == "strategy_not_available" for w in doc["warnings"])
 
 

@@ -259,7 +259,11 @@ class SynergyEcms(SynergyRuleBased):
             # a start's cranking energy and fuel, weighed as spread over the horizon
             start_w = s_b * out["crank_power_w"] + m.start_fuel / dt * m.lhv
             cost = cost + np.where(out["starting"], start_w * (dt / self.start_cost_horizon - 1.0), 0.0)
-        cost = np.where(out["ok"], cost, np.inf)
+        # the split's M/G power follows from the engine speed: within the strategy's SOC window,
+        # as the rules' split (``_split_traction``) keeps it
+        split = c.role == ROLES.index("power_split")
+        ok = out["ok"] & ~(split & (((p_b > 0) & (soc <= self.soc_off)) | ((p_b < 0) & (soc >= self.soc_full))))
+        cost = np.where(ok, cost, np.inf)
         j = int(np.argmin(cost))
         if not np.isfinite(cost[j]):
             return None
