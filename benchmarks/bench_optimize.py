@@ -4,7 +4,8 @@
 - charge sustaining of each bus's bundled ECMS on every bundled cycle and on the
   CCBC driven four times in a row: the storage's end level less its start (SOC for
   the HEV; bar for the HHV, whose accumulator runs in cyclic steady state as every
-  strategy's does), against the targets |dSOC| <= 0.005 and |dp| <= 2 bar;
+  strategy's does; both for the HESV), against the targets |dSOC| <= 0.005 and
+  |dp| <= 2 bar;
 - rule-based, ECMS and DP equivalent fuel [L/100 km] of each bus on the CCBC, the
   Manhattan and the Orange County cycles, and each one's gap to the optimum;
 - time: the DP's backward sweep (targets: HEV on the CCBC <= 10 s), and an ECMS run
@@ -29,10 +30,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_core import median_time, repeated_cycle  # noqa: E402
 
 BUSES = ("hev", "hhv")
+PLANETARY = ("hesv",)          # two storages, the ECMS only (no DP yet)
 FUEL_CYCLES = ("ccbc", "manhattan_bus", "orange_county_bus")
 
 
 def end_change(result, graph):
+    if graph.powertrain == "planetary_hybrid":
+        # (SOC, bar): the battery's and the accumulator's
+        return (round(float(result.soc[-1] - result.soc[0]), 5),
+                round(float(result.pressure[-1] - result.pressure[0]) / 1e5, 3))
     storage = graph.machine_paths()[0].source.storage
     level = result.storages[storage].level
     d = float(level[-1] - level[0])
@@ -49,16 +55,27 @@ def sustaining(names, reps):
     out = {}
     for bus in names:
         g = with_strategy(load_vehicle(bus), "ecms")
-        unit, limit = ("soc", 0.005) if g.strategy.level_kind == "soc" else ("bar", 2.0)
+        if g.powertrain == "planetary_hybrid":
+            unit, limit = ("soc", "bar"), (0.005, 2.0)
+        else:
+            unit, limit = ("soc", 0.005) if g.strategy.level_kind == "soc" else ("bar", 2.0)
         rows = {}
         cycles = [(c, load_cycle(c)) for c in bundled.names("cycles")]
         cycles.append(("ccbc_x4", repeated_cycle(load_cycle("ccbc"), reps)))
         for name, cyc in cycles:
             try:
                 r = run(g, cyc)
-                rows[name] = round(end_change(r, g), 5)
+                d = end_change(r, g)
+                rows[name] = d if isinstance(d, tuple) else round(d, 5)
             except Exception as exc:          # a failure is reported, not left out
                 rows[name] = f"{type(exc).__name__}: {exc}"
+        if isinstance(limit, tuple):
+            pairs = [v for v in rows.values() if isinstance(v, tuple)]
+            out[bus] = {"unit": unit, "limit": limit, "end_less_start": rows,
+                        "within": sum(1 for a, b in pairs if abs(a) <= limit[0] and abs(b) <= limit[1]),
+                        "cycles": len(rows), "worst": [max((abs(v[i]) for v in pairs), default=None)
+                                                       for i in (0, 1)]}
+            continue
         numeric = [abs(v) for v in rows.values() if isinstance(v, float)]
         out[bus] = {"unit": unit, "limit": limit, "end_less_start": rows,
                     "within": sum(1 for v in numeric if v <= limit), "cycles": len(rows),
@@ -102,6 +119,9 @@ def timing(names, repeats):
             ecms = median_time(lambda: run(e, ccbc, balance=balance), repeats, warm=1)
             row[label] = {"rule_based_ms": round(rule * 1e3, 2), "ecms_ms": round(ecms * 1e3, 2),
                           "ratio": round(ecms / rule, 2)}
+        if g.powertrain == "planetary_hybrid":
+            out[bus] = row
+            continue
         dp = load_strategy("dp", g)
         levels = None
         if bus == "hhv":
@@ -119,9 +139,9 @@ def main():
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="the timing only")
     a = ap.parse_args()
-    result = {"timing_ccbc": timing(BUSES, a.repeats)}
+    result = {"timing_ccbc": timing(BUSES + PLANETARY, a.repeats)}
     if not a.quick:
-        result["ecms_charge_sustaining"] = sustaining(BUSES, 4)
+        result["ecms_charge_sustaining"] = sustaining(BUSES + PLANETARY, 4)
         result["fuel_l_per_100km"] = fuels(BUSES, FUEL_CYCLES)
     print(json.dumps(result, indent=2))
 
