@@ -69,6 +69,13 @@ def controls(role: str, pump_motor_nm=0.0, motor_generator_nm=0.0, engine_speed=
     return Controls(np.full(len(pm), ROLES.index(role)), pm, mg, we)
 
 
+def grid_controls(role: str, pump_motor_nm, motor_generator_nm) -> Controls:
+    """Every pair of the P/M's and the M/G's candidate torques (1-D arrays) of one role."""
+    pm, mg = np.asarray(pump_motor_nm, dtype=float), np.asarray(motor_generator_nm, dtype=float)
+    n = len(pm) * len(mg)
+    return Controls(np.full(n, ROLES.index(role)), np.repeat(pm, len(mg)), np.tile(mg, len(pm)), np.zeros(n))
+
+
 class PlanetaryStepModel:
     """The traction interval physics of one planetary hybrid, on arrays of controls."""
 
@@ -176,7 +183,8 @@ class PlanetaryStepModel:
         w_e1 = np.maximum(w_in, eng.idle_speed)
         with np.errstate(divide="ignore", invalid="ignore"):
             t_e1 = np.where(on1, rest / np.where(has_e, r_e * m_e, 1.0), 0.0)
-        cap1 = eng.max_torque(w_e1)
+        full1 = eng.max_torque(w_e1)
+        cap1 = full1
         if self.clutch_slip is not None:
             cap1 = np.where(w_in < eng.idle_speed, np.minimum(cap1, self.clutch_slip), cap1)
         ok1 = np.where(has_e, rest >= -TOL, np.abs(rest) <= TOL) \
@@ -195,7 +203,8 @@ class PlanetaryStepModel:
         w_sun = a_mg * w_d + b_mg * w_e2
         mesh_loss = rep.split_mesh_loss(t_e2, w_d, w_e2)
         t_e2 = t_e2 + mesh_loss / w_e2
-        ok2 = (t_e2 <= eng.max_torque(w_e2) * (1 + 1e-9)) \
+        full2 = eng.max_torque(w_e2)
+        ok2 = (t_e2 <= full2 * (1 + 1e-9)) \
             & (np.abs(t_sun) <= self.mg.max_torque_array(np.abs(w_sun)) * (1 + 1e-9)) \
             & (w_e2 >= eng.idle_speed) & (w_e2 <= eng.speed_max)
         # ---- both together: the sources' operating points
@@ -233,7 +242,7 @@ class PlanetaryStepModel:
         fuel = np.where(on, eng.fuel_rate(np.where(on, w_e, eng.idle_speed), np.where(on, t_total, 0.0)), 0.0)
         fuel = fuel + np.where(starting, self.start_fuel / dt, 0.0)
         ok = np.where(split, ok2, ok1) & ok_b & ok_h \
-            & (~on | ((t_total <= eng.max_torque(np.where(on, w_e, eng.idle_speed)) * (1 + 1e-9) + 1e-6)
+            & (~on | ((t_total <= np.where(split, full2, full1) * (1 + 1e-9) + 1e-6)
                       & (w_e <= eng.speed_max * (1 + 1e-9))))
         return {"fuel_rate": fuel, "soc": soc_new, "gas_volume": v_new, "ok": ok, "engine_on": on,
                 "starting": starting, "crank_power_w": crank, "engine_speed": w_e}

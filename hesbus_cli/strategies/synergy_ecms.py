@@ -41,7 +41,7 @@ from pydantic import Field, model_validator
 
 from hesbus_cli.io.schema import Spec
 from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, Positive
-from hesbus_cli.simulation.planetary_step import ROLES, Controls, PlanetaryStepModel, controls
+from hesbus_cli.simulation.planetary_step import ROLES, Controls, PlanetaryStepModel, controls, grid_controls
 from hesbus_cli.strategies.ecms import ErrorIntegral
 from hesbus_cli.strategies.synergy_rule_based import KMH, RPM, SynergyModes, SynergyRuleBased, check_modes
 
@@ -212,9 +212,14 @@ class SynergyEcms(SynergyRuleBased):
         n = self.torque_candidates
         pressure = m.acc.pressure(v_gas)
         parts = []
+        caps_of = {}          # modes that couple the machines alike have the same caps
         for role in ("electric", "electric_with_engine", "direct"):
-            t_d = t_road + m.j_role[ROLES.index(role)] * al_d
-            caps = m.source_caps(role, dem, soc, v_gas, dt)
+            j = ROLES.index(role)
+            t_d = t_road + m.j_role[j] * al_d
+            key = tuple(float(m.ratio[src][j] * m.mesh[src][j]) for src in ("pump_motor", "motor_generator"))
+            if key not in caps_of:
+                caps_of[key] = m.source_caps(role, dem, soc, v_gas, dt)
+            caps = caps_of[key]
             pm_lo, pm_hi = caps.get("pump_motor", (0.0, 0.0))
             mg_lo, mg_hi = caps.get("motor_generator", (0.0, 0.0))
             if not self.may_drive("pump_motor", pressure):
@@ -231,7 +236,7 @@ class SynergyEcms(SynergyRuleBased):
             elif role == "electric_with_engine":
                 pm = _grid(pm_lo, min(pm_hi, t_d), n)
                 mg = _grid(mg_lo, mg_hi, n)
-                parts.append(controls(role, pm[:, None], mg[None, :]))
+                parts.append(grid_controls(role, pm, mg))
                 # the rules' split: the P/M first, then the M/G, the engine the rest
                 p = min(pm_hi, t_d)
                 parts.append(controls(role, p, min(mg_hi, t_d - p)))
@@ -271,8 +276,10 @@ class SynergyEcms(SynergyRuleBased):
 
 
 def _grid(lo: float, hi: float, n: int) -> np.ndarray:
-    """n values from lo to hi, with 0 among them where it lies between."""
+    """n values from lo to hi, and 0 besides where it lies between."""
     if hi <= lo:
         return np.array([max(lo, min(hi, 0.0))])
-    g = np.linspace(lo, hi, n)
-    return np.union1d(g, [0.0]) if lo < 0.0 < hi else g
+    g = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
+    if lo < 0.0 < hi:
+        g.append(0.0)
+    return np.array(g)
