@@ -266,6 +266,11 @@ def test_cli_compare_under_several_strategies():
     doc = json.loads(p.stdout)
     rows = [(r["vehicle"], r.get("strategy")) for r in doc["vehicles"]]
     assert rows == [("tv", None), ("hev", "rule"), ("hev", "ecms"), ("hesv", "rule"), ("hesv", "ecms")]
+    assert not any(w["code"] == "strategy_not_available" for w in doc["warnings"])
+    p = run_cli("compare", "hesv", "--cycle", "ccbc", "--strategy", "rule,dp", "--json")     # no HESV DP yet
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(p.stdout)
+    assert [(r["vehicle"], r.get("strategy")) for r in doc["vehicles"]] == [("hesv", "rule")]
     assert any(w["code"] == "strategy_not_available" for w in doc["warnings"])
 
 
