@@ -28,14 +28,14 @@ strategy:
   parking_charge_below_bar: 180      # as the rule-based strategy (Section 2.5's parking charge)
   parking_engine_speed_rpm: 1500
   battery_equivalence_factor: 2.5    # s_b0 ~ 1 / (engine ~40 % x M/G, gear and battery round trip ~0.8)
-  battery_feedback_gain: 20          # s_b rises 0.2 when the SOC is 1 % of its 0.35..0.85 window below target
-  battery_integral_gain_per_s: 0.05  # and 0.0005 more for every second it stays 1 % of its window below
+  battery_feedback_gain: 60          # s_b rises 0.6 when the SOC is 1 % of its 0.35..0.85 window (0.005) below target
+  battery_integral_gain_per_s: 0.1   # and 0.001 more for every second it stays 1 % of its window below
   target_soc: 0.6                    # the battery's initial SOC
   accumulator_equivalence_factor: 2.0   # s_a0 ~ 1 / (engine ~40 % x P/M round trip ~0.8 x 0.96 storage)
   accumulator_feedback_gain: 2       # the gas energy is small (~0.1 kWh between p1 and p_h): a gentle feedback
   accumulator_integral_gain_per_s: 0
   target_pressure_bar: 250           # where the P/M works efficiently and a stop's energy still fits in
-  stop_return_share: 0.4             # ~ what a stop returns of the kinetic energy (CCBC rule-based run: 1.85 kWh of regeneration over 14 stops); the feedback counts it as stored, so the storages end at their targets when the bus stops
+  stop_return_share: 0.36            # assumption: about a third of the kinetic energy comes back from a stop (the rule-based CCBC run returns 1.85 kWh over its stops); the feedbacks count it as stored, so the storages end near their targets where the bus stops
   start_cost_horizon_s: 10           # a start's cranking energy spread over 10 s of running
   torque_candidates: 9               # shares per machine and mode (parallel mode 1: 9 x 9 with the engine)
   split_candidates: 16               # engine speeds in the power split

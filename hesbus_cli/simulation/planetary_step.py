@@ -51,6 +51,8 @@ class Controls:
 
     @staticmethod
     def join(parts: list) -> "Controls":
+        if not parts:
+            return controls("electric", np.zeros(0))
         return Controls(*(np.concatenate([getattr(p, f) for p in parts])
                           for f in ("role", "pump_motor_nm", "motor_generator_nm", "engine_speed")))
 
@@ -107,6 +109,8 @@ class PlanetaryStepModel:
         self.mesh = {src: col(src, "mesh_efficiency") for src in names}
         self.j_role = np.array([j_mode[self.reports[r].name] for r in ROLES])
         self.mode_names = [self.reports[r].name for r in ROLES]
+        # the engine's peak torque: the split's output torque is at most this × its ratio
+        self.engine_peak_torque = float(np.max(eng.max_torque(np.linspace(eng.idle_speed, eng.speed_max, 200))))
 
     # ------------------------------------------------------------------ the interval's numbers
     def drive_shaft(self, dem) -> tuple:
@@ -134,6 +138,21 @@ class PlanetaryStepModel:
             charge_cap = drive.regen_cap(w_s, state, dt) * abs(ratio) / (eta * mesh)
             out[src] = (-charge_cap, max(0.0, drive_cap))
         return out
+
+    def engine_drive_cap(self, role: str, dem) -> float:
+        """The drive-shaft torque [N·m] the engine can give in a one-degree-of-freedom role (its
+        full load through its ratio, within its clutch's slip torque below idle; 0 where the
+        mode does not couple it or it would turn too fast), as ``traction`` bounds it."""
+        eng = self.eng
+        j = ROLES.index(role)
+        r_e = self.ratio["engine"][j]
+        w_in = r_e * self.drive_shaft(dem)[0]
+        if not r_e or w_in > eng.speed_max:
+            return 0.0
+        cap = float(eng.max_torque(float(max(w_in, eng.idle_speed))))
+        if w_in < eng.idle_speed and self.clutch_slip is not None:
+            cap = min(cap, self.clutch_slip)
+        return cap * r_e * self.mesh["engine"][j]
 
     def split_speeds(self, dem) -> tuple:
         """(lowest, highest) engine speed of the power split at this interval: idle to the

@@ -230,6 +230,8 @@ class SynergyEcms(SynergyRuleBased):
                 pm_lo = 0.0
             if not self.may_regenerate("motor_generator", soc):
                 mg_lo = 0.0
+            if m.engine_drive_cap(role, dem) + pm_hi + mg_hi < t_d * (1 - 1e-9) - 1e-6:
+                continue      # the mode cannot give the demand whatever its split
             if role == "electric":
                 pm = _grid(0.0, min(pm_hi, t_d), n)
                 parts.append(controls(role, pm, t_d - pm))
@@ -243,7 +245,8 @@ class SynergyEcms(SynergyRuleBased):
             else:
                 parts.append(controls(role, 0.0, _grid(mg_lo, min(mg_hi, t_d), n)))
         lo, hi = m.split_speeds(dem)
-        if hi > lo:
+        split_max = m.engine_peak_torque * m.reports["power_split"].torque_balance["output"]
+        if hi > lo and t_road + m.j_role[ROLES.index("power_split")] * al_d <= split_max:
             speeds = np.append(np.linspace(lo, hi, self.split_candidates), min(hi, max(lo, m.split_zero_speed(dem))))
             parts.append(controls("power_split", engine_speed=speeds))
         return Controls.join(parts)
@@ -254,6 +257,8 @@ class SynergyEcms(SynergyRuleBased):
         m = self.model
         was_on, w_e_before, mode_before = before
         c = self.candidates(dem, soc, v_gas, dt)
+        if not len(c):
+            return None
         out = m.traction(c, dem, soc, v_gas, dt, was_on, w_e_before,
                          mode_before == m.reports["power_split"].name)
         s_b, s_a = self.equivalence(soc, v_gas, dem[0], k)
