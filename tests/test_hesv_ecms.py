@@ -5,6 +5,13 @@ its ECMS sustains both storages.
   each traction interval of its CCBC run (the mode, the machines' drive-shaft shares or
   the split's engine speed, read back from the run's record), gives the run's fuel rate,
   SOC and gas volume after the interval, and calls it feasible;
+- an ECMS run does, in every traction interval, what the step model said the chosen
+  control would do (one definition of the physics);
+- each equivalence factor rises as its own storage falls below its target;
+- on the CCBC the ECMS ends with the battery near its start and the accumulator in
+  cyclic steady state, burning less equivalent fuel than the rule-based strategy;
+- ``compare`` and ``performance`` take ``--strategy ecms`` for the HESV; a bad strategy
+  file exits 2 naming the file and the field.
 """
 
 from __future__ import annotations
