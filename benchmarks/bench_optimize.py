@@ -14,6 +14,13 @@
   charge balance search, the HHV's cyclic steady state);
   medians of ``--repeats`` runs after a warm-up, in-process.
 
+HESV ECMS, measured at commit "HESV ECMS: a mode that cannot give the demand ..." (2 shared
+cores): CCBC single pass 666 ms against the rule-based 53 ms (12.5x); the default run (the
+accumulator's cyclic steady state; the rule-based strategy's charge balance search too)
+1335 ms against 369 ms (3.6x, above the 3x target: about 2 ms of array calls per traction
+step).  Both storages held on 10 of the 16 bundled cycles and the CCBC x4; the cycles above
+85 km/h (parallel mode 2's top speed) drain the battery through the split's M/G.
+
 Usage: python benchmarks/bench_optimize.py [--repeats N] [--quick]
 """
 
