@@ -33,7 +33,7 @@ class PlanetaryHybrid:
     forward_plant = None               # the forward method is not built for the planetary sets yet (issue 13)
     # what its runs ask the strategy at each step (``planetary.PlanetaryRun``)
     strategy_calls = ("traction_roles", "source_order", "may_drive", "regeneration_role", "regeneration_allowed",
-                      "may_regenerate", "parking_charge_wanted")
+                      "may_regenerate", "parking_charge_wanted", "choose_traction")
 
     def __init__(self, graph):
         self.graph = graph

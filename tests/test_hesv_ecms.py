@@ -1,0 +1,164 @@
+"""The HESV's optimising strategy (issue 12): its array step model holds the run's physics,
+its ECMS sustains both storages.
+
+- ``PlanetaryStepModel.traction``, given the control the rule-based strategy chose in
+  each traction interval of its CCBC run (the mode, the machines' drive-shaft shares or
+  the split's engine speed, read back from the run's record), gives the run's fuel rate,
+  SOC and gas volume after the interval, and calls it feasible;
+- an ECMS run does, in every traction interval, what the step model said the chosen
+  control would do (one definition of the physics);
+- each equivalence factor rises as its own storage falls below its target;
+- on the CCBC the ECMS ends with the battery near its start and the accumulator in
+  cyclic steady state, burning less equivalent fuel than the rule-based strategy;
+- ``compare`` and ``performance`` take ``--strategy ecms`` for the HESV; a bad strategy
+  file exits 2 naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hesbus_cli.io.cycle_files import Cycle
+from hesbus_cli.loader.vehicle_files import load_vehicle
+from hesbus_cli.simulation import run
+from hesbus_cli.simulation.planetary_step import ROLES, PlanetaryStepModel, controls
+
+from conftest import run_cli
+
+
+@pytest.fixture(scope="module")
+def hesv():
+    return load_vehicle("hesv")
+
+
+@pytest.fixture(scope="module")
+def ccbc():
+    from hesbus_cli.api import load_cycle
+    return load_cycle("ccbc")
+
+
+def _drive_share(model, j, src, w_shaft, t_shaft, eta, w_d):
+    """The drive-shaft torque a machine's recorded shaft power stands for in mode j."""
+    ratio = model.ratio[src][j]
+    if not ratio or w_d <= 0:
+        return 0.0
+    p_shaft = t_shaft * w_shaft
+    p_member = p_shaft * eta if p_shaft > 0 else p_shaft / eta
+    mesh = model.mesh[src][j]
+    return (p_member * mesh if p_member > 0 else p_member / mesh) / w_d
+
+
+def test_step_model_holds_the_runs_step_for_the_rule_based_choice(hesv, ccbc):
+    r = run(hesv, ccbc, balance=False)
+    model = PlanetaryStepModel(hesv, r.strategy)
+    role_of = {model.reports[x].name: x for x in ROLES}
+    rec, accel = r.rec, r.series["accel"]
+    checked = set()
+    for k in range(len(rec["vm"])):
+        role = role_of.get(r.modes[k])
+        if rec["vm"][k] <= 0 or rec["t_drive_src"][k] <= 0 or rec["t_brake"][k] < 0 or role is None:
+            continue
+        j = ROLES.index(role)
+        dem = (rec["vm"][k], accel[k], rec["t_wheel"][k])
+        w_d = model.drive_shaft(dem)[0]
+        if role == "power_split":
+            c = controls(role, engine_speed=rec["w_e"][k])
+        else:
+            w_mg = rec["w_mg"][k]
+            c = controls(role, _drive_share(model, j, "pump_motor", rec["w_pm"][k], rec["t_pm"][k], model.eta_pm, w_d),
+                         _drive_share(model, j, "motor_generator", abs(w_mg), rec["t_mg"][k] * (1 if w_mg >= 0 else -1),
+                                      model.eta_mg, w_d))
+        out = model.traction(c, dem, r.soc[k], r.gas_volume[k], r.dt[k], k == 0 or rec["engine_on"][k - 1] > 0,
+                             rec["w_e"][k - 1] if k else 0.0, k > 0 and r.modes[k - 1] == r.modes[k])
+        assert out["ok"][0], (k, role)
+        assert out["fuel_rate"][0] == pytest.approx(rec["fuel_rate"][k], rel=1e-9, abs=1e-12), (k, role)
+        assert out["soc"][0] == pytest.approx(r.soc[k + 1], rel=0, abs=1e-12), (k, role)
+        assert out["gas_volume"][0] == pytest.approx(r.gas_volume[k + 1], rel=1e-12), (k, role)
+        checked.add(role)
+        if out["starting"][0]:
+            checked.add("start")
+    # every traction role and an engine start were met
+    assert checked >= {"electric", "electric_with_engine", "direct", "power_split", "start"}, checked
+
+
+# ---------------------------------------------------------------- the ECMS
+@pytest.fixture(scope="module")
+def hesv_ecms(hesv):
+    from hesbus_cli.loader.strategy_files import with_strategy
+    return with_strategy(hesv, "ecms")
+
+
+def test_ecms_choices_are_what_the_run_does(hesv_ecms, ccbc):
+    """Every traction interval of an ECMS run does what the step model said its chosen
+    control would do: the same fuel rate, SOC and gas volume (one definition of the physics)."""
+    from hesbus_cli.strategies import synergy_ecms as se
+
+    seen = {}
+    choose = se.SynergyEcms.choose_traction
+
+    def record(self, k, dem, dt, soc, v_gas, before):
+        chosen = choose(self, k, dem, dt, soc, v_gas, before)
+        if chosen is not None:
+            was_on, w_before, mode_before = before
+            out = self.model.traction(controls(chosen[0], chosen[1], chosen[2], chosen[3]), dem, soc, v_gas, dt,
+                                      was_on, w_before, mode_before == self.model.reports["power_split"].name)
+            seen[k] = (float(out["fuel_rate"][0]), float(out["soc"][0]), float(out["gas_volume"][0]))
+        return chosen
+
+    se.SynergyEcms.choose_traction = record
+    try:
+        r = run(hesv_ecms, ccbc, balance=False)
+    finally:
+        se.SynergyEcms.choose_traction = choose
+    assert r.corrected_steps == 0 and len(seen) > 500
+    for k, (fuel, soc, v_gas) in seen.items():
+        assert r.rec["fuel_rate"][k] == pytest.approx(fuel, rel=1e-9, abs=1e-12), k
+        assert r.soc[k + 1] == pytest.approx(soc, abs=1e-12), k
+        assert r.gas_volume[k + 1] == pytest.approx(v_gas, rel=1e-12), k
+
+
+def test_ecms_equivalence_factors_follow_their_storages(hesv_ecms, ccbc):
+    """Each factor rises as its own storage falls below its target (and the other's stays)."""
+    st = hesv_ecms.strategy.prepare(ccbc)
+    acc = st.model.acc
+    v = acc.gas_volume(st.target_pressure)
+    sb_lo, sa_same = st.equivalence(st.target_soc - 0.05, v)
+    sb_hi, sa_same2 = st.equivalence(st.target_soc + 0.05, v)
+    assert sb_lo > st.battery_equivalence_factor > sb_hi and sa_same == sa_same2
+    _, sa_lo = st.equivalence(st.target_soc, acc.gas_volume(st.target_pressure - 30e5))
+    _, sa_hi = st.equivalence(st.target_soc, acc.gas_volume(st.target_pressure + 30e5))
+    assert sa_lo > st.accumulator_equivalence_factor > sa_hi
+
+
+def test_ecms_sustains_both_storages_on_the_ccbc_and_saves_fuel():
+    rule = run_cli("simulate", "hesv", "--cycle", "ccbc", "--json")
+    ecms = run_cli("simulate", "hesv", "--cycle", "ccbc", "--strategy", "ecms", "--json")
+    assert rule.returncode == 0 and ecms.returncode == 0, ecms.stderr
+    import json
+    r, e = json.loads(rule.stdout), json.loads(ecms.stdout)
+    assert e["strategy"] == "ecms" and e["corrected_steps"] == 0
+    assert abs(e["soc_final"] - e["soc_initial"]) <= 0.02
+    assert abs(e["pressure_final_bar"] - e["pressure_initial_bar"]) <= 2.0
+    assert e["equivalent_fuel_l_per_100km"] < r["equivalent_fuel_l_per_100km"]
+    assert abs(e["energy_audit_error"]) < 1e-6
+
+
+def test_ecms_from_the_command_line_and_bad_files(tmp_path):
+    p = run_cli("compare", "hesv", "--cycle", "ccbc", "--strategy", "rule,ecms", "--json")
+    assert p.returncode == 0, p.stderr
+    p = run_cli("performance", "hesv", "--strategy", "ecms", "--json")
+    assert p.returncode == 0, p.stderr
+    from hesbus_cli import bundled
+    text = bundled.resolve("strategies", "hesv_ecms", what="strategy").read_text()
+    for old, new, field in (("target_pressure_bar: 250", "target_pressure_bar: 340", "target_pressure_bar"),
+                            ("battery_equivalence_factor: 2.5", "battery_equivalence_factor: -1",
+                             "battery_equivalence_factor"),
+                            ("target_soc: 0.6", "target_soc: 0.9", "target_soc"),
+                            ("torque_candidates: 9", "torque_candidates: 9\n  unknown_key: 1", "unknown_key")):
+        assert old in text
+        bad = tmp_path / "bad_ecms.yaml"
+        bad.write_text(text.replace(old, new))
+        p = run_cli("simulate", "hesv", "--cycle", "ccbc", "--strategy", str(bad))
+        assert p.returncode == 2 and "bad_ecms.yaml" in p.stderr and field in p.stderr, (field, p.stderr)
+        assert "Traceback" not in p.stderr
