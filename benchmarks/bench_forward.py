@@ -52,7 +52,7 @@ def main():
                                                       "audit_residual": 0.005, "half_step_change_pct": 0.5}}
     for name in bundled.names("vehicles"):
         graph = load_vehicle(name)
-        if type(powertrain_of(graph)).forward_plant is None:
+        if powertrain_of(graph).forward_plant() is None:
             out[name] = {"forward": "not built yet"}
             continue
         fwd = run_forward(graph, ccbc, dt_s=0.01)

@@ -157,7 +157,7 @@ FULL_DEMAND_MPS2 = 50.0      # what "full demand" asks of a forward plant: more 
 def _forward_plant(graph, ref):
     """The forward plant of the bus's registered powertrain over ``ref``."""
     pt = powertrain_of(graph)
-    plant_class = type(pt).forward_plant
+    plant_class = pt.forward_plant()
     if plant_class is None:
         raise InputError(f"{graph.name}: the forward method (--method forward) is not built yet for a "
                          f"{graph.powertrain}; it runs the TV, the parallel hybrids and the BEV (the backward method runs every bus)")

@@ -77,7 +77,7 @@ def reproduce(cycle_name: str = "ccbc", costs_name: str = "paper_2019", profile=
     for name, g in graphs:
         p = performance(g)
         # the forward method's Table 3 beside (for the buses it runs)
-        pf = forward_performance(g) if type(powertrain_of(g)).forward_plant is not None else None
+        pf = forward_performance(g) if powertrain_of(g).forward_plant() is not None else None
         ref = paper3.get(name)
         for key, label in (("accel_0_40_s", "0-40 km/h [s]"), ("max_grade_15kmh_pct", "max grade at 15 km/h [%]"),
                            ("top_speed_kmh", "top speed [km/h]")):

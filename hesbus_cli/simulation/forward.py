@@ -106,11 +106,11 @@ def road_coefficients(graph, grade: np.ndarray):
 def simulate_forward(powertrain, cycle, *, dt_s: float = DEFAULT_DT_S, driver: Driver | None = None,
                      strategy=None, initial_levels: dict | None = None) -> "ForwardResult":
     """The forward run of ``powertrain`` (a registered ``Powertrain``; its class's
-    ``forward_plant`` gives its dynamics) over
+    ``forward_plant()`` gives its dynamics) over
     ``cycle``: the driver's loop at a fixed step, the plant's dynamics."""
     driver = driver if driver is not None else Driver()
     ref = reference(cycle, dt_s)
-    plant_class = type(powertrain).forward_plant
+    plant_class = powertrain.forward_plant()
     if plant_class is None:
         raise InputError(f"{powertrain.graph.name}: the forward method (--method forward) is not built yet for a "
                          f"{powertrain.type}; it runs the TV, the parallel hybrids and the BEV (the backward method runs every bus)")

@@ -25,7 +25,6 @@ from hesbus_cli.errors import SimulationError
 from hesbus_cli.simulation.core import STANDSTILL, DriveForce, LaunchStep
 from hesbus_cli.simulation.drives import ElectricDrive
 from hesbus_cli.simulation.quasi_static import wheel_demand
-from hesbus_cli.simulation.powertrains.electric_forward import ElectricForward
 from hesbus_cli.simulation.powertrains.electric_result import ElectricResult
 
 TORQUE_TOL = 1e-6
@@ -34,7 +33,6 @@ TORQUE_TOL = 1e-6
 class BatteryElectric:
     type = "battery_electric"
     needs_strategy = True
-    forward_plant = ElectricForward    # its dynamics for the forward method (``simulation.forward``)
     strategy_calls = ("regeneration_allowed",)      # what its runs ask the strategy (``ElectricRun``)
 
     def __init__(self, graph):
@@ -72,6 +70,12 @@ class BatteryElectric:
 
     def full_soc(self) -> float:
         return self.battery.soc_max
+
+    @staticmethod
+    def forward_plant():
+        """Its dynamics for the forward method (``simulation.forward``), imported when asked."""
+        from hesbus_cli.simulation.powertrains.electric_forward import ElectricForward
+        return ElectricForward
 
     def performance_levels(self) -> dict:
         """The storage levels the performance checks start from: the battery full."""

@@ -16,7 +16,6 @@ import math
 import numpy as np
 
 from hesbus_cli.simulation.chain import ChainRun
-from hesbus_cli.simulation.powertrains.chain_forward import ChainForward
 from hesbus_cli.simulation.core import DriveForce, LaunchStep
 from hesbus_cli.simulation.hybrid import make_drive
 
@@ -27,7 +26,6 @@ class Conventional:
     strategy_calls = ()                # no strategy: the gear schedule is the driveline's
     balanced_storage = None            # no storage
     cyclic_storage = None              # no accumulator to run in cyclic steady state
-    forward_plant = ChainForward       # its dynamics for the forward method (``simulation.forward``)
 
     def __init__(self, graph):
         self.graph = graph
@@ -101,6 +99,13 @@ class Conventional:
 
     def launch(self):
         return ChainLaunch(self)
+
+    @staticmethod
+    def forward_plant():
+        """Its dynamics for the forward method (``simulation.forward``), imported only when asked
+        (a backward run's start-up does without them)."""
+        from hesbus_cli.simulation.powertrains.chain_forward import ChainForward
+        return ChainForward
 
     def performance_levels(self):
         """The storage levels the performance checks start from: none to set."""

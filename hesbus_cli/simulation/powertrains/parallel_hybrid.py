@@ -14,13 +14,11 @@ import numpy as np
 from hesbus_cli.components.hydraulic import Accumulator
 from hesbus_cli.simulation.chain import ChainRun
 from hesbus_cli.simulation.powertrains.conventional import Conventional, full_drive
-from hesbus_cli.simulation.powertrains.parallel_forward import ParallelForward
 
 
 class ParallelHybrid(Conventional):
     type = "parallel_hybrid"
     needs_strategy = True
-    forward_plant = ParallelForward    # its dynamics for the forward method (``simulation.forward``)
     # what its runs ask the strategy at each step (``hybrid.decide_interval``, ``chain.ChainRun``)
     strategy_calls = ("machine_may_drive", "split_traction", "regeneration_allowed", "engine_runs")
 
@@ -39,6 +37,12 @@ class ParallelHybrid(Conventional):
     def start(self, cycle, strategy=None, initial_levels=None):
         level = (initial_levels or {}).get(self.balanced_storage)
         return ChainRun(self.graph, cycle, strategy=strategy, initial_level=level)
+
+    @staticmethod
+    def forward_plant():
+        """Its dynamics for the forward method (``simulation.forward``), imported when asked."""
+        from hesbus_cli.simulation.powertrains.parallel_forward import ParallelForward
+        return ParallelForward
 
     def performance_levels(self) -> dict:
         """The storage levels the performance checks start from: as full as the strategy lets

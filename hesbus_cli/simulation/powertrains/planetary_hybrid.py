@@ -30,10 +30,15 @@ TRACTION_ROLES = ("electric_with_engine", "direct", "power_split")
 class PlanetaryHybrid:
     type = "planetary_hybrid"
     needs_strategy = True
-    forward_plant = None               # the forward method is not built for the planetary sets yet (issue 13)
+
     # what its runs ask the strategy at each step (``planetary.PlanetaryRun``)
     strategy_calls = ("traction_roles", "source_order", "may_drive", "regeneration_role", "regeneration_allowed",
                       "may_regenerate", "parking_charge_wanted", "choose_traction")
+
+    @staticmethod
+    def forward_plant():
+        """None: the forward method is not built for the planetary sets yet (issue 13)."""
+        return None
 
     def __init__(self, graph):
         self.graph = graph
