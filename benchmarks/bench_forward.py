@@ -5,7 +5,11 @@ Per bus that runs forward, on the CCBC at the default 10 ms step:
 - in-process time of one forward run (median of ``--repeats`` after a warm-up;
   targets: TV <= 2 s, each hybrid <= 5 s, on the 2-core machine);
 - its fuel (a diesel bus; equivalent fuel for a hybrid) or battery energy (a BEV)
-  beside the backward method's, and the difference (target: within 2 %);
+  beside the backward method's single pass (the same strategy from the same storage
+  levels), and the difference (target: within 2 %); for a hybrid also the backward
+  method's own run (charge balanced, the accumulator in cyclic steady state) beside the
+  forward run of its strategy from its start levels (``as_balanced``, with both runs'
+  start and end levels);
 - the largest and the rms speed-following error (target: below 1 km/h);
 - the energy audit's residual (target: within 0.5 %) and the clutch's slip energy;
 - what halving the step does to the fuel or energy (target: below 0.5 %);
@@ -44,6 +48,7 @@ def main():
     from hesbus_cli.io.cycle_files import load_cycle
     from hesbus_cli.loader.vehicle_files import load_vehicle
     from hesbus_cli.simulation import run, run_forward
+    from hesbus_cli.simulation.forward import simulate_forward
     from hesbus_cli.simulation.powertrains import powertrain_of
 
     ccbc = load_cycle("ccbc")
@@ -57,7 +62,8 @@ def main():
             continue
         fwd = run_forward(graph, ccbc, dt_s=0.01)
         half = run_forward(graph, ccbc, dt_s=0.005)
-        back = summary(run(graph, ccbc))
+        # the same strategy from the same storage levels: the backward single pass
+        back = summary(run(graph, ccbc, balance=False))
         s, s_half = summary(fwd), summary(half)
         key, value = figure(s)
         t = median_time(lambda: run_forward(graph, ccbc, dt_s=0.01), args.repeats, warm=1)
@@ -76,6 +82,21 @@ def main():
             "accel_0_40_s_forward": round(t40, 3),
             "accel_0_40_s_backward": round(performance(graph).accel_0_40_s, 3),
         }
+        if graph.strategy is not None and graph.strategy.balance is not None or graph.storages and \
+                powertrain_of(graph).cyclic_storage is not None:
+            # the backward method's own run (charge balanced, accumulator in cyclic steady state) beside
+            # the forward run of its strategy from its start levels
+            b = run(graph, ccbc)
+            levels = {k: float(t.level[0]) for k, t in b.storages.items()}
+            f = simulate_forward(powertrain_of(graph), ccbc, dt_s=0.01, strategy=b.strategy, initial_levels=levels)
+            sb, sf = summary(b), summary(f)
+            out[name]["as_balanced"] = {
+                "backward": round(figure(sb)[1], 4), "forward": round(figure(sf)[1], 4),
+                "difference_pct": round(100 * (figure(sf)[1] / figure(sb)[1] - 1), 3),
+                "levels_backward": {k: [round(float(t.level[0]), 4), round(float(t.level[-1]), 4)]
+                                    for k, t in b.storages.items()},
+                "levels_forward": {k: [round(float(t.level[0]), 4), round(float(t.level[-1]), 4)]
+                                   for k, t in f.storages.items()}}
     print(json.dumps(out, indent=2))
 
 
