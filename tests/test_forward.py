@@ -316,3 +316,19 @@ def test_hybrid_forward_performance(name):
     assert fwd.max_grade_15kmh_pct == pytest.approx(back.max_grade_15kmh_pct, rel=1e-6)
     assert fwd.top_speed_kmh == pytest.approx(back.top_speed_kmh, rel=1e-6)
     assert 0.9 < fwd.accel_0_40_s / back.accel_0_40_s < 1.1
+
+
+# ---------------------------------------------------------------------- other cycles
+@pytest.mark.parametrize("bus", ["tv", "hev", "hhv", "bev"])
+@pytest.mark.parametrize("cycle_name", ["arterial_sae_j1376", "commuter_sae_j1376"])
+def test_forward_on_other_cycles(bus, cycle_name):
+    """Highway-speed cycles (up to 97 km/h): every bus that runs forward drives them with its
+    audit closed, within 4 % of its backward single pass."""
+    graph = load_vehicle(bus)
+    cyc = load_cycle(cycle_name)
+    fwd = summary(run_forward(graph, cyc, dt_s=0.01))
+    back = summary(run(graph, cyc, balance=False))
+    assert abs(fwd["energy_audit_error"]) < 1e-6
+    key = "energy_kwh_per_km" if fwd["equivalent_fuel_l_per_100km"] is None else "equivalent_fuel_l_per_100km"
+    assert abs(fwd[key] / back[key] - 1) < 0.04
+    assert fwd["distance_km"] == pytest.approx(back["distance_km"], rel=0.01)
