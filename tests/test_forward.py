@@ -294,8 +294,8 @@ def test_hybrid_forward_beside_the_backward_method(hybrid, ccbc):
 
 @pytest.mark.xfail(strict=True, reason="issue 13's target: forward, the HEV's M/G does 0.34 kWh more drive "
                    "work on the CCBC (0.21 kWh of it filling the shifts' torque gaps) and its battery ends lower "
-                   "(+3.0 % equivalent fuel); the HHV's backward run loses 0.35 kWh more spin energy of the "
-                   "engine and its shafts at upshifts and disengagements (forward -3.8 %)")
+                   "(+3.3 % equivalent fuel); the HHV's backward run loses 0.36 kWh more spin energy of the "
+                   "engine and its shafts at upshifts and disengagements (forward -3.5 %)")
 def test_hybrid_forward_within_two_percent(hybrid, ccbc):
     graph, fwd = hybrid
     back = summary(run(graph, ccbc, balance=False))
@@ -331,4 +331,30 @@ def test_forward_on_other_cycles(bus, cycle_name):
     assert abs(fwd["energy_audit_error"]) < 1e-6
     key = "energy_kwh_per_km" if fwd["equivalent_fuel_l_per_100km"] is None else "equivalent_fuel_l_per_100km"
     assert abs(fwd[key] / back[key] - 1) < 0.04
-    assert fwd["distance_km"] == pytest.approx(back["distance_km"], rel=0.01)
+    # where the TV falls behind these traces (both methods lower its speed) the distances differ a little
+    assert fwd["distance_km"] == pytest.approx(back["distance_km"], rel=0.02)
+
+
+# ---------------------------------------------------------------------- found in review
+def _stop_on_a_hill(grade_pct):
+    """Stand, to 20 km/h and back to a stop, stand 30 s; on a constant grade."""
+    v = [0.0] * 5 + [min(t, 20) / 3.6 for t in range(0, 21)] + [20 / 3.6] * 10 + \
+        [max(20 - 2 * t, 0) / 3.6 for t in range(1, 11)] + [0.0] * 30
+    t = np.arange(len(v), dtype=float)
+    return Cycle("hill", t, np.array(v), np.full(len(t), grade_pct / 100))
+
+
+@pytest.mark.parametrize("bus", ["tv", "hev", "bev"])
+def test_a_standing_bus_is_held_on_a_downhill(bus):
+    r = run_forward(load_vehicle(bus), _stop_on_a_hill(-6.0), dt_s=0.01)
+    tail = r.time_s[1:] >= r.time_s[-1] - 20.0            # the last 20 s of the stand
+    assert np.all(r.achieved_speed[1:][tail] == 0.0)
+    assert abs(r.audit.residual_fraction) < 1e-6
+
+
+def test_a_clutch_closing_after_a_shift_does_not_jolt_the_bus(forward_tv):
+    """After an upshift the clutch closes through slip (the engine's spin energy handed over
+    over a few steps), not by a lock that changes the bus's speed within one step."""
+    r = forward_tv
+    jump = np.diff(r.achieved_speed) - r.series["accel"] * r.series["dt"]
+    assert np.max(np.abs(jump)) < 0.1                      # m/s at a lock (within 3 % of the speeds)

@@ -172,8 +172,9 @@ def forward_acceleration(graph, v_end_kmh: float = 40.0, dt_s: float = 0.01, t_m
     n = int(round(t_max / dt_s))
     t = np.arange(n + 1) * dt_s
     zeros = np.zeros(n)
-    plant = _forward_plant(graph, Reference(t, np.zeros(n + 1), zeros, zeros))
     v, v_end = 0.0, v_end_kmh * KMH
+    # the driver asks for all there is towards the end speed (a trace that never stands)
+    plant = _forward_plant(graph, Reference(t, np.full(n + 1, v_end), zeros, zeros))
     trace: dict = {"time_s": [0.0], "speed_kmh": [0.0]}
     for i in range(n):
         v_new, _ = plant.step(i, v, FULL_DEMAND_MPS2)

@@ -196,8 +196,15 @@ class ForwardResult(RunResult):
 
 
 def driver_demand(graph, ref: Reference):
-    """The feed-forward's road side per step [N]: rolling, aerodynamic and grade resistance
-    at the reference speed (Eq. 13 without its inertia term, which the plant gives
-    with its present equivalent mass)."""
+    """The feed-forward's road side per step [N]: rolling and aerodynamic resistance at the
+    reference speed (Eq. 13 without its inertia term, which the plant gives with its
+    present equivalent mass) and the grade's force, also where the reference stands (a bus
+    still rolling to its stop on a grade meets it)."""
     w = wheel_demand(graph, ref.speed_mps[:-1], ref.speed_mps[1:], np.full(ref.steps, ref.step_s), ref.grade)
-    return w["f_road"] + w["f_grade"]
+    return w["f_road"] + np.asarray(graph.chassis.grade_force(ref.grade), float)
+
+
+def standing(ref: Reference) -> list:
+    """Per step: whether the trace stands through it (the driver then holds the bus on its brake)."""
+    v = ref.speed_mps
+    return ((v[:-1] <= 0.0) & (v[1:] <= 0.0)).tolist()

@@ -46,7 +46,7 @@ import numpy as np
 from hesbus_cli.components.driveline import FrictionClutch, Gearbox
 from hesbus_cli.errors import InputError
 from hesbus_cli.simulation.audit import Ledger
-from hesbus_cli.simulation.forward import ForwardResult, driver_demand, road_coefficients
+from hesbus_cli.simulation.forward import ForwardResult, driver_demand, road_coefficients, standing
 
 LOCKED, SLIPPING, OPEN, OFF = "engaged", "slipping", "open", "off"   # OFF: the engine stopped, its clutch open
 SPEED_CONTROL_TIME_S = 0.2       # the engine's speed controller: a speed error closes in about this long
@@ -133,6 +133,7 @@ class ChainForward:
         c0, c1, c2, fg = road_coefficients(graph, ref.grade)
         self.c0, self.c1, self.c2, self.fg = c0.tolist(), c1.tolist(), c2.tolist(), fg.tolist()
         self.f_ff = driver_demand(graph, ref).tolist()
+        self.stand = standing(ref)
         # traction control: the driver's wheel torque held to what the driven axle's grip carries
         self.t_grip = (np.asarray(ch.adhesion_limit(ref.grade), float) * r).tolist()
         # the plant's state
@@ -309,15 +310,17 @@ class ChainForward:
             state = SLIPPING if t_eng > 0.0 else OPEN
         elif state in (OPEN, SLIPPING) and not shifting and launching:
             state = SLIPPING if t_eng > 0.0 else OPEN
-        # a launch, or a clutch with no slip torque declared, slips as the controller asks
-        controlled = launching or self.slip_torque is None
+        # a launch slips as the controller asks; above the launch speed a slipping clutch is
+        # closing after a shift
+        controlled = launching
+        closing = state == SLIPPING and not launching
         # open while rolling above the launch speed: the engine is brought to the clutch's output first
         syncing = state == OPEN and not shifting and not launching
-        saturated = shifting or (syncing and t_eng > 0.0)
+        saturated = shifting or ((syncing or closing) and t_eng > 0.0)
         w_e0 = rho[0] * v0 / r if state == LOCKED else self.w_e
         t_max, t_ct = self.t_max(w_e0), self.t_ct(w_e0)
         t_acc = self.p_acc / w_e0 if w_e0 > 0 else 0.0
-        t_c = want_c = 0.0
+        t_c = want_c = ask = 0.0
         if state == OFF:
             t_cmd = t_max = t_ct = t_acc = 0.0
         elif state == LOCKED:
@@ -339,13 +342,18 @@ class ChainForward:
                     if self.slip_torque is not None and want_c > self.slip_torque:
                         want_c, saturated = self.slip_torque, True
                 else:
-                    # closing after a shift at its Eq. (12) slip torque, the faster side driving
-                    want_c = math.copysign(self.slip_torque, w_e0 - w_out)
-                    saturated = True
+                    # closing after a shift: the clutch carries what the driver asks of the engine
+                    # and the torque that brings the two sides together in SYNC_TIME_S, the faster
+                    # side driving, at most its Eq. (12) slip torque where the file gives one
+                    dw = w_e0 - w_out
+                    ask = max(0.0, self._back(t_eng, k_out, g)) if dw > 0 else 0.0
+                    want_c = math.copysign(ask + self.j_e * abs(dw) / SYNC_TIME_S, dw)
+                    if self.slip_torque is not None and abs(want_c) > self.slip_torque:
+                        want_c = math.copysign(self.slip_torque, dw)
             # holding a speed (idle, a launch) it is gentle; bringing the engine to its clutch's
-            # output (a shift, closing an open clutch) it is quick, the clutch waiting on it
-            tau_speed = SYNC_TIME_S if (shifting or syncing) else self.tau_speed
-            t_cmd = t_acc + want_c + self.j_e * (w_target - w_e0) / tau_speed
+            # output (a shift, an open clutch closing, a slipping one after a shift) it is quick
+            tau_speed = SYNC_TIME_S if (shifting or syncing or closing) else self.tau_speed
+            t_cmd = t_acc + (ask if closing else want_c) + self.j_e * (w_target - w_e0) / tau_speed
             t_cmd = min(max(t_cmd, t_ct), t_max)
         # Eq. (2): the torque rises behind the lag (the boost builds); cutting fuel drops it at once
         t_e = self.t_e + (t_cmd - self.t_e) * self.lag if t_cmd > self.t_e else t_cmd
@@ -372,10 +380,13 @@ class ChainForward:
         else:
             first = self._pass(tau, 0.0, k0, g)             # steady: the drive torque, and the solve's start
             t_drive = first[0]
-        t_brake = min(0.0, t_dem - t_drive)
+        # the friction brake only where the driver brakes (a drive above what is asked is left to
+        # the driver's next step, not braked away)
+        t_brake = min(0.0, t_dem - t_drive) if t_dem < 0.0 else 0.0
         a, pas = self._solve(tau, k0, g, t_brake, f_road + f_grade, self.a_last, first)
-        if not moving and a <= 0.0:
-            # standing: the brake holds the bus; no road load on a standing bus
+        if not moving and (a <= 0.0 or t_dem <= 0.0 or self.stand[i]):
+            # standing and asked to stand (or unable to move off): the brake holds the bus, on a
+            # downhill too; no road load on a standing bus
             a, f_road, f_grade = 0.0, 0.0, 0.0
             pas = pas if self._holds(pas, a) else self._pass(tau, a, k0, g)
             t_brake = -self._wheel_torque(pas, a)
@@ -416,15 +427,16 @@ class ChainForward:
             self.shift_left -= h
             if self.shift_left <= 1e-12:
                 self.shift_left = 0.0
-                if self.slip_torque is None or abs(self.w_e - w_out1) <= SYNC_TOL_RAD_S:
+                if abs(self.w_e - w_out1) <= max(SYNC_TOL_RAD_S, SYNC_SHARE * w_out1):
                     v1, state = self._lock_engine(v1, g), LOCKED
                 else:
-                    state = SLIPPING
+                    state = SLIPPING                             # the clutch closes through slip
         elif syncing and abs(self.w_e - w_out1) <= max(SYNC_TOL_RAD_S, SYNC_SHARE * w_out1):
             v1, state = self._lock_engine(v1, g), LOCKED        # synchronised: the clutch closes
         elif state == SLIPPING:
             before, after = w_e0 - w_out, self.w_e - w_out1
-            if (after <= SYNC_TOL_RAD_S if controlled else (before * after <= 0.0 or abs(after) <= SYNC_TOL_RAD_S)):
+            if (after <= SYNC_TOL_RAD_S if controlled
+                    else (before * after <= 0.0 or abs(after) <= max(SYNC_TOL_RAD_S, SYNC_SHARE * w_out1))):
                 v1, state = self._lock_engine(v1, g), LOCKED    # the speeds have met
         self.clutch_state = state
         return v1, saturated

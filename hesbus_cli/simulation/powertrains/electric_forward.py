@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from hesbus_cli.simulation.core import STANDSTILL
-from hesbus_cli.simulation.forward import driver_demand, road_coefficients
+from hesbus_cli.simulation.forward import driver_demand, road_coefficients, standing
 from hesbus_cli.simulation.powertrains.electric_result import ForwardElectricResult
 
 
@@ -51,6 +51,7 @@ class ElectricForward:
         c0, c1, c2, fg = road_coefficients(graph, ref.grade)
         self.c0, self.c1, self.c2, self.fg = c0.tolist(), c1.tolist(), c2.tolist(), fg.tolist()
         self.f_ff = driver_demand(graph, ref).tolist()
+        self.stand = standing(ref)
         self.t_grip = (np.asarray(graph.chassis.adhesion_limit(ref.grade), float) * self.r).tolist()
         self.t_m = 0.0
         n = ref.steps
@@ -87,11 +88,11 @@ class ElectricForward:
         t_m = min(max(t_m, lo), hi)
         self.t_m = t_m
         t_fwd = self._forward(t_m)
-        t_brake = min(0.0, t_dem - t_fwd)
+        t_brake = min(0.0, t_dem - t_fwd) if t_dem < 0.0 else 0.0      # only where the driver brakes
         f_road = self.c0[i] + v0 * (self.c1[i] + self.c2[i] * v0)
         f_grade = self.fg[i]
         a = ((t_fwd + t_brake) / r - f_road - f_grade) / m
-        if v0 <= 0.0 and a <= 0.0:
+        if v0 <= 0.0 and (a <= 0.0 or t_dem <= 0.0 or self.stand[i]):
             a, f_road, f_grade = 0.0, 0.0, 0.0            # standing, held by the brake
             t_brake = -t_fwd
         elif v0 + a * h < 0.0:

@@ -96,6 +96,7 @@ class ParallelForward(ChainForward):
         tau_m = getattr(mp.source, "time_constant_s", 0.0)
         self.lag_m = 1.0 if tau_m <= 0 else 1.0 - math.exp(-self.h / tau_m)
         self._tm = self._tm_cmd = 0.0
+        self._state_now = None
         self.crank_left, self.crank_power, self.cranked = 0.0, 0.0, False
         self.unneeded_s = 0.0
         self.m_loss = 0.0
@@ -172,6 +173,7 @@ class ParallelForward(ChainForward):
             self._crank(i, res, w_m)
         elif state != OFF and not on and not shifting:
             state, self.w_e, self.t_e = OFF, 0.0, 0.0     # the engine stops, its clutch open
+        self._state_now = state
         return (t_eng if state != OFF else 0.0), state
 
     def _crank(self, i, res, w_m):
@@ -185,8 +187,10 @@ class ParallelForward(ChainForward):
         energy, p_extra, v_after, fuel = cost
         if v_after is not None:
             self.st = v_after                              # the accumulator gave up the cranking energy
-        self.crank_power = p_extra
-        self.crank_left = CRANK_TIME_S
+        # a whole number of steps, the cranking power drawn over them the start's energy exactly
+        steps = max(1, round(CRANK_TIME_S / self.h))
+        self.crank_left = steps * self.h
+        self.crank_power = p_extra * CRANK_TIME_S / self.crank_left
         m["engine_start"][i] = True
         m["start_energy"][i] = energy
         m["start_fuel"][i] = fuel
@@ -208,12 +212,8 @@ class ParallelForward(ChainForward):
             cap = drive.regen_cap(w_m, self.st, h) if strategy.regeneration_allowed(v0, level) else 0.0
             if tm < -cap:
                 tm = -cap
-        engine_on = self.clutch_state != OFF or self.crank_left > 0.0
-        if self.electric:
-            self._applied = drive.apply(w_m, tm, self.st, h, engine_on and self.crank_left <= 0.0,
-                                        self.crank_power)
-        else:
-            self._applied = drive.apply(w_m, tm, self.st, h, engine_on)
+        if not self.electric:
+            self._applied = drive.apply(w_m, tm, self.st, h, self._state_now != OFF)
             tm = self._applied[5]                          # an accumulator running empty or full gives less
         self._tm = tm
         return saturated or (self._tm_cmd > 0.0 and tm < self._tm_cmd - 1e-9)
@@ -223,13 +223,15 @@ class ParallelForward(ChainForward):
         w_m = self.rho_m[g] * vm / self.r
         m["w_m"][i], m["t_m"][i] = w_m, self._tm
         m["engine_on"][i] = state != OFF
-        app = self._applied
         if self.electric:
+            # the battery at the step's mean machine speed; the accessories on it while the engine stands
+            app = self.drive.apply(w_m, self._tm, self.st, h, state != OFF, self.crank_power)
             self.st, m["i"][i], m["p_el"][i], m["p_term"][i] = app[0], app[1], app[2], app[3]
             if state == OFF:
                 self.acc_j += self.p_acc * h                # the battery powers the accessories
             into = -app[3] if (self._tm < 0 and app[3] < 0) else 0.0
         else:
+            app = self._applied
             self.st, m["q"][i], m["p_gas"][i], m["p_port"][i] = app[0], app[1], app[3], app[4]
             into = -app[1] * app[4] if (self._tm < 0 and app[1] < 0) else 0.0
         m["regen_power"][i] = into
