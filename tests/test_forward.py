@@ -292,7 +292,7 @@ def test_hybrid_forward_beside_the_backward_method(hybrid, ccbc):
     assert s["regen_energy_kwh"] == pytest.approx(back["regen_energy_kwh"], rel=0.05)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 13's target: forward, the HEV's M/G does 0.34 kWh more drive "
+@pytest.mark.xfail(strict=True, reason="issue 13's target: forward, the HEV's M/G does 0.35 kWh more drive "
                    "work on the CCBC (0.21 kWh of it filling the shifts' torque gaps) and its battery ends lower "
                    "(+3.3 % equivalent fuel); the HHV's backward run loses 0.36 kWh more spin energy of the "
                    "engine and its shafts at upshifts and disengagements (forward -3.5 %)")
