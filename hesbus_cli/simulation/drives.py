@@ -202,6 +202,28 @@ class HydraulicDrive:
         return v_new, q, x, p, p * factor, t
 
     # ------------------------------------------------------------------ on arrays (an optimiser's candidates)
+    def _gas_after(self, v_gas, v_asked):
+        """The gas volume after a step that would take it to ``v_asked``: fluid in (it shrinks)
+        to the fill limit (p_h) at most, fluid out to its largest volume at most (``apply``)."""
+        return np.where(v_asked < v_gas, np.minimum(v_gas, np.maximum(self.v_fill_min, v_asked)),
+                        np.maximum(v_gas, np.minimum(self.acc.gas_volume_max, v_asked)))
+
+    def _mean_pressure(self, v_gas, v_new, e0, p):
+        """The step's mean gas pressure (E(V0) − E(V1)) / (V1 − V0), ``p`` where the gas did not move."""
+        acc = self.acc
+        n, v_max = acc.polytropic_index, acc.gas_volume_max
+        p0v0 = acc.precharge_pressure * v_max
+        dv = v_new - v_gas
+        moved = np.abs(dv) >= 1e-15
+        p_new = acc.precharge_pressure * (v_max / v_new) ** n
+        return np.where(moved, (e0 - (p_new * v_new - p0v0) / (n - 1)) / np.where(moved, dv, 1.0), p)
+
+    @staticmethod
+    def _torque_done(t, q, q_done):
+        """The step's mean torque where the gas reached a volume limit within it (``apply``)."""
+        clipped = np.abs(q_done - q) > 1e-12
+        return np.where(clipped, t * (q_done / np.where(q != 0, q, np.inf)), t)
+
     def apply_array(self, w, t, v_gas, dt, extra=0.0, corrections: int = 2):
         """``apply`` for candidate torques t (broadcast against v_gas): (gas volume after,
         the torque done, feasible): within the unit's limits at the step's starting
@@ -222,15 +244,9 @@ class HydraulicDrive:
         v_new, q = v_gas, 0.0
         for _ in range(1 + corrections):
             _, q = pm.operate_array(w, t, p * factor - p_res)
-            v_new = np.where(q < 0, np.minimum(v_gas, np.maximum(self.v_fill_min, v_gas + q * dt)),
-                             np.maximum(v_gas, np.minimum(v_max, v_gas + q * dt)))
-            dv = v_new - v_gas
-            moved = np.abs(dv) >= 1e-15
-            p_new = acc.precharge_pressure * (v_max / v_new) ** n
-            p = np.where(moved, (e0 - (p_new * v_new - p0v0) / (n - 1)) / np.where(moved, dv, 1.0), p)
-        q_done = (v_new - v_gas) / dt
-        clipped = np.abs(q_done - q) > 1e-12
-        t_done = np.where(clipped, t * (q_done / np.where(q != 0, q, np.inf)), t)
+            v_new = self._gas_after(v_gas, v_gas + q * dt)
+            p = self._mean_pressure(v_gas, v_new, e0, p)
+        t_done = self._torque_done(t, q, (v_new - v_gas) / dt)
         ok = np.where(motoring, t <= t_mot * (1 + 1e-9) + 1e-9,
                       (t >= 0) | ((-t <= t_pump * (1 + 1e-9) + 1e-9) & (q < 0)
                                   & (v_gas > self.v_fill_min * (1 + 1e-12))))
@@ -299,18 +315,11 @@ class HydraulicDrive:
                 q_loss = (c_s + x * c_b * w) * dp + c_st * np.sqrt(np.maximum(dp, 0.0))
                 dw = x * d * w
                 q = np.where(off_t | (dp <= 0), 0.0, np.where(motoring, dw + q_loss, q_loss - dw))
-            vq = v + q * dt
-            v_new = np.where(q < 0, np.minimum(v, np.maximum(self.v_fill_min, vq)),
-                             np.maximum(v, np.minimum(v_max, vq)))
+            v_new = self._gas_after(v, v + q * dt)
             if k == corrections:
                 break                       # the mean pressure after the last step is not used
-            dv = v_new - v
-            moved = np.abs(dv) >= 1e-15
-            p_new = acc.precharge_pressure * (v_max / v_new) ** n
-            p = np.where(moved, (e0 - (p_new * v_new - p0v0) / (n - 1)) / np.where(moved, dv, 1.0), p)
-        q_done = (v_new - v) / dt
-        clipped = np.abs(q_done - q) > 1e-12
-        t_done = np.where(clipped, t * (q_done / np.where(q != 0, q, np.inf)), t) if clipped.any() else t
+            p = self._mean_pressure(v, v_new, e0, p)
+        t_done = self._torque_done(t, q, (v_new - v) / dt)
         ok = np.where(motoring, t <= t_mot * (1 + 1e-9) + 1e-9,
                       (t >= 0) | ((-t <= t_pump * (1 + 1e-9) + 1e-9) & (q < 0) & (v > self.v_fill_min * (1 + 1e-12))))
         return v_new, t_done, ok
