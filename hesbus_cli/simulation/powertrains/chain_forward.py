@@ -21,14 +21,18 @@ clutch is not locked.
   for the declared shift time, no engine torque reaches the wheels, the
   gearbox's synchroniser brings its input shaft to the new gear's speed, and
   the engine's speed controller brings the engine there (within its torque
-  limits); then the clutch closes, slipping at its slip torque until the
-  speeds meet, or at once where the file gives no slip torque.
+  limits); then the clutch closes through slip, carrying what the driver asks
+  and the torque that brings its two sides together in ``SYNC_TIME_S`` (at
+  most its Eq. (12) slip torque where the file gives one), until the speeds
+  meet.  An open clutch rolling above the launch speed closes once the engine
+  is within ``SYNC_SHARE`` of its output's speed.
 - Slowing below the launch speed with no drive torque wanted: the clutch opens
-  and the engine idles under its speed controller.
+  and the engine idles under its speed controller.  The friction brake acts
+  only where the driver brakes, and holds a standing bus whose trace stands.
 
-Where shafts lock at once (a synchroniser, a clutch without a slip torque),
-angular momentum is kept and the kinetic energy the lock destroys is counted
-as that element's loss, so the energy audit still closes.  Fuel is the
+Where shafts lock at once (a synchroniser, the last few percent of a clutch's
+closing), angular momentum is kept and the kinetic energy the lock destroys
+is counted as that element's loss, so the energy audit still closes.  Fuel is the
 engine's own fuel rate at each step's mean engine speed and torque.
 
 The element torques are solved each step for the acceleration they give
