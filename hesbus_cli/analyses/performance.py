@@ -196,35 +196,33 @@ def forward_performance(graph, dt_s: float = 0.01) -> Performance:
     plant = _forward_plant(graph, Reference(np.array([0.0, dt_s]), np.zeros(2), np.zeros(1), np.zeros(1)))
     v15 = 15.0 * KMH
 
-    def climbs(alpha):
-        a, mode = plant.full_load_acceleration(v15, math.tan(alpha))
+    def holds(v, grade):
+        """(whether the plant holds speed v on grade at full demand, its mode)."""
+        a, mode = plant.full_load_acceleration(v, grade)
         return a is not None and a >= 0.0, mode
 
     grade, grade_mode = 0.0, None
-    ok, g = climbs(0.0)
-    if ok:
+    if holds(v15, 0.0)[0]:
         lo, hi = 0.0, math.radians(60)
         for _ in range(60):
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if climbs(mid)[0] else (lo, mid)
-        grade, grade_mode = 100 * math.tan(lo), climbs(lo)[1]
+            lo, hi = (mid, hi) if holds(v15, math.tan(mid))[0] else (lo, mid)
+        grade, grade_mode = 100 * math.tan(lo), holds(v15, math.tan(lo))[1]
     # top speed: the highest speed the plant holds on the flat
     v_max = powertrain_of(graph).speed_limit_mps()
     vs = np.linspace(0.5, v_max, 400)
-    holds = [(lambda a_g: (a_g[0] is not None and a_g[0] >= 0.0, a_g))(plant.full_load_acceleration(float(v), 0.0))
-             for v in vs]
-    idx = [k for k, (ok, _) in enumerate(holds) if ok]
+    held = [holds(float(v), 0.0) for v in vs]
+    idx = [k for k, (ok, _) in enumerate(held) if ok]
     if not idx:
         return Performance(graph.name, t40, grade, grade_mode, 0.0, None, "power", trace)
     k = max(idx)
     if k == len(vs) - 1:
-        return Performance(graph.name, t40, grade, grade_mode, v_max * 3.6, holds[k][1][1], "engine speed", trace)
+        return Performance(graph.name, t40, grade, grade_mode, v_max * 3.6, held[k][1], "engine speed", trace)
     lo, hi = float(vs[k]), float(vs[k + 1])
     for _ in range(50):
         mid = 0.5 * (lo + hi)
-        a, _ = plant.full_load_acceleration(mid, 0.0)
-        lo, hi = (mid, hi) if a is not None and a >= 0.0 else (lo, mid)
+        lo, hi = (mid, hi) if holds(mid, 0.0)[0] else (lo, mid)
     a_hi, _ = plant.full_load_acceleration(hi, 0.0)
-    _, mode = plant.full_load_acceleration(lo, 0.0)
+    mode = holds(lo, 0.0)[1]
     return Performance(graph.name, t40, grade, grade_mode, lo * 3.6, mode,
                        "engine speed" if a_hi is None else "power", trace)

@@ -39,6 +39,7 @@ from hesbus_cli.simulation.forward import ForwardResult
 from hesbus_cli.simulation.hybrid import ChainStarter, decide_interval, make_drive
 from hesbus_cli.simulation.powertrains.chain_forward import LOCKED, OFF, OPEN, ChainForward
 from hesbus_cli.simulation.result import accumulator_trace, battery_trace
+from hesbus_cli.simulation.starts import crank_energy
 
 CRANK_TIME_S = 0.3        # a start: the engine brought from rest to idle in this long
 ENGINE_STOP_DELAY_S = 1.0  # an engine not needed stops after this long (the cycle's decision step)
@@ -182,7 +183,6 @@ class ParallelForward(ChainForward):
         # the accumulator's draw from its state now (the machine's step follows, from what is left)
         cost = starter.cost(res[:6] + (None,), self.st, CRANK_TIME_S, w_m, self.engine.idle_speed)
         if cost is None:
-            from hesbus_cli.simulation.starts import crank_energy
             cost = starter.fuel_only(crank_energy(starter.inertia, self.engine.idle_speed))
         energy, p_extra, v_after, fuel = cost
         if v_after is not None:
