@@ -22,6 +22,7 @@ from hesbus_cli.analyses.fuel import summary
 from hesbus_cli.analyses.performance import forward_performance, performance
 from hesbus_cli.errors import InputError
 from hesbus_cli.io.cycle_files import Cycle, load_cycle
+from hesbus_cli.io.profile_files import load_profile
 from hesbus_cli.loader.vehicle_files import load_vehicle
 from hesbus_cli.simulation import run, run_forward
 from hesbus_cli.simulation.forward import Reference, reference
@@ -82,6 +83,21 @@ def test_speed_followed_within_two_kmh(forward_tv):
                    "upshift, at the CCBC's 0.8 m/s², leaves the bus 1.7 km/h behind the trace")
 def test_speed_followed_within_one_kmh(forward_tv):
     assert forward_tv.max_speed_error_kmh < 1.0
+
+
+@pytest.mark.parametrize("name", ["tv", "hev", "hhv", "bev"])
+def test_under_the_papers_assumptions_both_targets_are_met(name, ccbc):
+    """With the paper's idealisations (``paper_idealised``: no shift time, no torque lag,
+    delta = 1, so no rotor's inertia anywhere) the forward method follows the CCBC within
+    1 km/h and burns what the backward method burns within 0.5 %: what separates the two
+    methods with the physical defaults is the dynamics the forward method adds (the 0.6 s
+    torque interruptions, the lags, the rotors' spin energy at shifts), nothing else."""
+    graph = load_vehicle(name, profile=load_profile("paper_idealised")[0])
+    fwd = summary(run_forward(graph, ccbc, dt_s=0.01))
+    back = summary(run(graph, ccbc, balance=False))
+    key = "equivalent_fuel_l_per_100km" if back.get("equivalent_fuel_l_per_100km") else "energy_kwh_per_km"
+    assert fwd["max_speed_error_kmh"] < 1.0
+    assert fwd[key] == pytest.approx(back[key], rel=0.005)
 
 
 def _cruise(speed_kmh, seconds=120.0, ramp_s=40.0):
@@ -212,8 +228,6 @@ def test_cli_forward(cli, tmp_path):
     (["simulate", "hesv", "--cycle", "ccbc", "--method", "forward"], "not built yet"),
     (["simulate", "hev", "--cycle", "ccbc", "--method", "forward", "--balance"], "charge sustaining"),
     (["performance", "hesv", "--method", "forward"], "not built yet"),
-    (["simulate", "hev", "--cycle", "ccbc", "--method", "forward", "--strategy", "ecms"], "rule-based"),
-    (["simulate", "hhv", "--cycle", "ccbc", "--method", "forward", "--strategy", "dp"], "rule-based"),
 ])
 def test_cli_refuses_with_exit_2(cli, tmp_path, args, words):
     out = tmp_path / "run.csv"
@@ -222,6 +236,42 @@ def test_cli_refuses_with_exit_2(cli, tmp_path, args, words):
     assert words in (res.stdout + res.stderr)
     assert "Traceback" not in (res.stdout + res.stderr)
     assert not out.exists()
+
+
+# ---------------------------------------------------------------------- strategies that weigh candidates
+@pytest.fixture(scope="module", params=[("hev", "ecms", None), ("hhv", "ecms", None), ("hev", "dp", None),
+                                        ("hhv", "dp", 240e5)], ids=lambda p: f"{p[0]}-{p[1]}")
+def weighed(request, ccbc):
+    """The ECMS and the DP optimum forward (the HHV's DP from 240 bar: from the file's 150 bar no
+    sequence of controls launches the bus) beside the same strategy's backward single pass."""
+    name, strategy, level = request.param
+    graph = api.load_vehicle(name, strategy=strategy)
+    return (name, strategy, summary(run_forward(graph, ccbc, dt_s=0.01, initial_level=level)),
+            summary(run(graph, ccbc, balance=False, initial_level=level)))
+
+
+def test_a_weighing_strategy_runs_forward_beside_its_backward_run(weighed):
+    """The ECMS and the DP decide once per interval of the cycle from the plant's state and the
+    driver's demand (their memory and their plan are kept by those intervals), through the
+    backward method's step model: forward they burn what they burn backward within 2 %."""
+    name, strategy, fwd, back = weighed
+    assert fwd["method"] == "forward" and abs(fwd["energy_audit_error"]) < 1e-6
+    assert fwd["equivalent_fuel_l_per_100km"] == pytest.approx(back["equivalent_fuel_l_per_100km"], rel=0.02)
+    assert fwd["max_speed_error_kmh"] < 2.0
+    if name == "hev":
+        # the battery ends where the backward run leaves it, within 0.5 % SOC; its M/G fills
+        # the shifts' torque gaps, so the HEV follows the CCBC within 1 km/h
+        assert fwd["soc_final"] == pytest.approx(back["soc_final"], abs=0.005)
+        assert fwd["max_speed_error_kmh"] < 1.0
+    else:
+        assert fwd["pressure_final_bar"] == pytest.approx(back["pressure_final_bar"], abs=10.0)
+
+
+def test_cli_runs_the_ecms_forward(cli):
+    res = cli("simulate", "hev", "--cycle", "ccbc", "--method", "forward", "--strategy", "ecms", "--json")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["method"] == "forward" and doc["strategy"] == "ecms"
 
 
 # ---------------------------------------------------------------------- the battery-electric bus

@@ -57,12 +57,15 @@ class Driver:
 class Reference:
     """The trace at the simulation's steps: time and speed per sample, acceleration and
     grade per step (the grade at the step's middle, as the backward method's
-    interval mean)."""
+    interval mean); for a cycle's trace, the cycle's interval each step lies in (a strategy
+    that plans or keeps its memory by the cycle's intervals decides by them)."""
 
     time_s: np.ndarray
     speed_mps: np.ndarray
     accel_mps2: np.ndarray
     grade: np.ndarray
+    interval: np.ndarray | None = None     # per step: k with cycle.time_s[k] <= t < cycle.time_s[k + 1]
+    interval_end_s: np.ndarray | None = None   # per step: cycle.time_s[k + 1]
 
     @property
     def step_s(self) -> float:
@@ -85,7 +88,9 @@ def reference(cycle, dt_s: float) -> Reference:
     v = np.interp(t, cycle.time_s, cycle.speed_mps)
     h = (t1 - t0) / n
     grade = np.interp(0.5 * (t[1:] + t[:-1]), cycle.time_s, cycle.grade)
-    return Reference(t, v, np.diff(v) / h, grade)
+    ct = np.asarray(cycle.time_s, float)
+    k = np.clip(np.searchsorted(ct, t[:-1] + 1e-9 * h, side="right") - 1, 0, len(ct) - 2)
+    return Reference(t, v, np.diff(v) / h, grade, k, ct[k + 1])
 
 
 def road_coefficients(graph, grade: np.ndarray):
@@ -114,6 +119,11 @@ def simulate_forward(powertrain, cycle, *, dt_s: float = DEFAULT_DT_S, driver: D
     if plant_class is None:
         raise InputError(f"{powertrain.graph.name}: the forward method (--method forward) is not built yet for a "
                          f"{powertrain.type}; it runs the TV, the parallel hybrids and the BEV (the backward method runs every bus)")
+    strategy = strategy if strategy is not None else powertrain.graph.strategy
+    if strategy is not None:
+        # as every backward run's strategy, it sees the whole cycle first (``core.Strategy.prepare``):
+        # the dynamic programme its plan, the ECMS a fresh memory of its feedback
+        strategy = strategy.prepare(cycle, initial_levels)
     plant = plant_class(powertrain, ref, strategy, initial_levels)
     h = ref.step_s
     ahead = np.minimum(ref.time_s + driver.preview_s, ref.time_s[-1])

@@ -133,7 +133,7 @@ class ChainForward:
         self.tau_speed = max(SPEED_CONTROL_TIME_S, 2 * tau)
         self.j_e = sum(j[: self.ci + 1])          # the shafts on the engine's side of the clutch
         if self.j_e <= 0:
-            self.j_e = max(eng.inertia_kg_m2, 1e-3)
+            self.j_e = 1e-3 if delta is not None else max(eng.inertia_kg_m2, 1e-3)
         c0, c1, c2, fg = road_coefficients(graph, ref.grade)
         self.c0, self.c1, self.c2, self.fg = c0.tolist(), c1.tolist(), c2.tolist(), fg.tolist()
         self.f_ff = driver_demand(graph, ref).tolist()

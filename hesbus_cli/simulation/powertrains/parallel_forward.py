@@ -15,6 +15,11 @@ the drive's own step (``ElectricDrive.apply``, ``HydraulicDrive.apply``: an
 accumulator running empty or full within the step gives less torque, which the
 vehicle then gets).
 
+A strategy that weighs candidate controls (the ECMS, the dynamic programme) decides once
+per interval of the cycle, from the plant's state and the driver's demand then, through
+the backward method's step model (``parallel_step``); the machine holds its torque until
+the next decision and the engine follows the driver around it (``ParallelForward._weighed``).
+
 An engine that stops opens its clutch and stands; one that starts is cranked for
 ``CRANK_TIME_S`` from the storage as the backward run charges a start
 (``hybrid.ChainStarter``: the battery through the M/G, the accumulator through the
@@ -37,6 +42,7 @@ from hesbus_cli.simulation.core import STANDSTILL
 from hesbus_cli.simulation.drives import ElectricDrive
 from hesbus_cli.simulation.forward import ForwardResult
 from hesbus_cli.simulation.hybrid import ChainStarter, decide_interval, make_drive
+from hesbus_cli.simulation.parallel_step import ParallelStepModel
 from hesbus_cli.simulation.powertrains.chain_forward import LOCKED, OFF, OPEN, ChainForward
 from hesbus_cli.simulation.result import accumulator_trace, battery_trace
 from hesbus_cli.simulation.starts import crank_energy
@@ -52,12 +58,13 @@ class ParallelForward(ChainForward):
         super().__init__(pt, ref)
         graph, path = self.graph, self.path
         self.strategy = strategy = strategy if strategy is not None else graph.strategy
-        if strategy.needs_step_model:
-            raise InputError(f"{graph.name}: the forward method runs the rule-based strategy; the {strategy.type} "
-                             "strategy weighs its candidates on the backward method's interval step model, which "
-                             "the forward plant does not evaluate yet (run it with the backward method)")
         mp = self.mp = graph.machine_paths()[0]
         self.drive = drive = make_drive(graph, mp, strategy)
+        # a strategy that weighs candidate controls (ECMS, dynamic programming) sees them through the
+        # backward method's own step model, from the plant's state at the moment it decides
+        self.model = (ParallelStepModel(graph, path, mp, drive, strategy.equivalent_fuel_conversion_efficiency)
+                      if strategy.needs_step_model else None)
+        self._held = None                      # the weighed decision held: (interval, t_machine, engine on)
         self.electric = isinstance(drive, ElectricDrive)
         self.storage = mp.source.storage
         level0 = (initial_levels or {}).get(self.storage, graph.initial_levels[self.storage])
@@ -148,8 +155,11 @@ class ParallelForward(ChainForward):
         drive, strategy = self.drive, self.strategy
         w_m = self.rho_m[g] * v0 / r
         args = (v0, h, t_dem, v0 / r)
-        res = decide_interval(strategy, drive, self.st, *args, self._engine_cap(v0, g, shifting),
-                              self.rho_m[g], self.eta_m[g], w_m)
+        if self.model is not None and t_dem > 0.0:
+            res = self._weighed(i, v0, t_dem, g, state, w_m)
+        else:
+            res = decide_interval(strategy, drive, self.st, *args, self._engine_cap(v0, g, shifting),
+                                  self.rho_m[g], self.eta_m[g], w_m)
         level = drive.level_of(self.st)
         needed = strategy.engine_runs(res[5], level, self.p_acc, self.electric)
         # the engine stops once it has not been needed for ENGINE_STOP_DELAY_S (the cycle's own
@@ -162,7 +172,8 @@ class ParallelForward(ChainForward):
             # the engine asked for cannot drive yet (it is being cranked, brought to its clutch's
             # speed, or the gearbox shifts):
             # the machine gives what it can of the whole demand meanwhile
-            res = decide_interval(strategy, drive, self.st, *args, 0.0, self.rho_m[g], self.eta_m[g], w_m)
+            res = (self._machine_alone(t_dem, g, w_m) if self.model is not None else
+                   decide_interval(strategy, drive, self.st, *args, 0.0, self.rho_m[g], self.eta_m[g], w_m))
         self._tm_cmd = res[2]
         if state == OFF and self.cranked:
             self.cranked = False
@@ -176,6 +187,63 @@ class ParallelForward(ChainForward):
             state, self.w_e, self.t_e = OFF, 0.0, 0.0     # the engine stops, its clutch open
         self._state_now = state
         return (t_eng if state != OFF else 0.0), state
+
+    # ------------------------------------------------------------------ a strategy that weighs
+    def _machine_cap_wheel(self, g, w_m) -> float:
+        """The machine's largest drive torque at the wheels this step, within the strategy's window."""
+        if not self.strategy.machine_may_drive(self.drive.level_of(self.st)):
+            return 0.0
+        return self.drive.traction_cap(w_m, self.st, self.h) * self.rho_m[g] * self.eta_m[g]
+
+    def _machine_alone(self, t_dem, g, w_m) -> tuple:
+        """The machine gives what it can of the wheel torque ``t_dem``: a ``decide_interval`` tuple."""
+        t_mw = min(t_dem, self._machine_cap_wheel(g, w_m))
+        t_m = t_mw / (self.rho_m[g] * self.eta_m[g]) if t_mw > 0.0 else 0.0
+        return 0.0, t_mw, t_m, 0.0, t_mw >= t_dem - 1e-9, False, None
+
+    def _weighed(self, i, v0, t_dem, g, state, w_m) -> tuple:
+        """A weighing strategy's split of the driver's positive wheel torque ``t_dem``.
+
+        It decides as a supervisory controller does, once per interval of the cycle (the
+        backward method's decision step, by which its memory or its plan is kept): at the
+        interval's first step with traction, for the rest of the interval, from the plant's
+        state then (its speed, gear, storage, whether the engine runs) and the driver's demand
+        then, through ``hybrid.decide_interval`` with the backward method's own step model.
+        Until the next decision the machine holds the torque it chose and the engine, if it
+        was to run, follows the driver's demand around it within its full load (the machine
+        making up what the engine cannot); if the engine was to stand, the machine follows the
+        demand alone, and a demand beyond it is decided again at once.  A run with no cycle
+        behind it (``performance``: the driver's demand flat out) takes the engine's full load
+        and the machine's for the rest, as the strategy's own choice where nothing is feasible."""
+        r_m, eta_m = self.rho_m[g], self.eta_m[g]
+        cap_e = self._engine_cap(v0, g, False)
+        ref = self.ref
+        if ref.interval is None:
+            t_e = min(t_dem, cap_e)
+            t_mw = min(t_dem - t_e, self._machine_cap_wheel(g, w_m))
+            return t_e, t_mw, (t_mw / (r_m * eta_m) if t_mw > 0.0 else 0.0), 0.0, True, t_e > 0.0, None
+        k = int(ref.interval[i])
+        held = self._held
+        if held is not None and held[0] == k:
+            _, t_m_held, on = held
+            if on:
+                t_mw = t_m_held * r_m * eta_m if t_m_held > 0 else t_m_held * r_m / eta_m
+                t_e = min(max(t_dem - t_mw, 0.0), cap_e)
+                t_mw = min(t_dem - t_e, self._machine_cap_wheel(g, w_m))
+                t_m = t_mw / (r_m * eta_m) if t_mw > 0 else t_mw * eta_m / r_m
+                return t_e, t_mw, t_m, 0.0, t_e + t_mw >= t_dem - 1e-9, True, None
+            alone = self._machine_alone(t_dem, g, w_m)
+            if alone[4]:
+                return alone
+        # a decision for the rest of interval k, from now
+        dt = max(float(ref.interval_end_s[i]) - float(ref.time_s[i]), self.h)
+        cols = self.model.engine_columns(np.array([v0]), np.array([v0 + self.a_last * dt]), np.array([dt]),
+                                         np.array([self.ref.grade[i]]), self.path.constant_states(1, g))
+        weigh = (self.model, k, float(cols["w_e"][0]), float(cols["te0"][0]), float(cols["te_slope"][0]), state != OFF)
+        res = decide_interval(self.strategy, self.drive, self.st, v0, dt, t_dem, v0 / self.r, cap_e, r_m, eta_m,
+                              w_m, weigh)
+        self._held = (k, res[2], bool(res[5]))
+        return res
 
     def _crank(self, i, res, w_m):
         """An engine start: its cost as the backward run charges it, spread over the crank."""
