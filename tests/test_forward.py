@@ -28,6 +28,7 @@ from hesbus_cli.simulation import run, run_forward
 from hesbus_cli.simulation.forward import Reference, reference
 from hesbus_cli.simulation.powertrains import powertrain_of
 from hesbus_cli.simulation.powertrains.chain_forward import ChainForward
+from hesbus_cli.simulation.powertrains.parallel_forward import ParallelForward
 from hesbus_cli.simulation.result import STANDARD_SERIES
 
 
@@ -408,3 +409,29 @@ def test_a_clutch_closing_after_a_shift_does_not_jolt_the_bus(forward_tv):
     r = forward_tv
     jump = np.diff(r.achieved_speed) - r.series["accel"] * r.series["dt"]
     assert np.max(np.abs(jump)) < 0.1                      # m/s at a lock (within 3 % of the speeds)
+
+
+def test_a_closing_clutch_gives_no_more_than_the_tyres_carry(ccbc):
+    """On a wet road (adhesion 0.2) the clutch closing after a shift, which hands the
+    engine's spin energy to the bus, is held to the grip as the driver's torque is: the
+    bus never accelerates beyond what the grip less the road load gives (before this was
+    enforced, 4 m/s² beyond it at 286 steps of the CCBC)."""
+    graph = api.load_vehicle("tv", set={"chassis.adhesion_coefficient": 0.2})
+    fwd = run_forward(graph, ccbc, dt_s=0.01)
+    s = fwd.series
+    plant = ChainForward(powertrain_of(graph), reference(ccbc, 0.01))
+    limit = (np.asarray(graph.chassis.adhesion_limit(s["grade"]), float) - s["f_road"] - s["f_grade"]) / plant.m_kin
+    assert np.all(s["accel"] <= limit + 1e-6)
+
+
+@pytest.mark.parametrize("name", ["hev", "hhv"])
+def test_a_lock_keeps_the_momentum_of_every_rotor_the_dynamics_count(name, ccbc):
+    """What a lock keeps the momentum of (``j_lock``) is what the step's dynamics accelerate
+    (the equivalent mass), the machine's rotor included, in every gear."""
+    graph = load_vehicle(name)
+    plant = ParallelForward(powertrain_of(graph), reference(ccbc, 0.01))
+    r, k = plant.r, plant.ci + 1
+    for g, rho in enumerate(plant.rho):
+        locked = plant.m_kin * r * r + plant.j_lock_wheel + sum(
+            plant.j_lock[m] * rho[m] ** 2 for m in range(k, plant.n_el))
+        assert locked == pytest.approx(plant.m_eq[g][k] * r * r, rel=1e-12)

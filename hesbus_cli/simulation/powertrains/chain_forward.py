@@ -106,6 +106,9 @@ class ChainForward:
         delta = ch.rotating_mass_factor
         j = [0.0 if delta is not None else graph.shaft_inertia.get(s, 0.0) for s in path.shafts]
         self.j = j
+        # the rotors a lock keeps the momentum of, per shaft (a hybrid's machine joins its own,
+        # ``j_lock_wheel`` the wheel shaft's beyond m_kin)
+        self.j_lock, self.j_lock_wheel = list(j), 0.0
         self.m_kin = ch.mass_kg * delta if delta is not None else ch.mass_kg + j[-1] / r ** 2
         gears = self.gearbox.n_states if self.gearbox is not None else 1
         self.rho, self.cpos, self.cneg = [], [], []
@@ -248,9 +251,10 @@ class ChainForward:
         """Shafts ``joining`` ((index, speed)) lock at once to the wheels in gear g, where
         shafts k_coupled .. n-1 already turn with them: angular momentum kept. Returns
         (speed after, rotors' energy change, energy the lock destroyed) [m/s, J, J]."""
-        rho, j, r = self.rho[g], self.j, self.r
+        rho, j, r = self.rho[g], self.j_lock, self.r
         n = self.n_el
-        big = self.m_kin * r * r + sum(j[k] * rho[k] ** 2 for k in range(k_coupled, n) if k not in dict(joining))
+        big = (self.m_kin * r * r + self.j_lock_wheel
+               + sum(j[k] * rho[k] ** 2 for k in range(k_coupled, n) if k not in dict(joining)))
         omega = v / r
         mom = big * omega + sum(j[k] * rho[k] * w for k, w in joining)
         inert = big + sum(j[k] * rho[k] ** 2 for k, _ in joining)
@@ -354,6 +358,10 @@ class ChainForward:
                     want_c = math.copysign(ask + self.j_e * abs(dw) / SYNC_TIME_S, dw)
                     if self.slip_torque is not None and abs(want_c) > self.slip_torque:
                         want_c = math.copysign(self.slip_torque, dw)
+                    # and no more than the tyres carry (what the clutch gives reaches the wheels)
+                    grip = abs(self._back(math.copysign(self.t_grip[i], dw), k_out, g))
+                    if abs(want_c) > grip:
+                        want_c = math.copysign(grip, dw)
             # holding a speed (idle, a launch) it is gentle; bringing the engine to its clutch's
             # output (a shift, an open clutch closing, a slipping one after a shift) it is quick
             tau_speed = SYNC_TIME_S if (shifting or syncing or closing) else self.tau_speed

@@ -95,6 +95,11 @@ class ParallelForward(ChainForward):
             j_m = sum(graph.shaft_inertia.get(s, 0.0) * (x / self.m_ratio) ** 2
                       for s, x in zip(mp.shafts[:shared], ratios))
         self.rho_m = [self.m_ratio * rho[self.kj] for rho in self.rho]          # per gear
+        # the machine's rotors turn with shaft kj: a lock keeps their momentum too
+        if self.kj < self.n_el:
+            self.j_lock[self.kj] += j_m * self.m_ratio ** 2
+        else:
+            self.j_lock_wheel += j_m * self.m_ratio ** 2
         self.qm = [j_m * rm / r for rm in self.rho_m]
         for g, rm in enumerate(self.rho_m):
             self.m_eq[g] = [m + j_m * (rm / r) ** 2 for m in self.m_eq[g]]
