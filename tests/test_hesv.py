@@ -247,11 +247,12 @@ def test_engine_clutch_slip_torque_eq12(tmp_path):
     from hesbus_cli.loader.vehicle_files import read_vehicle
     text = (bundled.folder("vehicles") / "hesv.yaml").read_text()
     text = text.replace("    shafts: [crankshaft, ring1_sun2]\n", "    shafts: [crankshaft, ring1_sun2]\n    slip: {plates: 2, "
-                        "friction_coefficient: 0.3, effective_area_m2: 0.01, engagement_pressure_pa: 1.0e5}\n", 1)
+                        "friction_coefficient: 0.3, effective_area_m2: 0.05, engagement_pressure_pa: 1.0e5, "
+                        "mean_friction_radius_m: 0.2}\n", 1)
     path = tmp_path / "hesv_slip.yaml"
     path.write_text(text)
     g = read_vehicle(path)
-    assert g.components["clutch_1"].slip_torque == pytest.approx(2 * 0.3 * 0.01 * 1e5)   # z mu A p = 600 N*m
+    assert g.components["clutch_1"].slip_torque == pytest.approx(2 * 0.3 * 0.05 * 1e5 * 0.2)   # z mu A p r_m = 600 N*m
     # a steep launch with empty storage: the slipping engine clutch limits what the engine adds
     c = _cycle([(0, 0), (8, 12), (10, 12)])
     weak = _run(g, c, 0.3, 130e5)

@@ -56,15 +56,30 @@ def test_accel_trace_respects_limits(tv, perf):
     assert all(b >= a - 1e-6 for a, b in zip(tr["time_s"], tr["time_s"][1:]))
 
 
+def test_clutch_slip_without_its_friction_radius_is_refused(tmp_path):
+    """Eq. (12)'s z mu A p is a force; the file must say where it acts (the mean friction
+    radius) before it is a torque: refused at load, naming the field."""
+    from hesbus_cli import bundled
+    from hesbus_cli.errors import InputError
+    from hesbus_cli.loader.vehicle_files import read_vehicle
+    text = (bundled.folder("vehicles") / "tv.yaml").read_text()
+    path = tmp_path / "tv_slip.yaml"
+    path.write_text(text.replace("    output: gearbox_input\n", "    output: gearbox_input\n    slip: {plates: 2, "
+                                 "friction_coefficient: 0.3, effective_area_m2: 0.05, engagement_pressure_pa: 2.0e5}\n", 1))
+    with pytest.raises(InputError, match="mean_friction_radius_m"):
+        read_vehicle(path)
+
+
 def test_clutch_slip_torque_eq12_limits_the_launch(tv, tmp_path):
     from hesbus_cli import bundled
     from hesbus_cli.loader.vehicle_files import read_vehicle
     text = (bundled.folder("vehicles") / "tv.yaml").read_text()
     path = tmp_path / "tv_slip.yaml"
     path.write_text(text.replace("    output: gearbox_input\n", "    output: gearbox_input\n    slip: {plates: 2, "
-                                 "friction_coefficient: 0.3, effective_area_m2: 0.05, engagement_pressure_pa: 2.0e5}\n", 1))
+                                 "friction_coefficient: 0.3, effective_area_m2: 0.05, engagement_pressure_pa: 2.0e5, "
+                                 "mean_friction_radius_m: 0.16}\n", 1))
     clutch = read_vehicle(path).primary.elements[0]
-    assert clutch.slip_torque == pytest.approx(2 * 0.3 * 0.05 * 2e5)      # Eq. (12): z mu A p
+    assert clutch.slip_torque == pytest.approx(2 * 0.3 * 0.05 * 2e5 * 0.16)   # Eq. (12): z mu A p r_m
     path_ = tv.primary
     very_weak = dataclasses.replace(path_.elements[0], slip_torque=150.0)
     g = dataclasses.replace(tv, paths={"engine": dataclasses.replace(path_, elements=[very_weak] + path_.elements[1:])})

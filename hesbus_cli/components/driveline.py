@@ -111,7 +111,7 @@ class FrictionClutch:
     """A dry clutch next to the engine.  Engaged when its output turns at
     least as fast as the engine's launch speed; below that it slips with the
     engine held at the launch speed and passes the torque it carries, at most
-    its slip torque of Eq. (12), T = z μ A p, where the file gives the plates
+    its slip torque of Eq. (12), T = z μ A p r_m, where the file gives the plates
     (the performance launch resolves it; at the cycle's 1 s steps the
     controlled slip torque is what the wheels ask); with no drive torque
     wanted it opens."""
@@ -120,7 +120,7 @@ class FrictionClutch:
     input: str
     output: str
     launch_speed: float | None = None   # rad/s; the engine's idle speed if None
-    slip_torque: float | None = None    # N·m, Eq. (12) z μ A p; unlimited if None
+    slip_torque: float | None = None    # N·m, Eq. (12) z μ A p r_m; unlimited if None
 
     n_states = 1
     efficiency = 1.0

@@ -44,7 +44,7 @@ class PlanetaryGearSet:
 class ShaftClutch:
     name: str
     shafts: tuple                   # the two shafts it joins
-    slip_torque: float | None = None   # N·m, Eq. (12) z μ A p while slipping; unlimited if None
+    slip_torque: float | None = None   # N·m, Eq. (12) z μ A p r_m while slipping; unlimited if None
 
 
 @dataclass

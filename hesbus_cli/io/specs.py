@@ -262,12 +262,23 @@ class EngineSpec(Spec):
 
 
 class ClutchFriction(Spec):
-    """Eq. (12): the slipping clutch carries T = z μ A p (sign of the slip)."""
+    """Eq. (12): the slipping clutch carries T = z μ A p r_m (sign of the slip).  The
+    paper's z μ A p is a force (the friction surfaces' clamp force times μ); the torque
+    it gives is that force at the surfaces' mean friction radius r_m, which the file
+    states (about 0.15-0.18 m for a 430 mm bus clutch disc)."""
 
-    plates: Annotated[int, Field(ge=1, le=40)]
+    plates: Annotated[int, Field(ge=1, le=40, description="z: friction surfaces in contact")]
     friction_coefficient: Annotated[float, Field(gt=0, le=1)]
     effective_area_m2: Annotated[float, Field(gt=0, le=1)]
     engagement_pressure_pa: Annotated[float, Field(gt=0, le=1e8)]
+    mean_friction_radius_m: Annotated[float, Field(gt=0, le=0.5, description=(
+        "r_m: where the friction force acts; for an annulus from r_i to r_o, "
+        "2 (r_o^3 - r_i^3) / (3 (r_o^2 - r_i^2)) at uniform pressure"))]
+
+    def slip_torque_nm(self) -> float:
+        """Eq. (12)'s torque [N·m]: z μ A p (a force [N]) at the mean friction radius."""
+        return (self.plates * self.friction_coefficient * self.effective_area_m2 * self.engagement_pressure_pa
+                * self.mean_friction_radius_m)
 
 
 class FrictionClutchSpec(Spec):

@@ -288,10 +288,7 @@ def _component(cname: str, raw, doc: YamlDocument):
         return FixedGear(cname, spec.input, spec.output, spec.ratio, spec.efficiency, spec.inertia_kg_m2)
     if isinstance(spec, specs.FrictionClutchSpec):
         launch = spec.launch_engine_speed_rpm * RPM if spec.launch_engine_speed_rpm else None
-        slip = None
-        if spec.slip is not None:
-            c = spec.slip
-            slip = c.plates * c.friction_coefficient * c.effective_area_m2 * c.engagement_pressure_pa
+        slip = spec.slip.slip_torque_nm() if spec.slip is not None else None
         return FrictionClutch(cname, spec.input, spec.output, launch, slip)
     if isinstance(spec, specs.WheelsSpec):
         return Wheels(cname, spec.shaft, spec.radius_m, spec.inertia_kg_m2)
@@ -323,10 +320,7 @@ def _component(cname: str, raw, doc: YamlDocument):
                                 spec.sun_inertia_kg_m2, spec.carrier_inertia_kg_m2, spec.ring_inertia_kg_m2,
                                 spec.mesh_efficiency)
     if isinstance(spec, specs.ShaftClutchSpec):
-        slip = None
-        if spec.slip is not None:
-            c = spec.slip
-            slip = c.plates * c.friction_coefficient * c.effective_area_m2 * c.engagement_pressure_pa
+        slip = spec.slip.slip_torque_nm() if spec.slip is not None else None
         return ShaftClutch(cname, tuple(spec.shafts), slip)
     if isinstance(spec, specs.ShaftBrakeSpec):
         return ShaftBrake(cname, spec.shaft)
