@@ -435,3 +435,20 @@ def test_a_lock_keeps_the_momentum_of_every_rotor_the_dynamics_count(name, ccbc)
         locked = plant.m_kin * r * r + plant.j_lock_wheel + sum(
             plant.j_lock[m] * rho[m] ** 2 for m in range(k, plant.n_el))
         assert locked == pytest.approx(plant.m_eq[g][k] * r * r, rel=1e-12)
+
+
+def test_a_start_spins_the_engine_up_from_rest_to_idle(hybrid):
+    """A start cranks the engine with the starter's torque held: over the crank its speed
+    rises linearly from rest to idle (and only then does it fire), the storage's cranking
+    power rising with it, the start's energy the backward method's."""
+    graph, fwd = hybrid
+    s = fwd.series
+    idle = graph.primary.source.idle_speed
+    steps = round(0.3 / s["dt"][0])
+    starts = np.flatnonzero(s["engine_start"])
+    assert len(starts) > 5
+    for i in starts[1:4]:
+        crank = s["engine_speed"][i:i + steps]
+        assert crank == pytest.approx(idle * (np.arange(steps) + 0.5) / steps, rel=1e-9)
+        assert not s["engine_on"][i:i + steps].any() and s["fuel_rate"][i + 1:i + steps].max() == 0.0
+        assert s["engine_on"][i + steps]

@@ -21,7 +21,8 @@ the backward method's step model (``parallel_step``); the machine holds its torq
 the next decision and the engine follows the driver around it (``ParallelForward._weighed``).
 
 An engine that stops opens its clutch and stands; one that starts is cranked for
-``CRANK_TIME_S`` from the storage as the backward run charges a start
+``CRANK_TIME_S`` (the starter's torque held, its speed rising linearly from rest to idle and
+the cranking power with it) from the storage as the backward run charges a start
 (``hybrid.ChainStarter``: the battery through the M/G, the accumulator through the
 P/M, or the engine's own fuel where the storage cannot), then idles and closes its
 clutch as the conventional plant does (its speed controller brings it to the
@@ -119,7 +120,7 @@ class ParallelForward(ChainForward):
             self.w_e = 0.0
         n = ref.steps
         self.mrec = {k: [0.0] * n for k in ("w_m", "t_m", "i", "p_el", "p_term", "q", "p_gas", "p_port",
-                                            "start_energy", "start_fuel", "regen_power")}
+                                            "start_energy", "start_fuel", "regen_power", "crank_speed")}
         self.mrec["engine_on"] = [True] * n
         self.mrec["engine_start"] = [False] * n
         self.levels = [self.st] * (n + 1)
@@ -263,10 +264,19 @@ class ParallelForward(ChainForward):
         # a whole number of steps, the cranking power drawn over them the start's energy exactly
         steps = max(1, round(CRANK_TIME_S / self.h))
         self.crank_left = steps * self.h
-        self.crank_power = p_extra * CRANK_TIME_S / self.crank_left
+        self.crank_steps, self.crank_k = steps, 0
+        self.crank_energy = p_extra * CRANK_TIME_S
+        self.crank_power = self._crank_power(0)
         m["engine_start"][i] = True
         m["start_energy"][i] = energy
         m["start_fuel"][i] = fuel
+
+    def _crank_power(self, k: int) -> float:
+        """The storage's cranking power [W] over the crank's step k: the starter's torque held
+        (J ω_idle / crank time), so the engine's speed rises linearly from rest to idle and the
+        power it takes with it; the steps' energies sum to the start's."""
+        n = self.crank_steps
+        return self.crank_energy * (2 * k + 1) / (n * n * self.h)
 
     def _machine(self, i, v0, g, saturated) -> bool:
         h, r = self.h, self.r
@@ -310,9 +320,14 @@ class ParallelForward(ChainForward):
         m["regen_power"][i] = into
         self.levels[i + 1] = self.st
         if self.crank_left > 0.0:
+            # the engine spun up from rest: its speed at the step's middle
+            m["crank_speed"][i] = self.engine.idle_speed * (self.crank_k + 0.5) / self.crank_steps
+            self.crank_k += 1
             self.crank_left -= h
             if self.crank_left <= 1e-9:
                 self.crank_left, self.crank_power, self.cranked = 0.0, 0.0, True
+            else:
+                self.crank_power = self._crank_power(self.crank_k)
 
     # ------------------------------------------------------------------ full load
     def full_load_acceleration(self, v: float, grade: float):
@@ -338,7 +353,7 @@ class ParallelForward(ChainForward):
         on = m["engine_on"].astype(bool)
         dt = s["dt"]
         s["fuel_rate"] = np.where(on, s["fuel_rate"], 0.0) + m["start_fuel"] / dt
-        s["engine_speed"] = np.where(on, s["engine_speed"], 0.0)
+        s["engine_speed"] = np.where(on, s["engine_speed"], m["crank_speed"])    # cranked up, or standing
         s["engine_torque"] = np.where(on, s["engine_torque"], 0.0)
         s["engine_on"] = on
         s["engine_idle"] = on & (np.asarray(self.rec_clutch) == OPEN)
