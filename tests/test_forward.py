@@ -330,7 +330,12 @@ def test_hybrid_forward_audit_closes_with_starts_and_the_storage(hybrid):
     off = ~fwd.series["engine_on"]
     assert off.any()
     assert np.all(fwd.series["fuel_rate"][off & ~fwd.series["engine_start"]] == 0.0)
-    assert np.all(fwd.series["engine_speed"][off] == 0.0)
+    # (but for the crank after each start, which spins it up from rest)
+    cranking = np.zeros(len(off), bool)
+    steps = round(0.3 / fwd.series["dt"][0])
+    for i in np.flatnonzero(fwd.series["engine_start"]):
+        cranking[i:i + steps] = True
+    assert np.all(fwd.series["engine_speed"][off & ~cranking] == 0.0)
 
 
 def test_hybrid_forward_beside_the_backward_method(hybrid, ccbc):
