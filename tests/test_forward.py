@@ -416,15 +416,17 @@ def test_a_clutch_closing_after_a_shift_does_not_jolt_the_bus(forward_tv):
     assert np.max(np.abs(jump)) < 0.1                      # m/s at a lock (within 3 % of the speeds)
 
 
-def test_a_closing_clutch_gives_no_more_than_the_tyres_carry(ccbc):
+@pytest.mark.parametrize("name", ["tv", "hev", "hhv"])
+def test_a_closing_clutch_gives_no_more_than_the_tyres_carry(name, ccbc):
     """On a wet road (adhesion 0.2) the clutch closing after a shift, which hands the
-    engine's spin energy to the bus, is held to the grip as the driver's torque is: the
-    bus never accelerates beyond what the grip less the road load gives (before this was
-    enforced, 4 m/s² beyond it at 286 steps of the CCBC)."""
-    graph = api.load_vehicle("tv", set={"chassis.adhesion_coefficient": 0.2})
+    engine's spin energy to the bus, is held to the grip as the driver's torque is, and a
+    hybrid's machine drives only within what the tyres carry besides: the bus never
+    accelerates beyond what the grip less the road load gives (before this was enforced,
+    the TV up to 4 m/s² beyond it at 281 steps of the CCBC, the HEV 0.5 m/s² at 195)."""
+    graph = api.load_vehicle(name, set={"chassis.adhesion_coefficient": 0.2})
     fwd = run_forward(graph, ccbc, dt_s=0.01)
     s = fwd.series
-    plant = ChainForward(powertrain_of(graph), reference(ccbc, 0.01))
+    plant = (ChainForward if name == "tv" else ParallelForward)(powertrain_of(graph), reference(ccbc, 0.01))
     limit = (np.asarray(graph.chassis.adhesion_limit(s["grade"]), float) - s["f_road"] - s["f_grade"]) / plant.m_kin
     assert np.all(s["accel"] <= limit + 1e-6)
 
@@ -457,3 +459,16 @@ def test_a_start_spins_the_engine_up_from_rest_to_idle(hybrid):
         assert crank == pytest.approx(idle * (np.arange(steps) + 0.5) / steps, rel=1e-9)
         assert not s["engine_on"][i:i + steps].any() and s["fuel_rate"][i + 1:i + steps].max() == 0.0
         assert s["engine_on"][i + steps]
+
+
+def test_a_declared_rotating_mass_factor_with_the_engines_lag_keeps_the_audit(ccbc):
+    """delta declared but the engine's lag kept (not the paper_idealised profile, which
+    takes both out): the free engine keeps its own flywheel, so its speed controller holds
+    it against the accessories and a closing clutch, and the audit closes (with a massless
+    engine behind a lag it fell to half idle for seconds, the audit off by 2e-4)."""
+    graph = api.load_vehicle("tv", set={"chassis.rotating_mass_factor": 1.1})
+    fwd = run_forward(graph, ccbc, dt_s=0.01)
+    assert abs(fwd.audit.residual_fraction) < 1e-6
+    s = fwd.series
+    idle = graph.primary.source.idle_speed
+    assert np.sum(s["engine_on"] & (s["engine_speed"] < 0.8 * idle)) == 0

@@ -267,7 +267,8 @@ class ClutchFriction(Spec):
     it gives is that force at the surfaces' mean friction radius r_m, which the file
     states (about 0.15-0.18 m for a 430 mm bus clutch disc)."""
 
-    plates: Annotated[int, Field(ge=1, le=40, description="z: friction surfaces in contact")]
+    plates: Annotated[int, Field(ge=1, le=40, description=(
+        "z: friction surfaces in contact (two for a single-plate clutch, whose disc is faced on both sides)"))]
     friction_coefficient: Annotated[float, Field(gt=0, le=1)]
     effective_area_m2: Annotated[float, Field(gt=0, le=1)]
     engagement_pressure_pa: Annotated[float, Field(gt=0, le=1e8)]

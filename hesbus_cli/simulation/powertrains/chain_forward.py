@@ -136,7 +136,11 @@ class ChainForward:
         self.tau_speed = max(SPEED_CONTROL_TIME_S, 2 * tau)
         self.j_e = sum(j[: self.ci + 1])          # the shafts on the engine's side of the clutch
         if self.j_e <= 0:
-            self.j_e = 1e-3 if delta is not None else max(eng.inertia_kg_m2, 1e-3)
+            # with delta declared no rotor is counted apart from the vehicle (as the backward method
+            # does), the free engine's flywheel neither, where its torque follows its speed
+            # controller at once; a lagging engine keeps its own, without which no controller
+            # could hold its speed against the accessories or a closing clutch
+            self.j_e = 1e-3 if (delta is not None and tau <= 0) else max(eng.inertia_kg_m2, 1e-3)
         c0, c1, c2, fg = road_coefficients(graph, ref.grade)
         self.c0, self.c1, self.c2, self.fg = c0.tolist(), c1.tolist(), c2.tolist(), fg.tolist()
         self.f_ff = driver_demand(graph, ref).tolist()
@@ -213,6 +217,14 @@ class ChainForward:
         """Torque at the wheels from ``tau`` at shaft k0, no shaft accelerating."""
         if self.kj is not None:
             return self._pass(tau, 0.0, k0, g)[0]
+        t = tau
+        cp, cn = self.cpos[g], self.cneg[g]
+        for k in range(k0, self.n_el):
+            t *= cp[k] if t >= 0 else cn[k]
+        return t
+
+    def _engine_side_at_wheels(self, tau, k0, g):
+        """Torque at the wheels from ``tau`` at shaft k0 alone, steady (a machine's left out)."""
         t = tau
         cp, cn = self.cpos[g], self.cneg[g]
         for k in range(k0, self.n_el):
@@ -386,6 +398,8 @@ class ChainForward:
             elif state == SLIPPING:
                 t_c = want_c
             tau = t_c
+        # what the tyres still carry besides the engine's side: a machine's drive within it
+        self.grip_left = self.t_grip[i] - self._engine_side_at_wheels(tau, k0, g)
         saturated = self._machine(i, v0, g, saturated)
         if self.kj is None:
             t_drive, first = self._steady(tau, k0, g), None

@@ -245,7 +245,9 @@ class ParallelForward(ChainForward):
         dt = max(float(ref.interval_end_s[i]) - float(ref.time_s[i]), self.h)
         cols = self.model.engine_columns(np.array([v0]), np.array([v0 + self.a_last * dt]), np.array([dt]),
                                          np.array([self.ref.grade[i]]), self.path.constant_states(1, g))
-        weigh = (self.model, k, float(cols["w_e"][0]), float(cols["te0"][0]), float(cols["te_slope"][0]), state != OFF)
+        # an engine being cranked has started (its start is paid): it runs in the interval before
+        weigh = (self.model, k, float(cols["w_e"][0]), float(cols["te0"][0]), float(cols["te_slope"][0]),
+                 state != OFF or self.crank_left > 0.0)
         res = decide_interval(self.strategy, self.drive, self.st, v0, dt, t_dem, v0 / self.r, cap_e, r_m, eta_m,
                               w_m, weigh)
         self._held = (k, res[2], bool(res[5]))
@@ -291,6 +293,12 @@ class ParallelForward(ChainForward):
             cap = drive.traction_cap(w_m, self.st, h) if strategy.machine_may_drive(level) else 0.0
             if tm > cap:
                 tm = cap
+        if tm > 0.0:
+            # with the engine's side (a clutch closing after a shift hands the bus its spin energy),
+            # no more drive than the tyres carry
+            grip = max(self.grip_left, 0.0) / (self.rho_m[g] * self.eta_m[g])
+            if tm > grip:
+                tm = grip
         elif tm < 0.0 and tm < cmd:
             cap = drive.regen_cap(w_m, self.st, h) if strategy.regeneration_allowed(v0, level) else 0.0
             if tm < -cap:
