@@ -43,9 +43,10 @@ import numpy as np
 from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.simulation.core import STANDSTILL
 from hesbus_cli.simulation.drives import ElectricDrive
-from hesbus_cli.simulation.forward_check import PASSES
+from hesbus_cli.simulation.forward_check import PASSES, grid
 from hesbus_cli.simulation.hybrid import (ChainStarter, GearTables, HybridResult, candidate_feasible, candidate_rows,
-                                          decide_interval, lumped_shafts, make_drive, precompute, start_step)
+                                          candidate_rows_blocks, decide_interval, lumped_shafts, make_drive,
+                                          next_gears, precompute, start_step)
 from hesbus_cli.simulation.parallel_step import ParallelStepModel
 from hesbus_cli.simulation.quasi_static import Intervals, SimulationResult, evaluate
 
@@ -53,8 +54,10 @@ from hesbus_cli.simulation.quasi_static import Intervals, SimulationResult, eval
 # as the run goes on without another (what the next correction discards stays bounded).
 FIRST_WINDOW = 64
 WINDOW = 2048
-ROWS_KEPT = 12          # candidate rows kept: the check's passes, the grids evaluated ahead, the next interval's
+ROWS_KEPT = 16          # candidate rows kept: the check's passes, the grids evaluated ahead, the next interval's
 SPECULATED = 3          # grids of the check's next pass evaluated ahead, around the likely one
+AHEAD = 4               # end speeds of a corrected interval whose next interval's first grid is evaluated ahead
+AHEAD_BELOW, AHEAD_ABOVE = 1.5, 2.5     # ... within these last-pass spacings below and above the likely one
 
 
 class ChainRun:
@@ -69,6 +72,7 @@ class ChainRun:
         machines = graph.machine_paths() if graph.powertrain != "conventional" else []
         self.hybrid = bool(machines)
         self.path = graph.engine_path if self.hybrid else graph.primary
+        self.gb = self.path.gearbox_index
         if self.hybrid:
             self._init_hybrid(machines[0], strategy or graph.strategy, initial_level)
             self.candidates = 48
@@ -130,6 +134,7 @@ class ChainRun:
                                                   "start_fuel")}
         self.engine_on = np.zeros(self.n, bool)
         self.engine_start = np.zeros(self.n, bool)
+        self.starts_end = 0             # every start recorded lies below this interval
         self.starter = ChainStarter(graph, self.path, self.drive, strategy)
         self.acc_power = graph.chassis.accessory_power_w
         self.electric = isinstance(self.drive, ElectricDrive)
@@ -173,59 +178,102 @@ class ChainRun:
         (``SPECULATED``) come along.  Each row is what it would be alone (the rows are
         evaluated element by element), so only the work changes; a grid not asked for
         is dropped with the cache."""
-        gb = self.path.gearbox_index
-        gear_before = int(self.pre.states[gb][i - 1]) if gb is not None and i > 0 else 0
+        gb = self.gb
+        gear_before = int(self.pre.data["states"][gb][i - 1]) if gb is not None and i > 0 else 0
         key = (i, float(self.v[i]), gear_before)
         m = len(cand)
         first, last = float(cand[0]), float(cand[-1])
         parent = None
         for e in self.rows_cache:
-            c2 = e.cand
-            if e.key == key and len(c2) == m and c2[0] == first and c2[-1] == last and np.array_equal(c2, cand):
+            if e.key == key and e.lo == first and e.hi == last and len(e.cand) == m \
+                    and (e.cand is cand or np.array_equal(e.cand, cand)):
                 return e.rows
         depth = 1
         for e in reversed(self.rows_cache):
             if e.key == key:
-                hit = np.flatnonzero(e.cand == first)
-                if len(hit) and hit[0] + 1 < len(e.cand) and e.cand[hit[0] + 1] == last:
-                    parent, depth = (e.rows, int(hit[0])), e.depth + 1
+                c2 = e.cand
+                h = int(np.searchsorted(c2, first))       # the first candidate equal to ``first``, if any
+                if h + 1 < len(c2) and c2[h] == first and c2[h + 1] == last:
+                    parent, depth = (e.rows, h), e.depth + 1
                     break
         grids = [np.asarray(cand, float)]
+        ahead = []
         if parent is not None and depth < PASSES and m > 2:
-            grids += self._next_grids(i, cand, *parent)
-        allc = grids[0] if len(grids) == 1 else np.concatenate(grids)
+            more, pred = self._next_grids(i, cand, *parent)
+            grids += more
+            if more and depth + 1 == PASSES and i + 1 < self.n:
+                ahead = self._next_interval_blocks(i, gear_before, more, pred, first, last, m)
         if self.tables is None:
             self.tables = GearTables(self.graph, self.path, self.mp, self.lumped)
-        rows_all = candidate_rows(self.graph, self.path, self.mp, self.lumped, self.v[i], allc, self.dt[i],
-                                  self.grade[i], gear_before, self.tables, model=self.model)
         if len(grids) == 1:
+            rows_all = candidate_rows(self.graph, self.path, self.mp, self.lumped, self.v[i], grids[0], self.dt[i],
+                                      self.grade[i], gear_before, self.tables, model=self.model)
             self.rows_cache = self.rows_cache[-(ROWS_KEPT - 1):] + [_Rows(key, grids[0].copy(), rows_all, depth)]
             return rows_all
-        entries = [_Rows(key, grid, rows_all, depth + (b > 0), b * m) for b, grid in enumerate(grids)]
+        blocks = [(self.v[i], np.concatenate(grids), self.dt[i], self.grade[i], gear_before)] + ahead
+        rows_all = (candidate_rows_blocks if ahead else _rows_of_one)(self.graph, self.path, self.mp, self.lumped,
+                                                                       blocks, self.tables, model=self.model)
+        entries = [_Rows(key, g, rows_all, depth + (b > 0), b * m) for b, g in enumerate(grids)]
+        at = len(grids) * m
+        for v_s, c_s, _, _, gear_s in ahead:
+            entries.append(_Rows((i + 1, v_s, gear_s), c_s, rows_all, 1, at))
+            at += len(c_s)
         self.rows_cache = self.rows_cache[-(ROWS_KEPT - len(entries)):] + entries
         return entries[0].rows
 
     def _next_grids(self, i, cand, rows, j):
         """The grids of the check's next pass around where the deliverable end speeds of
-        ``cand`` (between candidates j and j + 1 of the grid of ``rows``) likely end;
-        none where the machine may drive (the engine path's margin does not say then)."""
+        ``cand`` (between candidates j and j + 1 of the grid of ``rows``) likely end, and
+        that end speed, the margin drawn straight between them; none (and None) where the
+        machine may drive (the engine path's margin does not say then)."""
         if self.strategy.machine_may_drive(self.drive.level_of(self.state[i])):
-            return []
+            return [], None
         margin = rows["cap_e"][j:j + 2] - rows["t_wheel"][j:j + 2]
         lo_m, hi_m = float(margin[0]), float(margin[1])
         m = len(cand)
         if not (lo_m >= 0.0 > hi_m):
-            return []
-        at = int(lo_m / (lo_m - hi_m) * (m - 1))
+            return [], None
+        share = lo_m / (lo_m - hi_m)
+        at = int(share * (m - 1))
         out = []
         for q in range(max(0, at - SPECULATED // 2), min(m - 1, at + SPECULATED // 2 + 1)):
-            out.append(np.linspace(float(cand[q]), float(cand[q + 1]), m))
-        return out
+            out.append(grid(float(cand[q]), float(cand[q + 1]), m))
+        return out, float(cand[0]) + share * (float(cand[-1]) - float(cand[0]))
+
+    def _next_interval_blocks(self, i, gear_before, last_grids, pred, first, last, m) -> list:
+        """Blocks (``hybrid.candidate_rows_blocks``) of interval i + 1 from the end speeds of
+        interval i the check's last pass will likely find (the candidates of ``last_grids``
+        nearest ``pred``, a little above and below it: the margin is not quite straight),
+        each from the gear interval i ends in there: the first grid the check asks for there,
+        where i + 1 falls short too, and the row the run takes where it does not
+        (``_rows_after_correction``).  One evaluation then serves a correction and the start
+        of the next."""
+        if AHEAD <= 0:
+            return []
+        spacing = (last - first) / ((m - 1) * (m - 1))
+        lo, hi = pred - AHEAD_BELOW * spacing, pred + AHEAD_ABOVE * spacing
+        ends = sorted({x for g in last_grids for x in g.tolist() if lo <= x <= hi})
+        if not ends:
+            return []
+        ends = ends[-AHEAD:]
+        gb = self.gb
+        v0 = float(self.v[i])
+        if gb is not None:
+            gears = next_gears(self.path.elements[gb], gear_before, 0.5 * (v0 + np.array(ends))).tolist()
+        else:
+            gears = [0] * len(ends)
+        target = grid(0.0, float(self.v[i + 2]), self.candidates)
+        return [(x, target, self.dt[i + 1], self.grade[i + 1], int(gear)) for x, gear in zip(ends, gears)]
 
     def _set_row(self, i, rows, j):
         """Interval i's precompute set to row j of candidate rows."""
-        one = {key: (val[j:j + 1] if key != "states" else [s[j:j + 1] for s in val]) for key, val in rows.items()}
-        self.pre.splice(i, Intervals(one))
+        pre = self.pre.data
+        for key, val in rows.items():
+            if key == "states":
+                for dst, src in zip(pre[key], val):
+                    dst[i] = src[j]
+            else:
+                pre[key][i] = val[j]
         for col, key in zip(self.cols, self.columns):
             col[i] = float(rows[key][j])
 
@@ -246,9 +294,9 @@ class ChainRun:
             return k
         if k + 1 == self.n:
             return self.n
-        gb = self.path.gearbox_index
+        gb = self.gb
         gear_old = int(self.pre.states[gb][k + 1]) if gb is not None else 0
-        rows = self._candidate_rows(k + 1, np.linspace(0.0, float(v[k + 2]), self.candidates))
+        rows = self._candidate_rows(k + 1, grid(0.0, float(v[k + 2]), self.candidates))
         self._set_row(k + 1, rows, self.candidates - 1)
         same_gear = gb is None or int(self.pre.states[gb][k + 1]) == gear_old
         return old_end if same_gear and k + 2 < old_end else k + 2
@@ -261,10 +309,12 @@ class ChainRun:
         size = self.n if self.pre is None else FIRST_WINDOW
         self.pre_end = k if self.pre is None else self._rows_after_correction(k, self.pre_end)
         st = state[k]
-        # starts of an earlier pass over these intervals are gone
-        for j in (k + np.flatnonzero(self.engine_start[k:])).tolist():
-            self.engine_start[j] = False
-            rec["start_energy"][j] = rec["start_power"][j] = rec["start_fuel"][j] = 0.0
+        # starts of an earlier pass over these intervals are gone (looked for below the last
+        # one recorded, not over the rest of a day-long cycle at each correction)
+        if self.starts_end > k:
+            for j in (k + np.flatnonzero(self.engine_start[k:self.starts_end])).tolist():
+                self.engine_start[j] = False
+                rec["start_energy"][j] = rec["start_power"][j] = rec["start_fuel"][j] = 0.0
         # the first interval is never a start: an engine running there runs already
         was_on = bool(engine_on[k - 1]) if k > 0 else None
         for i in range(k, self.n):
@@ -300,6 +350,7 @@ class ChainRun:
                 if v_after is not None:
                     st_new = v_after          # the accumulator's gas gave up the cranking energy
                 self.engine_start[i] = True
+                self.starts_end = max(self.starts_end, i + 1)
                 rec["start_energy"][i], rec["start_power"][i], rec["start_fuel"][i] = e_start, p_start, fuel
             rec["t_engine_wheel"][i] = t_e
             rec["t_machine_wheel"][i] = t_mw
@@ -368,16 +419,23 @@ class ChainRun:
                             lumped_shafts=tuple(self.lumped))
 
 
+def _rows_of_one(graph, path, mp, lumped, blocks, tables, model=None):
+    """``hybrid.candidate_rows`` of the one block of ``blocks`` (no interval evaluated ahead)."""
+    (v0, cand, dt, grade, gear_before), = blocks
+    return candidate_rows(graph, path, mp, lumped, v0, cand, dt, grade, gear_before, tables, model=model)
+
+
 class _Rows:
     """Candidate rows of one interval kept by ``ChainRun._candidate_rows``: its key
     (interval, start speed, gear before), the candidates, the forward-check pass they
     belong to, and the rows, a block of those of a call that evaluated several grids
     at once (cut out when first asked for)."""
 
-    __slots__ = ("key", "cand", "depth", "_all", "_at", "_rows")
+    __slots__ = ("key", "cand", "lo", "hi", "depth", "_all", "_at", "_rows")
 
     def __init__(self, key, cand, rows_all, depth, at=None):
         self.key, self.cand, self.depth = key, cand, depth
+        self.lo, self.hi = float(cand[0]), float(cand[-1])
         self._all, self._at = rows_all, at
         self._rows = rows_all if at is None else None
 

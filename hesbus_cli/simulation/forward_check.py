@@ -8,18 +8,42 @@ import numpy as np
 
 PASSES = 3          # passes of the forward check
 
+_STEPS = {}         # m -> np.arange(m) as floats, for ``grid``
+
+
+def grid(lo: float, hi: float, m: int) -> np.ndarray:
+    """``np.linspace(lo, hi, m)``, the very same numbers (numpy's own arithmetic: the
+    step (hi - lo) / (m - 1) times 0 .. m - 1 plus lo, the last set to hi), without its
+    general-purpose overhead: the forward check makes several such grids per correction."""
+    if m < 2:
+        return np.linspace(lo, hi, m)
+    steps = _STEPS.get(m)
+    if steps is None:
+        steps = _STEPS[m] = np.arange(m, dtype=float)
+    delta = float(hi) - float(lo)
+    step = delta / (m - 1)
+    if step == 0:
+        y = steps / (m - 1) * delta
+    else:
+        y = steps * step
+    y += lo
+    y[-1] = hi
+    return y
+
 
 def highest_reachable_speed(feasible, v_target: float, candidates: int = 48, passes: int = PASSES):
     """Largest end speed in [0, v_target] for which ``feasible(speeds)`` (a
-    boolean array for an array of candidate end speeds) holds, refined over a
+    boolean array, or list, for an array of candidate end speeds) holds, refined over a
     few passes of evenly spaced candidates; None if even 0 is not feasible."""
     lo, hi, best = 0.0, float(v_target), None
     for _ in range(passes):
-        cand = np.linspace(lo, hi, candidates)
-        ok = np.flatnonzero(np.asarray(feasible(cand), dtype=bool))
-        if len(ok) == 0:
+        cand = grid(lo, hi, candidates)
+        ok = feasible(cand)
+        if not isinstance(ok, list):
+            ok = np.asarray(ok, dtype=bool).tolist()
+        i = next((j for j in range(len(ok) - 1, -1, -1) if ok[j]), None)
+        if i is None:
             return best
-        i = int(ok[-1])
         best = float(cand[i])
         if i == candidates - 1:
             return best
@@ -32,12 +56,17 @@ def highest_first(feasible_at_index, m: int, possible=None) -> list:
     stopping at the first feasible one: the others stay False.  The forward check takes
     the highest feasible candidate, so the answer is the same as judging all of them, at
     a fraction of the work where the bus falls just short of the trace.  ``possible``
-    (optional: ``possible[j]`` a boolean for each j) marks the candidates that can be feasible at all
-    (a necessary condition judged on whole arrays): the others are not judged."""
+    (optional: ``possible[j]`` a boolean for each j, or a boolean array) marks the
+    candidates that can be feasible at all (a necessary condition judged on whole
+    arrays): the others are not judged."""
     out = [False] * m
-    for j in range(m - 1, -1, -1):
-        if possible is not None and not possible[j]:
-            continue
+    if isinstance(possible, np.ndarray):
+        order = np.flatnonzero(possible)[::-1].tolist()
+    elif possible is not None:
+        order = (j for j in range(m - 1, -1, -1) if possible[j])     # judged lazily, from the top
+    else:
+        order = range(m - 1, -1, -1)
+    for j in order:
         if feasible_at_index(j):
             out[j] = True
             break

@@ -397,19 +397,37 @@ def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0, ta
     return rows
 
 
-class _Possible:
-    """Candidate j can be delivered at all by the engine path alone: its wheel torque at
-    most the full load (within ``decide_interval``'s tolerances and a margin for
-    rounding); judged for the candidates asked about only."""
+def _possible(demand, cap):
+    """Which candidates the engine path alone can deliver at all: the wheel torque at most
+    the full load (within ``decide_interval``'s tolerances and a margin for rounding),
+    judged on the whole arrays."""
+    return demand - TOL <= cap * (1 + 1e-9) + 2 * TOL + 1e-9 * np.abs(demand)
 
-    __slots__ = ("demand", "cap")
 
-    def __init__(self, demand, cap):
-        self.demand, self.cap = demand, cap
-
-    def __getitem__(self, j):
-        d = self.demand[j]
-        return d - TOL <= self.cap[j] * (1 + 1e-9) + 2 * TOL + 1e-9 * abs(d)
+def candidate_rows_blocks(graph, ep, mp, lumped, blocks, tables=None, model=None):
+    """``candidate_rows`` of several intervals in one evaluation: ``blocks`` a list of
+    (v0, cand, dt, grade, gear_before), the rows of each block one after the other, each
+    row what ``candidate_rows`` gives it alone (its start speed, length and grade repeated
+    over the block's candidates instead of broadcast, element by element the same
+    arithmetic)."""
+    gb = ep.gearbox_index
+    cand = np.concatenate([b[1] for b in blocks]).astype(float, copy=False)
+    sizes = [len(b[1]) for b in blocks]
+    m = len(cand)
+    v0, dt, grade = (np.repeat(np.array([float(b[pos]) for b in blocks]), sizes) for pos in (0, 2, 3))
+    states = ep.constant_states(m, 0)
+    if gb is not None:
+        # each candidate's gear from its block's gear before: one look-up per gear before
+        gear_before = np.repeat(np.array([int(b[4]) for b in blocks], np.intp), sizes)
+        vm = 0.5 * (v0 + cand)
+        gears = np.empty(m, np.intp)
+        for g in set(gear_before.tolist()):
+            at = gear_before == g
+            gears[at] = next_gears(ep.elements[gb], g, vm[at])
+        states[gb] = gears
+    rows = precompute(graph, ep, mp, lumped, v0, cand, dt, grade, states, tables=tables, model=model)
+    rows["dt"] = dt
+    return rows
 
 
 def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, dt, grade, gear_before=0,
@@ -428,8 +446,7 @@ def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, 
         # engine's at most the engine path's full load (``decide_interval``'s test), so
         # a candidate whose wheel torque exceeds that (with a margin for rounding) is
         # not deliverable whatever the strategy's split, and is not decided.
-        demand, cap_e = pre["t_wheel"].tolist(), pre["cap_e"].tolist()
-        possible = _Possible(demand, cap_e)
+        possible = _possible(pre["t_wheel"], pre["cap_e"])
 
     def feasible(j):
         vm, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (float(c[j]) for c in cols)

@@ -1,0 +1,99 @@
+"""The forward check's corrections cost little on a long day (issue 10): the candidate
+rows a correction evaluates ahead (``chain.SPECULATED`` grids of its last pass, and the
+first grid of the next interval at the end speeds it will likely reach, ``chain.AHEAD``)
+are the very rows each interval alone would give, so the work saved changes no result."""
+
+import numpy as np
+import pytest
+
+from hesbus_cli.io.cycle_files import Cycle, load_cycle
+from hesbus_cli.loader.vehicle_files import load_vehicle
+from hesbus_cli.simulation import chain, run
+from hesbus_cli.simulation.forward_check import grid
+from hesbus_cli.simulation.hybrid import GearTables, candidate_rows, candidate_rows_blocks, lumped_shafts
+
+
+def test_grid_is_linspace():
+    rng = np.random.default_rng(3)
+    for _ in range(20000):
+        lo = float(rng.uniform(0, 30)) * (rng.random() < 0.9)
+        hi = lo if rng.random() < 0.05 else lo + float(rng.uniform(0, 1)) ** 4 * 30
+        m = int(rng.choice([2, 3, 48, 64]))
+        assert np.array_equal(grid(lo, hi, m), np.linspace(lo, hi, m))
+
+
+@pytest.mark.parametrize("bus", ("hev", "hhv"))
+def test_blocks_give_each_interval_its_own_rows(bus):
+    graph = load_vehicle(bus)
+    ep, mp = graph.engine_path, graph.machine_paths()[0]
+    lumped = lumped_shafts(graph, ep, mp)
+    tables = GearTables(graph, ep, mp, lumped)
+    gears = len(ep.gearbox.ratios) if ep.gearbox is not None else 1
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        blocks = []
+        for _ in range(int(rng.integers(1, 6))):
+            v0 = float(rng.uniform(0, 25))
+            lo = float(rng.uniform(0, v0 + 2))
+            cand = grid(lo, lo + float(rng.uniform(0, 3)), int(rng.choice([2, 48])))
+            blocks.append((v0, cand, float(rng.choice([0.5, 1.0, 2.0])), float(rng.uniform(-0.06, 0.06)),
+                           int(rng.integers(0, gears))))
+        together = candidate_rows_blocks(graph, ep, mp, lumped, blocks, tables)
+        at = 0
+        for v0, cand, dt, grade, gear in blocks:
+            alone = candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear, tables)
+            part = slice(at, at + len(cand))
+            assert sorted(alone) == sorted(together)
+            for key, value in alone.items():
+                if key == "states":
+                    for a, b in zip(value, together[key]):
+                        assert np.array_equal(a, b[part]), key
+                else:
+                    assert np.array_equal(value, together[key][part]), key
+            at += len(cand)
+
+
+def _repeated(cycle: Cycle, n: int) -> Cycle:
+    duration_s = cycle.time_s[-1] - cycle.time_s[0]
+
+    def joined(a, shift=0.0):
+        return np.concatenate([a] + [a[1:] + i * shift for i in range(1, n)])
+    return Cycle(name=f"{cycle.name}_x{n}", time_s=joined(cycle.time_s, duration_s),
+                 speed_mps=joined(cycle.speed_mps), grade=joined(cycle.grade), source=cycle.source)
+
+
+def _arrays(result):
+    out = {"achieved_speed": result.achieved_speed, "level": result.level}
+    for key, value in result.steps.data.items():
+        for j, a in enumerate(value if isinstance(value, list) else [value]):
+            out[f"{key}[{j}]"] = np.asarray(a)
+    for key, value in result.machine.items():
+        out[f"machine.{key}"] = np.asarray(value)
+    return out
+
+
+@pytest.mark.parametrize("bus, cycle, repeats", [("hev", "ccbc", 4), ("hev", "nyc_truck", 1),
+                                                 ("hhv", "nyc_truck", 1)])
+def test_rows_evaluated_ahead_change_no_result(bus, cycle, repeats, monkeypatch):
+    """On the CCBC four times the HEV's battery reaches its floor and the check corrects
+    tens of times where the machine may not drive, the case the rows ahead serve; the
+    same runs without them agree bit for bit."""
+    graph = load_vehicle(bus)
+    c = load_cycle(cycle)
+    c = _repeated(c, repeats) if repeats > 1 else c
+    default = run(graph, c, balance=False)
+    evaluated = []
+    monkeypatch.setattr(chain, "candidate_rows_blocks",
+                        lambda *a, **k: evaluated.append(len(a[4])) or candidate_rows_blocks(*a, **k))
+    default = run(graph, c, balance=False)
+    if repeats > 1:       # the battery at its floor: the next interval's grids came along
+        assert evaluated and max(evaluated) > 3
+    monkeypatch.setattr(chain.ChainRun, "_next_grids", lambda self, *a: ([], None))
+    plain = run(graph, c, balance=False)
+    assert default.corrected_steps > 10
+    assert plain.corrected_steps == default.corrected_steps
+    assert plain.modes == default.modes
+    want, got = _arrays(plain), _arrays(default)
+    assert sorted(got) == sorted(want)
+    for key in want:
+        assert np.array_equal(got[key], want[key], equal_nan=True), key
