@@ -46,7 +46,7 @@ from hesbus_cli.simulation.drives import ElectricDrive
 from hesbus_cli.simulation.forward_check import PASSES, grid
 from hesbus_cli.simulation.hybrid import (ChainStarter, GearTables, HybridResult, candidate_feasible, candidate_rows,
                                           candidate_rows_blocks, decide_interval, lumped_shafts, make_drive,
-                                          next_gears, precompute, start_step)
+                                          precompute, start_step)
 from hesbus_cli.simulation.parallel_step import ParallelStepModel
 from hesbus_cli.simulation.quasi_static import Intervals, SimulationResult, evaluate
 
@@ -186,7 +186,7 @@ class ChainRun:
         parent = None
         for e in self.rows_cache:
             if e.key == key and e.lo == first and e.hi == last and len(e.cand) == m \
-                    and (e.cand is cand or np.array_equal(e.cand, cand)):
+                    and (e.cand is cand or bool((e.cand == cand).all())):
                 return e.rows
         depth = 1
         for e in reversed(self.rows_cache):
@@ -252,14 +252,17 @@ class ChainRun:
             return []
         spacing = (last - first) / ((m - 1) * (m - 1))
         lo, hi = pred - AHEAD_BELOW * spacing, pred + AHEAD_ABOVE * spacing
-        ends = sorted({x for g in last_grids for x in g.tolist() if lo <= x <= hi})
+        ends = set()
+        for g in last_grids:            # each grid rising
+            ends.update(g[int(np.searchsorted(g, lo)):int(np.searchsorted(g, hi, side="right"))].tolist())
         if not ends:
             return []
-        ends = ends[-AHEAD:]
+        ends = sorted(ends)[-AHEAD:]
         gb = self.gb
         v0 = float(self.v[i])
         if gb is not None:
-            gears = next_gears(self.path.elements[gb], gear_before, 0.5 * (v0 + np.array(ends))).tolist()
+            gearbox = self.path.elements[gb]
+            gears = [gearbox.next_gear(gear_before, 0.5 * (v0 + x)) for x in ends]
         else:
             gears = [0] * len(ends)
         target = grid(0.0, float(self.v[i + 2]), self.candidates)
