@@ -53,6 +53,73 @@ on the CCBC x64 raises BalanceError before and after: no threshold ends within 0
 (the end SOC jumps from +0.046 to -0.013 across machine_first_below_kmh = 17.50, and
 the fallback threshold does likewise).
 
+Third pass (branch scaling, before = commit 0424d3f, after = the branch; the x1 and x16
+runs of each measured in alternation within a process, before and after in alternating
+processes, CPU time of the process (wall time moved by up to a factor 2 with 3-4 other
+runs on the 2 cores), medians of 3 rounds; the second figure in brackets from an earlier,
+quieter round of 2):
+                     x1 before -> after     x16 before -> after      ratio before -> after
+  TV single          2.14 -> 2.05 ms        34.4 -> 34.5 ms          16.1 -> 16.8  [19.4 -> 18.6] (code unchanged)
+  HHV single         19.1 -> 30.4 ms        311 -> 377 ms            16.7 -> 15.4  [16.4 -> 16.2]
+  HEV single         11.5 -> 11.3 ms        350 -> 298 ms            30.9 -> 26.3  [29.2 -> 27.0] (251 corrections)
+  HEV balanced       119 -> 102 ms          1490 -> 1790 ms          13.5 -> 17.9  [15.7 -> 15.4] (same 7 and 6 runs)
+  HESV single        60.3 -> 71.0 ms        979 -> 1201 ms           16.4 -> 16.9  (code unchanged)
+  HESV balanced      445 -> 490 ms          13.7 -> 13.4 s           27.1 -> 26.8  (code unchanged)
+  BEV single         0.70 -> 0.73 ms        10.7 -> 10.5 ms          15.9 -> 14.5  [15.4 -> 15.2] (code unchanged)
+Rows whose code did not change moved by up to 3 points between rounds: the noise of
+this machine; only the HEV single pass changed beyond it.  A correction of the forward
+check now makes one numpy evaluation of candidate rows where it made two (531 -> 280 on
+the CCBC x16): its second pass evaluates, with its own grid and the grids the third
+will ask for, the first grid of the next interval at the one to four end speeds the
+third pass will likely find (``chain.ChainRun._next_interval_blocks``; the rows
+``hybrid.candidate_rows_blocks`` gives are element by element those of each interval
+alone, tests/test_correction_rows.py), which, the corrections coming in runs of 4 and
+13 seconds where the engine alone cannot follow the trace, is the next correction's
+first pass and the row the run takes after the last of a run.  Each correction still
+costs about 0.45 ms against the 0.07 ms the target needs: one evaluation of a few
+hundred rows (about 0.15 ms, nearly all numpy's overhead per call on some 60 small
+arrays: the wheels, the gear tables, the engine's full load, the driveline's torque)
+and about 0.25 ms of bookkeeping and decisions in Python.  One evaluation per
+correction is the floor of evaluating rows on arrays: each pass's grid follows from the
+pass before on the same interval, and the next interval's start from the last pass, so
+what a single evaluation can take ahead is predicted, and only the pass after a known
+one is predicted closely enough (the end speed drawn straight between the first pass's
+neighbours lands within one spacing of the third pass in all 251 corrections).  What
+would reach the target is a scalar twin of the precompute for one row (the wheel
+demand of Eq. 13, the gear's ratios, the engine path's full load and forward torque in
+plain Python, tested against the arrays as tests/test_array_twins.py does for the
+drives), so that a correction evaluates only the few candidates it decides; not done:
+a second definition of that physics, whose every operation must give numpy's numbers
+to the bit or the golden results move.
+The balanced HESV makes 14 runs on the CCBC x16 against 8 on the CCBC (11 and 5
+evaluations of its threshold search, plus the accumulator's cyclic runs), and a run of
+the long day costs about 16.6 short ones, so even an equal count would give 16.6: the
+target asks the search to take no more runs on the long day, which its tolerance does
+not allow.  0.005 SOC at the end of a day 16 times as long is a balance per CCBC 16
+times as fine, on an end level that near the balance moves in steps of 0.02-0.07 SOC
+(mode switches moving from one interval to the next, in every repeat at once): about
+log2(16) = 4 more bisections are in the target, not in the search.  The search was not
+changed: its path on the CCBC gives the golden balanced threshold (18.695850009362662
+on the fifth evaluation), and a rule that only touches runs held at a limit (none on
+the CCBC) would still meet the staircase at the end.
+The HEV balanced on the CCBC x64 raises BalanceError, as before: the end level jumps
+from +0.0463 to -0.0134 across machine_first_below_kmh = 17.500 (bracketed to 1e-4
+km/h in 21 runs) and, with it at 17.505, from +0.0162 to -0.0134 across the fallback
+machine_alone_below_kw = 12.5285 (22 runs); each switch happens in all 64 identical
+repeats at once, so the end level moves in steps 64 times those of one CCBC (0.06 / 64,
+under 0.001 SOC per CCBC) and no value of either threshold ends within 0.005.  That is
+the cycle (one trace repeated to the sample), not the search; the project's policy for a
+bus that cannot be balanced stands (README, "Charge balance not reached": `simulate`
+and `compare` give the single pass marked "balanced": false with the warning
+balance_not_reached; `simulation.run` raises).  A search over both thresholds at once
+would only find a pair by luck on such a staircase and was not adopted.
+The CCBC x64 on the branch (``one_run``, each in a fresh process, wall time with 4-7
+runs on the 2 cores, so about 2-5 times the CPU time; peak resident memory): TV 0.23 s,
+86.5 MB; HHV 3.8 s, 132 MB; HEV 4.0 s, 130 MB (1067 corrections; CPU time 0.33, 0.68
+and 1.53 s on the CCBC x16, x32 and x64: linear); HESV 13.8 s, 95.7 MB; BEV
+SimulationError after 222.9 km (its range from SOC 0.9, as it should); HEV balanced
+BalanceError after 45 runs, 120 s, 130 MB; HESV balanced 320 s, 144 MB.
+
 Start-up measured for issue 15 (whole process, medians of 21 runs, before = commit
 30a0174 and after measured in alternation; the machine shared with other engineers'
 test suites, so measured twice):

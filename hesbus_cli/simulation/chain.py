@@ -29,11 +29,15 @@ windows give, bit for bit, what the whole cycle at once would.
 
 A correction costs the same wherever it falls (issue 10: a storage at its floor
 on a long day makes hundreds): the forward check's second pass evaluates the
-grids its third is likely to ask for in the same call (``_candidate_rows``), the
-candidates the engine path cannot carry alone are not decided where the machine
-may not drive (``hybrid.candidate_feasible``), and the ratios and inertias of
-each gear are looked up (``hybrid.GearTables``); every row is the one the
-interval alone would give, so the results do not move.
+grids its third is likely to ask for in the same call (``_candidate_rows``), and
+with them the next interval's first grid from the end speeds the third will likely
+find (``_next_interval_blocks``: its first pass where it falls short too, as it does
+in the runs of corrections where the engine alone cannot follow the trace, and the
+row the run takes after the last of them), so that a correction makes one evaluation
+of candidate rows; the candidates the engine path cannot carry alone are not decided
+where the machine may not drive (``hybrid.candidate_feasible``), and the ratios and
+inertias of each gear are looked up (``hybrid.GearTables``); every row is the one the
+interval alone would give, so the results do not move (tests/test_correction_rows.py).
 """
 
 from __future__ import annotations
@@ -177,7 +181,8 @@ class ChainRun:
         says where in ``cand`` the deliverable speeds end, and the grids around it
         (``SPECULATED``) come along.  Each row is what it would be alone (the rows are
         evaluated element by element), so only the work changes; a grid not asked for
-        is dropped with the cache."""
+        is dropped with the cache.  Where those are the last pass's grids, the next
+        interval's first grid comes along too (``_next_interval_blocks``)."""
         gb = self.gb
         gear_before = int(self.pre.data["states"][gb][i - 1]) if gb is not None and i > 0 else 0
         key = (i, float(self.v[i]), gear_before)
