@@ -55,17 +55,20 @@ the fallback threshold does likewise).
 
 Third pass (branch scaling, before = commit 0424d3f, after = the branch; the x1 and x16
 runs of each measured in alternation within a process, before and after in alternating
-processes, CPU time of the process (wall time moved by up to a factor 2 with 3-4 other
-runs on the 2 cores), medians of 3 rounds; the second figure in brackets from an earlier,
-quieter round of 2):
+processes, CPU time of the process (wall time moved by up to a factor 2 with 3-7 other
+runs on the 2 cores), medians of 3 rounds, and in brackets the median ratio of all the
+rounds (6 for HHV and HEV, 2 more for the rest in a quieter hour)):
                      x1 before -> after     x16 before -> after      ratio before -> after
-  TV single          2.14 -> 2.05 ms        34.4 -> 34.5 ms          16.1 -> 16.8  [19.4 -> 18.6] (code unchanged)
-  HHV single         19.1 -> 30.4 ms        311 -> 377 ms            16.7 -> 15.4  [16.4 -> 16.2]
-  HEV single         11.5 -> 11.3 ms        350 -> 298 ms            30.9 -> 26.3  [29.2 -> 27.0] (251 corrections)
-  HEV balanced       119 -> 102 ms          1490 -> 1790 ms          13.5 -> 17.9  [15.7 -> 15.4] (same 7 and 6 runs)
+  TV single          2.14 -> 2.05 ms        34.4 -> 34.5 ms          16.1 -> 16.8  [17.6 -> 16.9] (code unchanged)
+  HHV single         19.1 -> 30.4 ms        311 -> 377 ms            16.7 -> 15.4  [16.9 -> 15.9]
+  HEV single         11.5 -> 11.3 ms        350 -> 298 ms            30.9 -> 26.3  [30.6 -> 26.5] (251 corrections)
+  HEV balanced       119 -> 102 ms          1490 -> 1790 ms          13.5 -> 17.9  [15.2 -> 17.0] (same 7 and 6 runs)
   HESV single        60.3 -> 71.0 ms        979 -> 1201 ms           16.4 -> 16.9  (code unchanged)
   HESV balanced      445 -> 490 ms          13.7 -> 13.4 s           27.1 -> 26.8  (code unchanged)
-  BEV single         0.70 -> 0.73 ms        10.7 -> 10.5 ms          15.9 -> 14.5  [15.4 -> 15.2] (code unchanged)
+  BEV single         0.70 -> 0.73 ms        10.7 -> 10.5 ms          15.9 -> 14.5  [15.9 -> 15.1] (code unchanged)
+The balanced HEV's search takes the same runs before and after, and its run on the CCBC
+x16 alone, measured 3 times in each of 2 alternating processes per tree, took 2.29 ->
+2.20 s CPU (medians): its ratio moves with the time of the short run, 80-120 ms here.
 Rows whose code did not change moved by up to 3 points between rounds: the noise of
 this machine; only the HEV single pass changed beyond it.  A correction of the forward
 check now makes one numpy evaluation of candidate rows where it made two (531 -> 280 on
