@@ -226,9 +226,7 @@ def test_cli_forward(cli, tmp_path):
     (["simulate", "tv", "--cycle", "ccbc", "--method", "forward", "--dt", "0"], "above 0"),
     (["simulate", "tv", "--cycle", "ccbc", "--method", "forward", "--dt", "0.5"], "at most 0.1"),
     (["simulate", "tv", "--cycle", "ccbc", "--method", "sideways"], "backward, forward"),
-    (["simulate", "hesv", "--cycle", "ccbc", "--method", "forward"], "not built yet"),
     (["simulate", "hev", "--cycle", "ccbc", "--method", "forward", "--balance"], "charge sustaining"),
-    (["performance", "hesv", "--method", "forward"], "not built yet"),
 ])
 def test_cli_refuses_with_exit_2(cli, tmp_path, args, words):
     out = tmp_path / "run.csv"

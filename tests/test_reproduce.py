@@ -38,7 +38,7 @@ def test_every_table_and_figure_is_written(reproduction):
 
 
 def test_table3_gives_the_forward_method_beside(reproduction):
-    """The forward method's Table 3 (issue 13) for every bus it runs; none for the HESV yet."""
+    """The forward method's Table 3 (issue 13) for every bus, the HESV's too."""
     out, doc = reproduction
     t3 = {(r["vehicle"], r["quantity"]): r for r in doc["table3"]}
     for bus in ("tv", "hhv", "hev"):
@@ -46,7 +46,10 @@ def test_table3_gives_the_forward_method_beside(reproduction):
         assert fwd["hesbus_forward"] == pytest.approx(fwd["hesbus"], rel=1e-6)     # the same steady physics
         launch = t3[(bus, "0-40 km/h [s]")]
         assert 0.85 < launch["hesbus_forward"] / launch["hesbus"] < 1.1
-    assert t3[("hesv", "0-40 km/h [s]")]["hesbus_forward"] is None
+    hesv = t3[("hesv", "max grade at 15 km/h [%]")]
+    assert hesv["hesbus_forward"] == pytest.approx(hesv["hesbus"], rel=1e-6)
+    launch = t3[("hesv", "0-40 km/h [s]")]
+    assert 1.0 < launch["hesbus_forward"] / launch["hesbus"] < 1.12
     rows = list(csv.DictReader(io.StringIO((out / "table3.csv").read_text())))
     assert "hesbus_forward" in rows[0]
     assert "hesbus forward" in (out / "report.md").read_text()

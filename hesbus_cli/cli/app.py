@@ -67,8 +67,8 @@ SET_HELP = ("set a value of the vehicle file by dotted key path before it is val
 STRATEGY_HELP = ("swap the bus's strategy: rule (its file's own), ecms (its bundled <vehicle>_ecms file), "
                  "dp (its bundled <vehicle>_dp: the dynamic-programming optimum), or a strategy file's path")
 METHOD_HELP = ("backward (the default: quasi-static from the trace, with a forward check) or forward (a PI "
-               "driver, the engine's lag, clutch slip and gear shifts integrated at a fixed step; every "
-               "bus but the HESV so far)")
+               "driver, the engine's lag, clutch slip and gear shifts (the HESV's planetary sets by "
+               "Eq. (11)'s dynamics) integrated at a fixed step)")
 DT_HELP = "forward method: the integration step [s] (default 0.01, at most 0.1)"
 SET_MANY_HELP = SET_HELP + ("; with several buses it applies to each that has the section the path "
                             "leads into (the others are left as their files say, warning set_not_applicable)")

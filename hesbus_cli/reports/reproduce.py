@@ -394,7 +394,8 @@ def report_markdown(rep: Reproduction) -> str:
              "## Table 3: dynamic performance", "",
              "hesbus by its default backward method; beside it the forward method's (`--method forward`: "
              "the launch through clutch slip, the shifts' torque interruption and the lags integrated at "
-             "10 ms; – where the bus does not run forward yet). The difference is the backward value's.", "",
+             "10 ms; the HESV's modes changed with Eq. (11)'s dynamics). The difference is the backward value's.",
+             "",
              "| bus | quantity | paper | hesbus | hesbus forward | difference |", "|---|---|---:|---:|---:|---:|"]
     for r in rep.table3:
         lines.append(f"| {r['vehicle']} | {r['quantity']} | {_cell(r['paper'])} | {_cell(r['hesbus'])} | "

@@ -37,8 +37,14 @@ class PlanetaryHybrid:
 
     @staticmethod
     def forward_plant():
-        """None: the forward method is not built for the planetary sets yet (issue 13)."""
-        return None
+        """Its dynamics for the forward method (``simulation.forward``), imported when asked."""
+        from hesbus_cli.simulation.powertrains.planetary_forward import PlanetaryForward
+        return PlanetaryForward
+
+    def performance_levels(self) -> dict:
+        """The storage levels the performance checks start from, as the backward method's
+        (``__init__``): the battery at the file's SOC, the accumulator at p_h."""
+        return {self.mg.storage: self.soc, self.pm.storage: self.acc.pressure(self.vgas)}
 
     def __init__(self, graph):
         self.graph = graph

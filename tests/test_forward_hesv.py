@@ -1,0 +1,203 @@
+"""The forward dynamic simulation of the planetary hybrid (issue 13, the HESV): its dual
+planetary set by Eq. (11)'s dynamics, the engine's speed free in the power split and
+declutched, the rule-based strategy deciding from the driver's demand.
+
+What is held: the energy audit closes (by the scheme's construction, mode changes and
+their locks included); halving the step moves the fuel by little; the forward run's fuel
+beside the backward method's on the CCBC, within what was measured (the forward run spends
+more of its battery: see the README's forward section); the speed is followed; the
+command line's keys and columns are the backward run's and the forward run's; the
+performance figures share the backward method's steady physics; a mode change that locks
+shafts keeps angular momentum.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hesbus_cli import api
+from hesbus_cli.analyses.fuel import summary
+from hesbus_cli.analyses.performance import forward_performance, performance
+from hesbus_cli.io.cycle_files import load_cycle
+from hesbus_cli.loader.vehicle_files import load_vehicle
+from hesbus_cli.simulation import run, run_forward
+from hesbus_cli.simulation.forward import reference
+from hesbus_cli.simulation.powertrains import powertrain_of
+from hesbus_cli.simulation.powertrains.planetary_forward import LOCKED, SPLIT, PlanetaryForward
+from hesbus_cli.simulation.result import STANDARD_SERIES
+
+
+@pytest.fixture(scope="module")
+def hesv():
+    return load_vehicle("hesv")
+
+
+@pytest.fixture(scope="module")
+def ccbc():
+    return load_cycle("ccbc")
+
+
+@pytest.fixture(scope="module")
+def forward_hesv(hesv, ccbc):
+    return run_forward(hesv, ccbc, dt_s=0.01)
+
+
+@pytest.fixture(scope="module")
+def backward_hesv(hesv, ccbc):
+    """The backward method's single pass: the same strategy from the same storage levels."""
+    return run(hesv, ccbc, balance=False)
+
+
+def test_energy_audit_closes_through_mode_changes(forward_hesv):
+    audit = forward_hesv.audit
+    assert abs(audit.residual_fraction) < 1e-8
+    terms = audit.terms_kwh
+    # the planetary meshes, the gear pairs, both machines and both storages lose their share
+    for key in ("planetary_mesh_loss", "gear_pair_loss", "motor_generator_loss", "pump_motor_loss",
+                "battery_loss", "final_drive_loss"):
+        assert terms[key] > 0.0
+    # the clutches and the brake that engage at mode changes, and the launch's slip, lose energy
+    assert terms["clutch_loss"] > 0.0
+    assert forward_hesv.clutch_slip_j / 3.6e6 == pytest.approx(terms["clutch_loss"])
+
+
+def test_every_standard_series_per_step(forward_hesv):
+    s = forward_hesv.series
+    n = len(forward_hesv.time_s) - 1
+    assert set(STANDARD_SERIES) <= set(s)
+    assert all(len(np.atleast_1d(s[k])) == n for k in STANDARD_SERIES)
+    assert np.allclose(np.diff(forward_hesv.time_s), 0.01)
+
+
+def test_every_mode_of_the_strategy_is_driven(forward_hesv):
+    """Table 1's rows the strategy names, each for a while: the split, both parallel modes, both
+    regenerations, the parking charge."""
+    times = forward_hesv.mode_time_s
+    for mode in ("parallel_1_electric", "parallel_1", "power_split", "parallel_2", "regeneration_1",
+                 "regeneration_2", "parking_accumulator"):
+        assert times.get(mode, 0.0) > 1.0, mode
+
+
+def test_fuel_beside_the_backward_method(forward_hesv, backward_hesv, ccbc):
+    """Measured (10 ms, CCBC, from the file's levels): engine fuel 18.39 L/100 km forward against
+    18.86 backward (−2.5 %), equivalent fuel 23.56 against 21.28 (+10.7 %): the forward run's
+    battery ends at SOC 0.41 against 0.51, its mode changes spinning the engine and the M/G to
+    each new mode's speeds (see the README).  Held within what was measured, not the 2 % target."""
+    fwd, back = summary(forward_hesv), summary(backward_hesv)
+    assert abs(fwd["engine_fuel_l_per_100km"] / back["engine_fuel_l_per_100km"] - 1) < 0.05
+    ratio = fwd["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"]
+    assert 1.0 < ratio < 1.15
+    assert forward_hesv.distance_m == pytest.approx(ccbc.distance_m, rel=5e-3)
+    # the accumulator: the strategy's own limit p_h is never passed
+    assert np.max(forward_hesv.pressure) <= hesv_p_h(forward_hesv) * (1 + 1e-6)
+
+
+def hesv_p_h(result):
+    return result.strategy.p_h
+
+
+def test_halving_the_step_moves_fuel_by_less_than_half_a_percent(hesv, ccbc, forward_hesv):
+    """Measured: halving the step to 5 ms moves the engine's fuel and the equivalent fuel by
+    less than 0.1 % (doubling it to 20 ms by 0.6 %: the mode changes' timing)."""
+    half = run_forward(hesv, ccbc, dt_s=0.005)
+    f, c = summary(forward_hesv), summary(half)
+    assert abs(c["equivalent_fuel_l_per_100km"] / f["equivalent_fuel_l_per_100km"] - 1) < 0.005
+    assert abs(half.fuel_kg / forward_hesv.fuel_kg - 1) < 0.005
+
+
+def test_speed_followed_within_two_kmh(forward_hesv):
+    """Measured 1.68 km/h at most (the engine's start and lock at the CCBC's steepest launches),
+    0.09 km/h rms."""
+    assert forward_hesv.max_speed_error_kmh < 2.0
+    assert forward_hesv.rms_speed_error_kmh < 0.2
+
+
+@pytest.mark.xfail(strict=True, reason="issue 13's target: when the trace leaves the electric band the "
+                   "engine is started (0.3 s) and brought to its clutch's speed before it drives, and the "
+                   "bus falls up to 1.7 km/h behind")
+def test_speed_followed_within_one_kmh(forward_hesv):
+    assert forward_hesv.max_speed_error_kmh < 1.0
+
+
+def test_the_engine_runs_where_the_backward_run_runs_it(forward_hesv, backward_hesv):
+    """Starts and engine time of the same order as the backward run's (the forward engine idles
+    declutched for 1 s before it stops and is cranked 0.3 s before it drives)."""
+    fwd, back = summary(forward_hesv), summary(backward_hesv)
+    assert 0.8 < fwd["engine_starts"] / back["engine_starts"] < 1.6
+    assert 0.9 < fwd["engine_on_s"] / back["engine_on_s"] < 1.3
+
+
+def test_a_mode_change_keeps_angular_momentum(hesv, ccbc):
+    """A lock from the split into parallel mode 2 at an engine speed off the lock's: the
+    drive shaft's and the rotors' angular momentum (in the lock's coordinate) is kept, and
+    the energy it destroys is positive."""
+    plant = PlanetaryForward(powertrain_of(hesv), reference(ccbc, 0.01))
+    v, w_e = 10.0, 260.0
+    plant.config, plant.mode, plant.on, plant.w_e = SPLIT, plant.m_split, True, w_e
+    w_d = plant.k * v
+    before = plant._omega(SPLIT, plant.m_split, w_d, w_e)
+    direct = plant.st.modes["direct"]
+    v2, rotors, lost = plant._change(v, LOCKED, direct)
+    w_d2 = plant.k * v2
+    after = plant._omega(LOCKED, direct, w_d2, plant.w_e)
+    rows = [plant.coef[direct][s][0] if s != plant.crank else plant.rho_e[direct] for s, _ in plant.rot]
+    p0 = plant.j_vehicle_d * w_d + sum(j * r * om for (_, j), r, om in zip(plant.rot, rows, before))
+    p1 = plant.j_vehicle_d * w_d2 + sum(j * r * om for (_, j), r, om in zip(plant.rot, rows, after))
+    assert p1 == pytest.approx(p0, rel=1e-12)
+    assert lost > 0.0
+    e0 = 0.5 * plant.j_vehicle_d * w_d ** 2 + sum(0.5 * j * om * om for (_, j), om in zip(plant.rot, before))
+    e1 = 0.5 * plant.j_vehicle_d * w_d2 ** 2 + sum(0.5 * j * om * om for (_, j), om in zip(plant.rot, after))
+    assert e0 - e1 == pytest.approx(lost, rel=1e-9)
+    assert rotors == pytest.approx(e1 - 0.5 * plant.j_vehicle_d * w_d2 ** 2
+                                   - (e0 - 0.5 * plant.j_vehicle_d * w_d ** 2), rel=1e-9)
+
+
+def test_forward_performance_shares_the_steady_physics(hesv):
+    """The grade at 15 km/h and the top speed are the backward method's steady states of the same
+    modes; 0-40 km/h through the engine's start, its clutch's slip below idle, the mode changes
+    and the lags (measured 10.13 s against 9.50 s backward)."""
+    back = performance(hesv)
+    fwd = forward_performance(hesv)
+    assert fwd.max_grade_15kmh_pct == pytest.approx(back.max_grade_15kmh_pct, rel=1e-9)
+    assert fwd.top_speed_kmh == pytest.approx(back.top_speed_kmh, rel=1e-9)
+    assert 1.0 < fwd.accel_0_40_s / back.accel_0_40_s < 1.12
+
+
+def test_api_forward_keys_and_columns_are_the_backward_runs(hesv):
+    fwd = api.simulate("hesv", "ccbc", method="forward")
+    back = api.simulate("hesv", "ccbc", balance=False)
+    s = fwd.summary
+    for key in ("method", "dt_s", "max_speed_error_kmh", "rms_speed_error_kmh", "clutch_slip_energy_kwh"):
+        assert key in s
+    assert s["method"] == "forward" and s["dt_s"] == pytest.approx(0.01)
+    assert set(back.summary) - {"balanced", "balance_note"} <= set(s)
+    assert list(fwd.columns) == list(back.columns)
+    cols = fwd.columns
+    assert len(cols["time_start_s"]) == 1313                # one row per second
+    fuel_g = float(np.sum(cols["fuel_rate_g_per_s"] * (cols["time_end_s"] - cols["time_start_s"])))
+    assert fuel_g == pytest.approx(s["fuel_kg"] * 1000, rel=1e-9)
+
+
+def test_cli_forward(cli, tmp_path):
+    out = tmp_path / "run.csv"
+    res = cli("simulate", "hesv", "--cycle", "ccbc", "--method", "forward", "--json", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["method"] == "forward"
+    for key in ("dt_s", "max_speed_error_kmh", "rms_speed_error_kmh", "clutch_slip_energy_kwh",
+                "equivalent_fuel_l_per_100km", "soc_final", "pressure_final_bar", "engine_starts"):
+        assert key in doc
+    assert len(out.read_text().splitlines()) == 1314
+    res = cli("performance", "hesv", "--method", "forward", "--json")
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["method"] == "forward"
+
+
+def test_cli_refuses_the_ecms_forward(cli):
+    res = cli("simulate", "hesv", "--cycle", "ccbc", "--method", "forward", "--strategy", "ecms")
+    assert res.returncode == 2
+    assert "rule-based" in (res.stdout + res.stderr)
+    assert "Traceback" not in (res.stdout + res.stderr)
