@@ -13,7 +13,9 @@ Per bus that runs forward, on the CCBC at the default 10 ms step:
 - the largest and the rms speed-following error (target: below 1 km/h);
 - the energy audit's residual (target: within 0.5 %) and the clutch's slip energy;
 - what halving the step does to the fuel or energy (target: below 0.5 %);
-- 0-40 km/h by the forward and by the backward method.
+- 0-40 km/h by the forward and by the backward method;
+- for a hybrid, the engine's own fuel by both methods and the storages' levels at the
+  start and the end of the forward run (the HESV has two: its battery and its accumulator).
 
 Usage: python benchmarks/bench_forward.py [--repeats N]
 """
@@ -82,6 +84,12 @@ def main():
             "accel_0_40_s_forward": round(t40, 3),
             "accel_0_40_s_backward": round(performance(graph).accel_0_40_s, 3),
         }
+        if s.get("engine_fuel_l_per_100km") is not None and key == "equivalent_fuel_l_per_100km":
+            # a hybrid: the engine's own fuel beside, and every storage's level at the start and the end
+            out[name]["engine_fuel_forward"] = round(s["engine_fuel_l_per_100km"], 4)
+            out[name]["engine_fuel_backward"] = round(back["engine_fuel_l_per_100km"], 4)
+            out[name]["levels_forward"] = {k: [round(float(t.level[0]), 4), round(float(t.level[-1]), 4)]
+                                           for k, t in fwd.storages.items()}
         if graph.strategy is not None and graph.strategy.balance is not None or graph.storages and \
                 powertrain_of(graph).cyclic_storage is not None:
             # the backward method's own run (charge balanced, accumulator in cyclic steady state) beside

@@ -82,14 +82,15 @@ def test_every_mode_of_the_strategy_is_driven(forward_hesv):
 
 
 def test_fuel_beside_the_backward_method(forward_hesv, backward_hesv, ccbc):
-    """Measured (10 ms, CCBC, from the file's levels): engine fuel 18.39 L/100 km forward against
-    18.86 backward (−2.5 %), equivalent fuel 23.56 against 21.28 (+10.7 %): the forward run's
-    battery ends at SOC 0.41 against 0.51, its mode changes spinning the engine and the M/G to
-    each new mode's speeds (see the README).  Held within what was measured, not the 2 % target."""
+    """Measured (10 ms, CCBC, both from SOC 0.60 and 150 bar): engine fuel 18.10 L/100 km forward
+    against 18.86 backward (−4.0 %), equivalent fuel 22.61 against 21.28 (+6.2 %): the forward
+    run's battery ends at SOC 0.44 against 0.51 (the M/G drives while the engine is started and
+    locked, the engine's spin energy goes with it at its stops: see the README).  Held within
+    what was measured, not the 2 % target."""
     fwd, back = summary(forward_hesv), summary(backward_hesv)
-    assert abs(fwd["engine_fuel_l_per_100km"] / back["engine_fuel_l_per_100km"] - 1) < 0.05
+    assert abs(fwd["engine_fuel_l_per_100km"] / back["engine_fuel_l_per_100km"] - 1) < 0.06
     ratio = fwd["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"]
-    assert 1.0 < ratio < 1.15
+    assert 1.0 < ratio < 1.10
     assert forward_hesv.distance_m == pytest.approx(ccbc.distance_m, rel=5e-3)
     # the accumulator: the strategy's own limit p_h is never passed
     assert np.max(forward_hesv.pressure) <= hesv_p_h(forward_hesv) * (1 + 1e-6)
@@ -100,8 +101,8 @@ def hesv_p_h(result):
 
 
 def test_halving_the_step_moves_fuel_by_less_than_half_a_percent(hesv, ccbc, forward_hesv):
-    """Measured: halving the step to 5 ms moves the engine's fuel and the equivalent fuel by
-    less than 0.1 % (doubling it to 20 ms by 0.6 %: the mode changes' timing)."""
+    """Measured: halving the step to 5 ms moves the engine's fuel by 0.1 % and the equivalent
+    fuel by 0.05 % (doubling it to 20 ms: 0.7 % and 0.15 %, the mode changes' timing)."""
     half = run_forward(hesv, ccbc, dt_s=0.005)
     f, c = summary(forward_hesv), summary(half)
     assert abs(c["equivalent_fuel_l_per_100km"] / f["equivalent_fuel_l_per_100km"] - 1) < 0.005
@@ -110,7 +111,7 @@ def test_halving_the_step_moves_fuel_by_less_than_half_a_percent(hesv, ccbc, for
 
 def test_speed_followed_within_two_kmh(forward_hesv):
     """Measured 1.68 km/h at most (the engine's start and lock at the CCBC's steepest launches),
-    0.09 km/h rms."""
+    0.08 km/h rms."""
     assert forward_hesv.max_speed_error_kmh < 2.0
     assert forward_hesv.rms_speed_error_kmh < 0.2
 

@@ -334,6 +334,10 @@ def _machine_power(member_power, eta):
     return member_power / eta if member_power > 0 else member_power * eta
 
 
+# the interval's traction rules, public for the forward plant (``powertrains.planetary_forward``)
+parallel_traction, split_traction = _parallel_traction, _split_traction
+
+
 class PlanetaryRun:
     """One run of a planetary hybrid, interval by interval (``core.PowertrainRun``)."""
 

@@ -84,6 +84,9 @@ class _Curve:
         return self.y[k] + (self.y[k + 1] - self.y[k]) * f
 
 
+Curve = _Curve                   # public for the other forward plants (``planetary_forward``)
+
+
 class ChainForward:
     """Forward plant of a conventional bus (see the module docstring)."""
 

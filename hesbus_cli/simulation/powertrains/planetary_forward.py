@@ -6,8 +6,8 @@ States, integrated at the driver loop's fixed step (``simulation.forward``):
 the vehicle's speed; the engine's speed wherever it is not tied to the wheels
 (declutched and idling or being brought to its clutch's speed, slipping its
 clutch below idle, and in the power split, where it is the free speed of the
-two-degree-of-freedom set); the battery's SOC and the accumulator's gas
-volume; the engine's torque behind Eq. (2)'s lag (rising; a fuel cut drops it
+two-degree-of-freedom set); the M/G's speed while it is free of the set
+between two modes; the battery's SOC and the accumulator's gas volume; the engine's torque behind Eq. (2)'s lag (rising; a fuel cut drops it
 at once) and the M/G's behind Eq. (3)'s (exact over a step), as the chain
 plants do.
 
@@ -26,25 +26,30 @@ the meshes' loss (``ModeReport.split_mesh_loss``) made up by the engine (T_e'
 is what reaches the set).  The vehicle, its wheels and the drive shaft are
 one more inertia on the drive shaft, behind the final drive's efficiency.
 
-Control: each ``DECISION_S`` the strategy (``planetary.PlanetaryRun``'s own
-rules: its band, dwell and fallbacks, ``_parallel_traction`` and
-``_split_traction`` on the driver's drive-shaft torque instead of the trace's)
-picks the mode and, in a one-degree-of-freedom mode, each source's share; in
-the power split the engine is asked the torque that gives the driver's demand
-and the M/G holds the engine on the split's speed (the minimum-BSFC line's,
-or the speed of no M/G power where the battery cannot take or give it).
-Mode changes: the engine joins from its own speed controller (declutched, it is
-brought to its clutch's speed, then the clutch closes), leaves a lock through
-the split (the M/G brings it to the next mode's speed), and the rest of a
-change of kinematics (the M/G's speed where a brake or a clutch engages) is a
-lock keeping angular momentum, the energy it destroys counted as the
-clutches' loss.  An engine the strategy does not need idles declutched for
-``ENGINE_STOP_DELAY_S`` and stops; one it needs again is cranked for
-``CRANK_TIME_S`` by the M/G from the battery as the backward run charges a start
-(``simulation.starts``; the engine's own fuel where the battery cannot), the
-M/G and the P/M driving meanwhile.  Standing with the accumulator low, the
-engine charges it through the P/M (Table 1's parking row), under its speed
-controller.
+Control: each ``DECISION_S`` (the backward run's interval) the strategy decides the mode
+(``planetary.PlanetaryRun``'s own rules: its band, dwell and fallbacks, ``parallel_traction``
+and ``split_traction``, on the driver's mean drive-shaft demand over the second before instead
+of the trace's), at once where the driver turns from drive to brake, where the held mode's
+engine would leave its speed range, or where the held mode has not given what the driver asks
+for longer than the engine's lag; each step the sources share the driver's demand in the held
+mode by its source order (``parallel_traction``) or, braking, the P/M then the M/G.  In the
+power split the M/G gives the driver's output torque while the engine's own torque brings it
+to the split's speed (the minimum-BSFC line's, or the speed of no M/G power where the battery
+cannot take or give it, as ``split_traction`` chooses), the M/G holding the engine within its
+speed range and, at full load, giving up output so that the engine reaches its speed.
+Mode changes: the engine joins from its own speed controller (declutched, it is brought to its
+clutch's ring, below idle its clutch slips, then the clutch closes), leaves a lock through the
+split (brought to the next lock's speed), and a declutched mode whose M/G speed is not the
+present one is reached through the M/G free of the set (``MGFREE``: the engine's clutch and the
+set's open, the M/G bringing its own rotor to the next speed from the battery); what is left of
+a speed difference when a clutch or the brake closes is taken up keeping angular momentum, the
+energy it destroys counted as the clutches' loss.  An engine the strategy does not need idles
+declutched for ``ENGINE_STOP_DELAY_S`` and stops (a fuel cut at once where its clutch keeps it
+turning with the wheels); one it needs again is cranked for ``CRANK_TIME_S`` by the M/G from the
+battery as the backward run charges a start (``simulation.starts``; the engine's own fuel where
+the battery cannot), the M/G and the P/M driving meanwhile.  Standing with the accumulator low,
+the engine charges it through the P/M (Table 1's parking row), under its speed controller, the
+P/M taking what the engine gives beyond that controller's need.
 
 Forces are taken at each step's start and every energy at its mean speeds, so
 the energy audit closes by construction.
@@ -64,19 +69,24 @@ from hesbus_cli.simulation.forward import driver_demand, road_coefficients, stan
 from hesbus_cli.simulation.planetary import (
     START_KEYS,
     PlanetaryResult,
-    _parallel_traction,
-    _split_traction,
     engine_clutch_slip_torque,
+    parallel_traction,
     planetary_parts,
+    split_traction,
 )
-from hesbus_cli.simulation.powertrains.chain_forward import SPEED_CONTROL_TIME_S, SYNC_SHARE, SYNC_TIME_S, _Curve
+from hesbus_cli.simulation.powertrains.chain_forward import (
+    SPEED_CONTROL_TIME_S,
+    SYNC_SHARE,
+    SYNC_TIME_S,
+    SYNC_TOL_RAD_S,
+    Curve,
+)
 from hesbus_cli.simulation.starts import crank_energy, electric_crank_energy, fuel_crank_kg
 
 CRANK_TIME_S = 0.3           # a start: the engine brought from rest to idle in this long (as the parallel hybrids)
 ENGINE_STOP_DELAY_S = 1.0    # an engine not needed stops after this long (the cycle's own decision step)
 DECISION_S = 1.0             # the strategy decides the mode this often (the backward run's interval)
 UPDATE_S = 0.1               # ... and the split's engine speed this often
-SYNC_TOL_RAD_S = 1.0         # a clutch closes once its two sides turn within this (or SYNC_SHARE) of each other
 
 REC_KEYS = ("fuel_rate", "w_e", "t_e", "w_mg", "t_mg", "p_mg_el", "i_batt", "w_pm", "t_pm", "q_pm",
             "p_gas", "p_port", "t_brake", "t_wheel", "w_wheel", "t_drive_src", "f_road", "f_grade", "vm",
@@ -85,6 +95,9 @@ REC_KEYS = ("fuel_rate", "w_e", "t_e", "w_mg", "t_mg", "p_mg_el", "i_batt", "w_p
 # kinematic configurations: the engine locked to the wheels, free in the split, declutched, or
 # driving the P/M at a standstill
 LOCKED, SPLIT, FREE, PARK = "locked", "split", "free", "park"
+# ... and, between two modes whose M/G speeds differ, the M/G free of the set (only the carrier's brake
+# engaged: its members unloaded) while it brings itself to the next mode's speed
+MGFREE = "mg_free"
 
 
 class ForwardPlanetaryResult(PlanetaryResult):
@@ -140,6 +153,9 @@ class PlanetaryForward:
                       ch.mass_kg + (j.get(graph.wheel_shaft, 0.0) + j.get(fd.input, 0.0) * self.i_fd ** 2) / r ** 2)
         self.j_vehicle_d = self.m_kin / self.k ** 2
         self.crank = eng.shaft
+        self.mg_shaft = mg.shaft
+        self.j_m = dict(self.rot).get(mg.shaft, 0.0)
+        self.w_m = 0.0                                      # the M/G's speed while it is free (MGFREE)
         self.j_crank = graph.shaft_inertia.get(eng.shaft, 0.0)
         self.j_e = max(self.j_crank, 1e-3) if delta is None else max(eng.inertia_kg_m2, 1e-3)
         m = st.modes
@@ -172,8 +188,8 @@ class PlanetaryForward:
         self.rho_ring = reports[self.m_elec].shaft_ratios[clutch_ring]
         _, self.ool_w, self.ool_t = optimal_operating_line(eng)
         w_top = eng.speed_max * 1.2
-        self.t_max = _Curve(eng.max_torque, w_top)
-        self.t_ct = _Curve(eng.closed_throttle_torque, w_top)
+        self.t_max = Curve(eng.max_torque, w_top)
+        self.t_ct = Curve(eng.closed_throttle_torque, w_top)
         tau = eng.time_constant_s
         self.lag_e = 1.0 if tau <= 0 else 1.0 - math.exp(-h / tau)
         self.tau_speed = max(SPEED_CONTROL_TIME_S, 2 * tau)
@@ -221,8 +237,10 @@ class PlanetaryForward:
         c = self.coef[mode]
         out = []
         for s, _ in self.rot:
-            if s == self.crank and config in (FREE,):
+            if s == self.crank and config in (FREE, MGFREE):
                 out.append(w_e)
+            elif config == MGFREE and s == self.mg_shaft:
+                out.append(self.w_m)
             elif config == LOCKED and s == self.crank:
                 out.append(self.rho_e[mode] * w_d)
             else:
@@ -240,6 +258,15 @@ class PlanetaryForward:
             return v, 0.0, 0.0
         w_d = self.k * v
         old = self._omega(self.config, self.mode, w_d, self.w_e)
+        if config == MGFREE:
+            # a release: the engine's clutch and the set's clutches open, every shaft keeps its speed
+            # (a stopped engine spins down apart)
+            if self.mg_shaft in dict(self.rot):
+                self.w_m = old[[s for s, _ in self.rot].index(self.mg_shaft)]
+            if not self.on:
+                self.w_e = 0.0
+            self.config, self.mode = config, mode
+            return v, 0.0, 0.0
         use_d = config != PARK and v > 0.0
         use_e = config in (SPLIT, PARK) or (config == FREE and self.on)
         rows, keep = [], []
@@ -304,7 +331,7 @@ class PlanetaryForward:
                 rep = reps[st.modes[role]]
                 fallback = role != roles[0]
                 if role == "power_split":
-                    res = _split_traction(rep, t_d, w_d, self.eng, self.mg, self.battery, self.ool_t, self.ool_w,
+                    res = split_traction(rep, t_d, w_d, self.eng, self.mg, self.battery, self.ool_t, self.ool_w,
                                           self.eta_mg, self.soc, h, st)
                     plan = ["split", rep.name, res[0], res[3][0] if res[3] is not None else None, role, False, True]
                     if not res[2]:
@@ -324,21 +351,21 @@ class PlanetaryForward:
         return ["regen", mode, self._regen_shares(mode, v0, t_d), None, None, False, False]
 
     def _parallel_shares(self, role, t_d, w_d, fallback, with_ok=False):
-        """A one-degree-of-freedom traction mode's drive-shaft shares (``_parallel_traction``)."""
+        """A one-degree-of-freedom traction mode's drive-shaft shares (``parallel_traction``)."""
         if t_d <= 0.0:
             return ({}, True) if with_ok else {}
         rep = self.reports[self.st.modes[role]]
-        res = _parallel_traction(rep, role, t_d, w_d, self.eng, self.hyd, self.ele, self.eta_pm, self.eta_mg,
+        res = parallel_traction(rep, role, t_d, w_d, self.eng, self.hyd, self.ele, self.eta_pm, self.eta_mg,
                                  self.soc, self.vgas, self.acc.pressure(self.vgas), self.h, self.st, self.names,
                                  self.clutch_slip, fallback=fallback)
         return (res[0], res[2]) if with_ok else res[0]
 
     def _split_speed(self, t_d, w_d, w_before):
-        """The split's engine speed for the driver's demand (``_split_traction``'s: the minimum-BSFC
+        """The split's engine speed for the driver's demand (``split_traction``'s: the minimum-BSFC
         line's, or the speed of no M/G power where the battery cannot take or give it)."""
         if t_d <= 0.0:
             return w_before
-        res = _split_traction(self.reports[self.m_split], t_d, w_d, self.eng, self.mg, self.battery, self.ool_t,
+        res = split_traction(self.reports[self.m_split], t_d, w_d, self.eng, self.mg, self.battery, self.ool_t,
                               self.ool_w, self.eta_mg, self.soc, self.h, self.st)
         if not res[2]:
             return self.pt.split_engine(w_d)[1]     # beyond what it gives: the speed that gives the most
@@ -461,6 +488,8 @@ class PlanetaryForward:
         if config == PARK:
             return 0.0
         c = self.coef[mode]
+        if config == MGFREE:
+            return sum(jj * c[s][0] ** 2 for s, jj in self.rot if s not in (self.crank, self.mg_shaft))
         return sum(jj * c[s][0] ** 2 for s, jj in self.rot
                    if s != self.crank or config == LOCKED)
 
@@ -482,28 +511,37 @@ class PlanetaryForward:
         """Where the plant goes this step towards (target, mode): a running engine that must
         change its lock goes through the split (the M/G brings it to the next speed); a
         declutched one is brought to its clutch's speed by its own controller first; a
-        stopped one is being cranked, the machines driving meanwhile."""
+        stopped one is being cranked, the machines driving meanwhile; a declutched mode whose
+        M/G speed is not the present one is reached through the M/G free of the set."""
         cur, cmode = self.config, self.mode
         on, idle = self.on, self.eng.idle_speed
+        if cur == MGFREE:
+            return MGFREE, (mode if target == FREE else self.m_elec)
         if on and cur == LOCKED and self.rho_e[cmode] * w_d < 0.95 * idle:
-            return FREE, (mode if target == FREE else self.m_elec)     # below idle: its clutch opens
+            return self._declutched(mode if target == FREE else self.m_elec, w_d)   # below idle: it opens
         if target == LOCKED:
             same = cur == LOCKED and self.rho_e.get(cmode) == self.rho_e[mode]
             if not on:
-                return (LOCKED, mode) if same else (FREE, self.m_elec)
+                return (LOCKED, mode) if same else self._declutched(self.m_elec, w_d)
             if self.rho_e[mode] * w_d < 0.95 * idle:
-                return FREE, self.m_elec                                 # it slips its clutch (parallel mode 1)
+                return self._declutched(self.m_elec, w_d)               # it slips its clutch (parallel mode 1)
             if same:
                 return LOCKED, mode
-            return (SPLIT, self.m_split) if cur in (LOCKED, SPLIT) else (FREE, self.m_elec)
+            return (SPLIT, self.m_split) if cur in (LOCKED, SPLIT) else self._declutched(self.m_elec, w_d)
         if target == SPLIT:
-            return (SPLIT, mode) if on and cur in (LOCKED, SPLIT) else (FREE, self.m_elec)
+            return (SPLIT, mode) if on and cur in (LOCKED, SPLIT) else self._declutched(self.m_elec, w_d)
         if target == PARK:
-            return (PARK, mode) if on and cur in (FREE, PARK) else (FREE, self.m_elec)
-        # declutched
-        if on and cur in (LOCKED, SPLIT) and abs(self.w_e - self.rho_ring * w_d) > self._tol(w_d):
-            return SPLIT, self.m_split              # the M/G brings the engine to its clutch's ring first
-        return FREE, mode
+            return (PARK, mode) if on and cur in (FREE, PARK) else self._declutched(self.m_elec, w_d)
+        return self._declutched(mode, w_d)
+
+    def _declutched(self, mode, w_d):
+        """A declutched mode: at once where the M/G turns at its speed already, else through the
+        M/G free of the set."""
+        if self.mg_shaft not in self.coef[mode]:
+            return FREE, mode
+        now = self._omega(self.config, self.mode, w_d, self.w_e)[[s for s, _ in self.rot].index(self.mg_shaft)]
+        there = self.coef[mode][self.mg_shaft][0] * w_d
+        return (FREE, mode) if abs(now - there) <= self._tol(there) else (MGFREE, mode)
 
     def _tol(self, w):
         return max(SYNC_TOL_RAD_S, SYNC_SHARE * abs(w))
@@ -513,6 +551,15 @@ class PlanetaryForward:
         the split for a locked mode, where the speeds have met."""
         w_d = self.k * v1
         cfg = self.config
+        if cfg == MGFREE:
+            there = self.coef[self.mode][self.mg_shaft][0] * w_d
+            if abs(self.w_m - there) > self._tol(there):
+                return v1
+            new = (FREE, self.mode)                 # the M/G at its mode's speed: the brake or clutch closes
+            v2, rot_e, lost = self._change(v1, *new)
+            self.rec["inertia_power"][i] += rot_e / self.h
+            self.rec["clutch_loss"][i] += lost / self.h
+            return v2
         if not self.on or cfg == PARK:
             return v1
         new = None
@@ -525,9 +572,6 @@ class PlanetaryForward:
         elif cfg == SPLIT and target == LOCKED:
             if abs(self.w_e - self.rho_e[mode] * w_d) <= self._tol(w_d):
                 new = (LOCKED, mode)
-        elif cfg == SPLIT and target == FREE:
-            if abs(self.w_e - self.rho_ring * w_d) <= self._tol(w_d):
-                new = (LOCKED, self.m_p1)
         if new is None:
             return v1
         v2, rot_e, lost = self._change(v1, *new)
@@ -554,7 +598,7 @@ class PlanetaryForward:
             if self.config == LOCKED or self.unneeded_s >= ENGINE_STOP_DELAY_S:
                 self.on = False
                 self.t_e = 0.0
-                if self.config in (FREE, PARK):
+                if self.config in (FREE, PARK, MGFREE):
                     self.w_e = 0.0                      # it spins down declutched
         return v0
 
@@ -651,7 +695,7 @@ class PlanetaryForward:
         # cannot drive yet (cranked, brought to its clutch's speed), the machines give all they can
         asked = dict(shares) if cmode == mode else {}
         if kind in ("parallel", "split") and cmode != mode:
-            res = _parallel_traction(rep, "electric", t_d, w_d0, eng, self.hyd, self.ele, self.eta_pm, self.eta_mg,
+            res = parallel_traction(rep, "electric", t_d, w_d0, eng, self.hyd, self.ele, self.eta_pm, self.eta_mg,
                                      self.soc, self.vgas, self.acc.pressure(self.vgas), h, self.st, self.names,
                                      None, fallback=True)
             asked = {s: c for s, c in res[0].items() if s != "engine"}
@@ -662,6 +706,8 @@ class PlanetaryForward:
         mach = {}
         for src, which in (("motor_generator", "mg"), ("pump_motor", "pm")):
             ratio = rep.ratios.get(self.names[src])
+            if which == "mg" and cfg == MGFREE:
+                continue                                   # free of the set: below
             if not ratio or standing_now:
                 self._machine_torque(which, 0.0, 0.0)
                 mach[which] = (0.0, 0.0)
@@ -706,7 +752,7 @@ class PlanetaryForward:
             w_ring = self.rho_ring * w_d0
             t_acc = self.p_acc / w_e0 if w_e0 > 0 else 0.0
             syncing = kind in ("parallel", "split") and mode != self.m_elec and not crank_busy
-            slip = syncing and w_ring < eng.idle_speed and kind == "parallel" and "engine" in shares
+            slip = syncing and cfg == FREE and w_ring < eng.idle_speed and kind == "parallel" and "engine" in shares
             if slip:
                 rep1 = self.reports[self.m_p1]
                 rho = rep1.ratios[self.names["engine"]]
@@ -777,9 +823,13 @@ class PlanetaryForward:
         else:
             rec["w_e"][i] = w_em
         # the machines and their storages at the step's mean speeds
-        ratio_mg, t_mg = mach["mg"]
         ratio_pm, t_pm = mach["pm"]
-        w_mg, w_pm = ratio_mg * w_dm, ratio_pm * w_dm
+        w_pm = ratio_pm * w_dm
+        if cfg == MGFREE:
+            w_mg, t_mg = self._free_mg(i, w_d0, k * a, cmode)
+        else:
+            ratio_mg, t_mg = mach["mg"]
+            w_mg = ratio_mg * w_dm
         self._storages(i, w_mg, t_mg, w_pm, t_pm)
         rec["gear_loss"][i] += gear_p * w_dm
         rec["mesh_loss"][i] += mesh_p * w_dm
@@ -789,6 +839,24 @@ class PlanetaryForward:
         rec["t_drive_src"][i] = t_src
         self._record_vehicle(i, vm, a, f_road, f_grade, t_dem, t_brake)
         return v1, sat
+
+    def _free_mg(self, i, w_d0, al_d, mode):
+        """The M/G free of the set brings itself to its next mode's speed (its own torque on its
+        own rotor, within its envelope and the battery's limits, behind Eq. (3)'s lag): (its
+        mean speed, its torque) over the step."""
+        h = self.h
+        rho = self.coef[mode][self.mg_shaft][0]
+        w0 = self.w_m
+        al_t = rho * al_d + (rho * w_d0 - w0) / SYNC_TIME_S
+        lo, hi = self._mg_limits(w0)
+        cmd = min(max(self.j_m * al_t, lo), hi)
+        t = self.t_mg + (cmd - self.t_mg) * self.lag_m
+        self.t_mg = t = min(max(t, lo), hi)
+        w1 = w0 + t / self.j_m * h
+        wm = 0.5 * (w0 + w1)
+        self.w_m = w1
+        self.rec["inertia_power"][i] += t * wm            # all of its torque goes into its rotor
+        return wm, t
 
     def _solve_1dof(self, t_src, j_rot, t_brake, f_res):
         """m a = (c (T_src − J k a) + T_brake) / r − F, the final drive's factor c by the sign of
