@@ -17,7 +17,7 @@ Per bus that runs forward, on the CCBC at the default 10 ms step:
 - for a hybrid, the engine's own fuel by both methods and the storages' levels at the
   start and the end of the forward run (the HESV has two: its battery and its accumulator).
 
-Usage: python benchmarks/bench_forward.py [--repeats N]
+Usage: python benchmarks/bench_forward.py [--repeats N] [VEHICLE ...]
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ def figure(summary: dict):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("vehicles", nargs="*", help="the bundled buses to measure (default: every one)")
     args = ap.parse_args()
 
     from hesbus_cli import bundled
@@ -57,7 +58,7 @@ def main():
     out = {"cycle": "ccbc", "dt_s": 0.01, "targets": {"time_s": {"tv": 2.0, "hybrid": 5.0},
                                                       "fuel_difference_pct": 2.0, "max_speed_error_kmh": 1.0,
                                                       "audit_residual": 0.005, "half_step_change_pct": 0.5}}
-    for name in bundled.names("vehicles"):
+    for name in args.vehicles or bundled.names("vehicles"):
         graph = load_vehicle(name)
         if powertrain_of(graph).forward_plant() is None:
             out[name] = {"forward": "not built yet"}

@@ -539,6 +539,8 @@ class PlanetaryForward:
         M/G free of the set."""
         if self.mg_shaft not in self.coef[mode]:
             return FREE, mode
+        if self.config == FREE and self.coef[self.mode][self.mg_shaft] == self.coef[mode][self.mg_shaft]:
+            return FREE, mode                       # the same M/G ratio: nothing to bring
         now = self._omega(self.config, self.mode, w_d, self.w_e)[[s for s, _ in self.rot].index(self.mg_shaft)]
         there = self.coef[mode][self.mg_shaft][0] * w_d
         return (FREE, mode) if abs(now - there) <= self._tol(there) else (MGFREE, mode)
