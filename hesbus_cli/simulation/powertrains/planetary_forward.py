@@ -126,9 +126,9 @@ class PlanetaryForward:
         self.pt, self.graph, self.ref = pt, graph, ref
         st = self.st = strategy if strategy is not None else graph.strategy
         if st.type != "synergy_rule_based":
-            raise InputError(f"{graph.name}: the forward method runs the rule-based strategy; the {st.type} "
-                             "strategy weighs its candidates on the backward method's interval step model, which "
-                             "the forward plant does not evaluate (run it with the backward method)")
+            raise InputError(f"{graph.name}: the HESV's forward method runs its rule-based strategy; the {st.type} "
+                             "strategy weighs its candidates on the backward method's planetary step model, which "
+                             "the forward plant does not evaluate yet (run it with the backward method)")
         eng, mg, pm, battery, acc, reports, gear_of, fd = planetary_parts(graph)
         self.eng, self.mg, self.pm, self.battery, self.acc = eng, mg, pm, battery, acc
         self.reports = reports
@@ -216,7 +216,7 @@ class PlanetaryForward:
         self.t_e = self.t_mg = self.t_pm = 0.0            # the lagged torques (M/G's, P/M's on their shafts)
         self.band = (None, 0.0)
         self.plan = None                                  # the strategy's last decision
-        self.crank_left, self.crank_power = 0.0, 0.0
+        self.crank_left, self.crank_power, self.crank_total = 0.0, 0.0, 0.0
         self.unneeded_s = 0.0
         self.a_last = 0.0
         n = ref.steps
@@ -463,6 +463,10 @@ class PlanetaryForward:
         self.modes[i] = STANDSTILL if self.rec["vm"][i] <= 0.0 and cfg != PARK else \
             (self.m_p1 if (cfg == FREE and self._slipping) else cmode)
         if self.crank_left > 0.0:
+            # the crank spins the engine up from rest to idle at a held torque (its speed in the record;
+            # its energy is the start's, charged when it began)
+            done = round((self.crank_total - self.crank_left) / h)
+            self.rec["w_e"][i] = eng.idle_speed * (done + 0.5) / round(self.crank_total / h)
             self.crank_left -= h
             if self.crank_left <= 1e-9:
                 self.crank_left, self.crank_power = 0.0, 0.0
@@ -608,7 +612,7 @@ class PlanetaryForward:
         eng = self.eng
         e_mech = crank_energy(self.j_crank, eng.idle_speed)
         steps = max(1, round(CRANK_TIME_S / self.h))
-        self.crank_left = steps * self.h
+        self.crank_left = self.crank_total = steps * self.h
         p_dis = self.battery.power_limits(self.soc, self.h)[0]
         p_start = electric_crank_energy(self.mg, eng.idle_speed, e_mech, self.crank_left) / self.crank_left
         if self.st.may_drive("motor_generator", self.soc) and p_start < 0.5 * p_dis:
