@@ -157,7 +157,12 @@ class PlanetaryForward:
         self.j_m = dict(self.rot).get(mg.shaft, 0.0)
         self.w_m = 0.0                                      # the M/G's speed while it is free (MGFREE)
         self.j_crank = graph.shaft_inertia.get(eng.shaft, 0.0)
+        # the free engine's rotor (declutched, in the split, charging at a standstill): with delta
+        # declared the rotors turning with the wheels are in delta, but the split's second degree
+        # of freedom is the engine's own speed, which its own flywheel sets (the set's Eq. (11)
+        # has no solution without it)
         self.j_e = max(self.j_crank, 1e-3) if delta is None else max(eng.inertia_kg_m2, 1e-3)
+        self.j_free = 0.0 if delta is None else self.j_e      # what the free engine adds to its shaft's rotors
         m = st.modes
         self.m_elec, self.m_p1 = m["electric"], m["electric_with_engine"]
         self.m_split = m["power_split"]
@@ -180,7 +185,7 @@ class PlanetaryForward:
         cs = self.coef[self.m_split]
         self.jA = sum(jj * cs[s][0] ** 2 for s, jj in self.rot)
         self.jB = sum(jj * cs[s][0] * cs[s][1] for s, jj in self.rot)
-        self.jC = sum(jj * cs[s][1] ** 2 for s, jj in self.rot)
+        self.jC = sum(jj * cs[s][1] ** 2 for s, jj in self.rot) + self.j_free
         # the ring of the engine's clutch in a declutched mode turns at this ratio to the drive shaft
         clutch_ring = next(s for s in reports[self.m_elec].shaft_ratios
                            if any(getattr(c, "shafts", None) and eng.shaft in c.shafts and s in c.shafts
@@ -1015,7 +1020,7 @@ class PlanetaryForward:
         ratio = abs(rep.ratios.get(self.names["pump_motor"], 0.0))
         mesh = rep.mesh_efficiency.get(self.names["engine"], 1.0)
         c = self.coef[self.m_park]
-        j_eff = sum(jj * c[s][1] ** 2 for s, jj in self.rot)
+        j_eff = sum(jj * c[s][1] ** 2 for s, jj in self.rot) + self.j_free
         w_e0 = self.w_e
         w_pm0 = ratio * w_e0
         t_acc = self.p_acc / w_e0 if w_e0 > 0 else 0.0
