@@ -8,7 +8,8 @@
   |dp| <= 2 bar;
 - rule-based, ECMS and DP equivalent fuel [L/100 km] of each bus on the CCBC, the
   Manhattan and the Orange County cycles, and each one's gap to the optimum;
-- time: the DP's backward sweep (targets: HEV on the CCBC <= 10 s), and an ECMS run
+- time: the DP's backward sweep (targets: HEV on the CCBC <= 10 s, the HESV's two-state
+  sweep <= 60 s), and an ECMS run
   against the rule-based run of the same bus (target: at most 3 times), both its
   single pass and the run each strategy gives by default (the rule-based HEV's
   charge balance search, the HHV's cyclic steady state);
@@ -48,7 +49,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_core import median_time, repeated_cycle  # noqa: E402
 
 BUSES = ("hev", "hhv")
-PLANETARY = ("hesv",)          # two storages, the ECMS only (no DP yet)
+PLANETARY = ("hesv",)          # two storages: its ECMS, and its DP over SOC x pressure
 FUEL_CYCLES = ("ccbc", "manhattan_bus", "orange_county_bus")
 
 
@@ -114,7 +115,9 @@ def fuels(names, cycles):
             doc, _ = optimize(g, load_cycle(c))
             out[bus][c] = {k: (round(doc[k], 3) if isinstance(doc[k], float) else doc[k]) for k in
                            ("fuel_l_per_100km", "replay_fuel_l_per_100km", "rule_based_fuel_l_per_100km",
-                            "ecms_fuel_l_per_100km", "rule_based_gap_pct", "ecms_gap_pct", "sweep_runtime_s")}
+                            "ecms_fuel_l_per_100km", "rule_based_gap_pct", "ecms_gap_pct", "sweep_runtime_s",
+                            "runtime_s")}
+            out[bus][c]["trace"] = doc["trace"]
     return out
 
 
@@ -137,10 +140,16 @@ def timing(names, repeats):
             ecms = median_time(lambda: run(e, ccbc, balance=balance), repeats, warm=1)
             row[label] = {"rule_based_ms": round(rule * 1e3, 2), "ecms_ms": round(ecms * 1e3, 2),
                           "ratio": round(ecms / rule, 2)}
+        dp = load_strategy("dp", g)
         if g.powertrain == "planetary_hybrid":
+            # from the rule-based run's cyclic start, as ``hesbus optimize`` plans
+            start = float(run(g, ccbc).pressure[0])
+            sweeps = [dataclasses.replace(dp, plans={}).prepare(ccbc, {"accumulator": start}).plan.runtime_s
+                      for _ in range(max(1, repeats // 2))]
+            row["dp_sweep_s"] = round(statistics.median(sweeps), 3)
+            row["dp_grid"] = {"soc": dp.soc_grid, "pressure": dp.pressure_grid, "split_speeds": dp.split_candidates}
             out[bus] = row
             continue
-        dp = load_strategy("dp", g)
         levels = None
         if bus == "hhv":
             start = run(g, ccbc).storages[g.machine_paths()[0].source.storage].level[0]
@@ -156,11 +165,17 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="the timing only")
+    ap.add_argument("--fuel", action="store_true", help="the fuel table only")
+    ap.add_argument("--buses", default=",".join(BUSES + PLANETARY), help="comma-separated (default: all)")
     a = ap.parse_args()
-    result = {"timing_ccbc": timing(BUSES + PLANETARY, a.repeats)}
+    buses = tuple(a.buses.split(","))
+    if a.fuel:
+        print(json.dumps({"fuel_l_per_100km": fuels(buses, FUEL_CYCLES)}, indent=2))
+        return
+    result = {"timing_ccbc": timing(buses, a.repeats)}
     if not a.quick:
-        result["ecms_charge_sustaining"] = sustaining(BUSES + PLANETARY, 4)
-        result["fuel_l_per_100km"] = fuels(BUSES, FUEL_CYCLES)
+        result["ecms_charge_sustaining"] = sustaining(buses, 4)
+        result["fuel_l_per_100km"] = fuels(buses, FUEL_CYCLES)
     print(json.dumps(result, indent=2))
 
 

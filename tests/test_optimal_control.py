@@ -294,8 +294,8 @@ def test_cli_strategy_and_optimize(tmp_path):
     assert p.returncode == 2 and "did you mean 'ecms'" in p.stderr
     p = run_cli("performance", "tv", "--strategy", "ecms")
     assert p.returncode == 2 and "no strategy to swap" in p.stderr
-    p = run_cli("optimize", "hesv", "--cycle", "ccbc")
-    assert p.returncode == 2 and "parallel hybrids" in p.stderr
+    p = run_cli("optimize", "tv", "--cycle", "ccbc")
+    assert p.returncode == 2 and "built for the hybrids" in p.stderr
     out = tmp_path / "dp.csv"
     p = run_cli("optimize", "hev", "--cycle", "ccbc", "--grid", "101", "--no-compare", "--json", "--out", str(out))
     assert p.returncode == 0, p.stderr
@@ -311,11 +311,11 @@ def test_cli_compare_under_several_strategies():
     rows = [(r["vehicle"], r.get("strategy")) for r in doc["vehicles"]]
     assert rows == [("tv", None), ("hev", "rule"), ("hev", "ecms"), ("hesv", "rule"), ("hesv", "ecms")]
     assert not any(w["code"] == "strategy_not_available" for w in doc["warnings"])
-    p = run_cli("compare", "hesv", "--cycle", "ccbc", "--strategy", "rule,dp", "--json")     # no HESV DP yet
+    p = run_cli("compare", "tv", "hesv", "--cycle", "ccbc", "--strategy", "rule,dp", "--json")   # the TV has none
     assert p.returncode == 0, p.stderr
     doc = json.loads(p.stdout)
-    assert [(r["vehicle"], r.get("strategy")) for r in doc["vehicles"]] == [("hesv", "rule")]
-    assert any(w["code"] == "strategy_not_available" for w in doc["warnings"])
+    assert [(r["vehicle"], r.get("strategy")) for r in doc["vehicles"]] == [("tv", None), ("hesv", "rule"),
+                                                                             ("hesv", "dp")]
 
 
 def test_optimize_takes_set_like_every_command():

@@ -99,7 +99,7 @@ def strategy_variants(vehicles: list[tuple[str, object]], strategies) -> list[tu
     """(label, graph, strategy name) for each bus under each of ``strategies`` it has
     (``rule``: its file's own; ``ecms``, ``dp``: its bundled ``<vehicle>_ecms`` or
     ``<vehicle>_dp`` file; or a strategy file's path).  A bus without one of them (the
-    diesel bus has no strategy; the HESV no dynamic programming) is left out of that
+    diesel bus has no strategy) is left out of that
     one, with the warning ``strategy_not_available``."""
     from hesbus_cli import bundled
     from hesbus_cli.loader.strategy_files import RULE, check_name, with_strategy

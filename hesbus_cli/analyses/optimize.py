@@ -1,7 +1,9 @@
 """``hesbus optimize``: the dynamic-programming fuel optimum of a hybrid on a cycle, beside
 what its rule-based strategy and its ECMS burn there.
 
-The optimum is the dynamic programming strategy's (``strategies.dynamic_programming``):
+The optimum is the dynamic programming strategy's (``strategies.dynamic_programming`` for
+a parallel hybrid, ``strategies.synergy_dynamic_programming`` for the HESV, over SOC ×
+accumulator pressure):
 planned over the whole cycle, then replayed through the same ``simulate`` as any
 other strategy, so its run has every output a run has.  ``fuel_l_per_100km`` is the
 plan's own value (fuel with the storage back at its start level); the replay's
@@ -27,16 +29,28 @@ def dp_strategy(graph, name_or_path: str | None = None):
     the bundled ``<vehicle>_dp`` file, else one with the levels of the bus's own strategy."""
     from hesbus_cli.loader.strategy_files import load_strategy
     from hesbus_cli.strategies.dynamic_programming import DynamicProgramming
+    from hesbus_cli.strategies.synergy_dynamic_programming import SynergyDynamicProgramming
 
-    if graph.powertrain != "parallel_hybrid":
-        raise InputError(f"{graph.name}: dynamic programming is built for parallel hybrids (an engine and one "
-                         f"machine with its storage); this bus is a {graph.powertrain}")
+    if graph.powertrain not in ("parallel_hybrid", "planetary_hybrid"):
+        raise InputError(f"{graph.name}: dynamic programming is built for the hybrids (the parallel ones and the "
+                         f"planetary HESV); this bus is a {graph.powertrain}")
+    kind = DynamicProgramming if graph.powertrain == "parallel_hybrid" else SynergyDynamicProgramming
     if name_or_path is not None:
         strat = load_strategy(name_or_path, graph)
     elif f"{graph.name}_dp" in bundled.names("strategies"):
         strat = load_strategy("dp", graph)
     else:
         own = graph.strategy
+        if kind is SynergyDynamicProgramming:
+            if own is None:
+                raise InputError(f"{graph.name}: no strategy section to take the storage limits from; give a "
+                                 "synergy_dynamic_programming strategy file with --strategy")
+            return SynergyDynamicProgramming(
+                modes=own.modes, v1=0.0, v2=0.0, hysteresis=0.0, min_dwell_s=0.0, v_regen_1=own.v_regen_1,
+                regen_min_speed=own.regen_min_speed, p1=own.p1, p_h=own.p_h, soc_off=own.soc_off,
+                soc_full=own.soc_full, parking_charge_below=own.parking_charge_below,
+                parking_engine_speed=own.parking_engine_speed,
+                equivalent_fuel_conversion_efficiency=own.equivalent_fuel_conversion_efficiency, graph=graph)
         if own is None:
             raise InputError(f"{graph.name}: no strategy section to take the storage window from; "
                              "give a dynamic_programming strategy file with --strategy")
@@ -46,10 +60,20 @@ def dp_strategy(graph, name_or_path: str | None = None):
             regeneration_min_speed=own.regeneration_min_speed,
             equivalent_fuel_conversion_efficiency=own.equivalent_fuel_conversion_efficiency,
             level_kind=own.level_kind, band=0.1 if own.level_kind == "soc" else None, graph=graph)
-    if not isinstance(strat, DynamicProgramming):
+    if not isinstance(strat, kind):
         raise InputError(f"--strategy: {name_or_path!r} is a {strat.type} strategy; optimize needs a "
-                         "dynamic_programming one")
+                         f"{kind.type} one for a {graph.powertrain}")
     return strat
+
+
+def _synergy_grid(plan) -> dict:
+    """The HESV's two-state grid as ``hesbus optimize --json`` gives it."""
+    return {"levels": int(len(plan.socs) * len(plan.gas_volumes)), "soc_levels": int(len(plan.socs)),
+            "pressure_levels": int(len(plan.gas_volumes)), "candidates": int(plan.candidates),
+            "soc_min": float(plan.socs[0]), "soc_max": float(plan.socs[-1]),
+            "pressure_min_bar": float(plan.pressures.min()) / 1e5, "pressure_max_bar": float(plan.pressures.max()) / 1e5,
+            "interpolation": "bilinear in SOC and gas volume",
+            "engine_state": "on/off in the interval before (starts cost what simulate counts)"}
 
 
 def ecms_strategy(graph):
@@ -71,8 +95,11 @@ def optimize(graph, cycle, *, grid: int | None = None, strategy: str | None = No
     from hesbus_cli.simulation.powertrains import powertrain_of
 
     dp = dp_strategy(graph, strategy)
+    synergy = graph.powertrain == "planetary_hybrid"
     if grid is not None:
-        dp = dataclasses.replace(dp, grid=grid)
+        # the HESV's two states: --grid is the SOC's levels, the pressure's in proportion
+        dp = dataclasses.replace(dp, soc_grid=grid, pressure_grid=max(3, round(grid * dp.pressure_grid / dp.soc_grid))) \
+            if synergy else dataclasses.replace(dp, grid=grid)
     # the bus's own strategy's run: where an accumulator starts, the trace the bus follows, and
     # the comparison
     rule = run_or_single_pass(graph, cycle)[0] if graph.strategy is not None else None
@@ -106,11 +133,12 @@ def optimize(graph, cycle, *, grid: int | None = None, strategy: str | None = No
         "fuel_l_per_100km": plan.fuel_kg * per_100km,
         "replay_fuel_l_per_100km": s["equivalent_fuel_l_per_100km"],
         "replay_engine_fuel_l_per_100km": s["fuel_l_per_100km"],
-        "grid": {"levels": int(len(plan.states)), "candidates": dp.candidates + 3,
-                 "level_min": float(plan.levels.min()) / (1.0 if dp.level_kind == "soc" else 1e5),
-                 "level_max": float(plan.levels.max()) / (1.0 if dp.level_kind == "soc" else 1e5),
-                 "level_unit": "soc" if dp.level_kind == "soc" else "bar",
-                 "engine_state": "on/off in the interval before (starts cost what simulate counts)"},
+        "grid": _synergy_grid(plan) if synergy else {
+            "levels": int(len(plan.states)), "candidates": dp.candidates + 3,
+            "level_min": float(plan.levels.min()) / (1.0 if dp.level_kind == "soc" else 1e5),
+            "level_max": float(plan.levels.max()) / (1.0 if dp.level_kind == "soc" else 1e5),
+            "level_unit": "soc" if dp.level_kind == "soc" else "bar",
+            "engine_state": "on/off in the interval before (starts cost what simulate counts)"},
         "start_level": start_note,
         "trace": trace_note,
         "runtime_s": runtime,

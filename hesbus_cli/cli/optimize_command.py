@@ -1,5 +1,6 @@
-"""``hesbus optimize VEHICLE --cycle C``: the dynamic-programming fuel optimum of a parallel
-hybrid, beside its rule-based strategy and its ECMS (``analyses.optimize``)."""
+"""``hesbus optimize VEHICLE --cycle C``: the dynamic-programming fuel optimum of a hybrid
+(the parallel ones over their storage's level, the HESV over SOC × accumulator pressure),
+beside its rule-based strategy and its ECMS (``analyses.optimize``)."""
 
 from __future__ import annotations
 
@@ -12,15 +13,17 @@ from hesbus_cli.cli.plausibility import STRICT_HELP, emit_document, gate, warned
 
 
 @warned
-def optimize(vehicle: str = typer.Argument(..., help="bundled parallel hybrid (hev, hhv) or path to a vehicle "
+def optimize(vehicle: str = typer.Argument(..., help="bundled hybrid (hev, hhv, hesv) or path to a vehicle "
                                                      "YAML file"),
              cycle: str = typer.Option(..., "--cycle", "-c", help="bundled cycle name or path to a cycle CSV/YAML"),
              grid: Optional[int] = typer.Option(None, "--grid", min=5, max=5001,
                                                 help="storage levels on the grid (default: the strategy "
-                                                     "file's, 401 for the HEV's SOC, 201 for the HHV's pressure)"),
+                                                     "file's, 401 for the HEV's SOC, 201 for the HHV's pressure; "
+                                                     "the HESV's SOC levels, 81, its pressure's in proportion, 30)"),
              strategy: Optional[str] = typer.Option(
-                 None, "--strategy", help="a dynamic_programming strategy file (default: the bus's bundled "
-                                          "<vehicle>_dp, else one with its own strategy's storage window)"),
+                 None, "--strategy", help="a dynamic_programming (synergy_dynamic_programming for "
+                                          "the HESV) strategy file (default: the bus's bundled <vehicle>_dp, else "
+                                          "one with its own strategy's storage window)"),
              json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
              out: Optional[Path] = typer.Option(None, "--out", help="write the optimum's time series as CSV"),
              no_compare: bool = typer.Option(False, "--no-compare", help="skip the rule-based and ECMS runs "
@@ -30,7 +33,8 @@ def optimize(vehicle: str = typer.Argument(..., help="bundled parallel hybrid (h
                                      "PATH=VALUE (VALUE read as YAML), e.g. chassis.mass_kg=18000; repeatable"),
              strict: bool = typer.Option(False, "--strict", help=STRICT_HELP)):
     """The least fuel the bus can burn on the cycle with its storage back where it began
-    (dynamic programming over the storage level and the engine's on/off state), and how far
+    (dynamic programming over the storage level, both for the HESV, and the engine's on/off
+    state), and how far
     the rule-based strategy and the ECMS are from it."""
     from hesbus_cli import api
     from hesbus_cli.io.output_files import check_writable, csv_text, write_atomic

@@ -224,8 +224,10 @@ def optimize_table(doc: dict) -> None:
         t.add_row("ECMS (bundled)", f"{doc['ecms_fuel_l_per_100km']:.2f}", _num(doc["ecms_gap_pct"], ".2f"))
     console.print(t)
     g = doc["grid"]
-    console.print(f"grid: {g['levels']} levels {g['level_min']:g}-{g['level_max']:g} {g['level_unit']} x "
-                  f"{g['candidates']} controls, engine on/off; start: {doc['start_level']}; "
+    levels = (f"{g['soc_levels']} SOC levels {g['soc_min']:g}-{g['soc_max']:g} x {g['pressure_levels']} pressure "
+              f"levels {g['pressure_min_bar']:.0f}-{g['pressure_max_bar']:.0f} bar") if "soc_levels" in g \
+        else f"{g['levels']} levels {g['level_min']:g}-{g['level_max']:g} {g['level_unit']}"
+    console.print(f"grid: {levels} x {g['candidates']} controls, engine on/off; start: {doc['start_level']}; "
                   f"{doc['runtime_s']:.2f} s")
 
 

@@ -19,6 +19,13 @@ point as the run's step computes it (``planetary._parallel_traction`` /
 ``_split_traction`` and the operating points that follow from the shares), then the
 engine's fuel map, ``ElectricDrive.apply_array`` and ``HydraulicDrive.apply_array``
 (the array twins of the drives the run applies), once for all candidates.
+
+``PlanetaryStepModel.coast`` is the run's braking and standing interval (the rules'
+regeneration order, the dragged engine, the parking charge and its start) on arrays of
+storage states: what the dynamic programming sweeps over its grid where the rules, not
+the optimiser, decide.  The SOC and the gas volume may be arrays of any shapes that
+broadcast (an SOC column against a gas-volume row, and the candidates along the last
+axis in ``traction``): each storage's part follows from its own state.
 """
 
 from __future__ import annotations
@@ -89,13 +96,19 @@ class PlanetaryStepModel:
         modes = {m.name: m for m in graph.modes}
         ref = graph.ratio_reference_shaft
         self.reports = {role: analyse_mode(graph, modes[strategy.modes[role]], ref) for role in ROLES}
+        # the modes the rules brake and stand in (``coast``)
+        self.coast_reports = {role: analyse_mode(graph, modes[strategy.modes[role]], ref)
+                              for role in ("regeneration_low_speed", "regeneration_high_speed", "parking_charge")
+                              if strategy.modes.get(role) is not None}
         self.ele = ElectricDrive(mg, battery, graph.chassis.accessory_power_w)
         self.hyd = HydraulicDrive(pm, acc, strategy.p_h)
         self.eta_mg = gear_of["mg"].efficiency if "mg" in gear_of else 1.0
         self.eta_pm = gear_of["pm"].efficiency if "pm" in gear_of else 1.0
         self.i_fd, self.eta_fd, self.r = fd.ratio, fd.efficiency, graph.wheels.radius_m
         self.p_acc = graph.chassis.accessory_power_w
-        j_mode, split_inertia = mode_inertias(graph, {r.name: r for r in self.reports.values()})
+        j_mode, split_inertia = mode_inertias(graph, {r.name: r for r in (*self.reports.values(),
+                                                                         *self.coast_reports.values())})
+        self.j_coast = {role: j_mode[r.name] for role, r in self.coast_reports.items()}
         self.split_inertia = split_inertia[self.reports["power_split"].name]
         self.clutch_slip = engine_clutch_slip_torque(graph, eng)
         self.j_crank = graph.shaft_inertia.get(eng.shaft, 0.0)
@@ -265,6 +278,114 @@ class PlanetaryStepModel:
                       & (w_e <= eng.speed_max * (1 + 1e-9))))
         return {"fuel_rate": fuel, "soc": soc_new, "gas_volume": v_new, "ok": ok, "engine_on": on,
                 "starting": starting, "crank_power_w": crank, "engine_speed": w_e}
+
+    # ------------------------------------------------------------------ braking and standing
+    def coast(self, st, dem, soc, v_gas, dt: float, engine_was_on=True, engine_speed_before: float = 0.0) -> dict:
+        """A braking or standing interval (``dem``: vm ≤ 0, or a wheel torque demand ≤ 0) as the
+        run's step does it under the rules of ``st`` (``planetary.PlanetaryRun``): braking, the
+        P/M first (below p_h), then the M/G (below its highest SOC), then the dragged engine
+        of regeneration 1 and the friction brake, none below the regeneration speed;
+        standing, the engine charging the accumulator through the P/M below the parking
+        threshold (a start where it was stopped, cranked by the M/G from the battery).
+
+        ``soc`` and ``v_gas`` broadcast against each other (and ``engine_was_on``); returns
+        arrays of their shape: ``fuel_rate`` [kg/s], ``soc`` and ``gas_volume`` after,
+        ``engine_on``, ``starting``, and ``engine_speed`` [rad/s] (a dragged engine's
+        speed, from which a start in the next interval cranks)."""
+        eng, acc, hyd, ele = self.eng, self.acc, self.hyd, self.ele
+        soc = np.asarray(soc, dtype=float)
+        v_gas = np.asarray(v_gas, dtype=float)
+        shape = np.broadcast_shapes(soc.shape, v_gas.shape, np.shape(engine_was_on))
+        vm, a, t_w = dem[0], dem[1], dem[2]
+        w_d = vm / self.r * self.i_fd
+        al_d = a / self.r * self.i_fd
+        zeros = np.zeros(shape)
+        fuel, w_e, on, starting = zeros, zeros, np.zeros(shape, dtype=bool), np.zeros(shape, dtype=bool)
+        names = {"engine": eng.name, "motor_generator": self.mg.name, "pump_motor": self.pm.name}
+        scalar = lambda f, x: np.vectorize(lambda y: float(f(float(y))), otypes=[float])(x)
+        extra = self.p_acc              # the accessories from the battery while the engine is stopped
+        if vm > 0:
+            rep = self.coast_reports[st.regeneration_role(vm)]
+            t_d = (t_w / (self.i_fd * self.eta_fd) if t_w >= 0 else t_w * self.eta_fd / self.i_fd) \
+                + self.j_coast[st.regeneration_role(vm)] * al_d
+            remaining = np.full(shape, t_d)
+            share = {}
+            if st.regeneration_allowed(vm):
+                for src in st.REGENERATION_ORDER:
+                    ratio = rep.ratios.get(names[src])
+                    if ratio is None:
+                        continue
+                    active = remaining < -1e-9
+                    w_s = abs(ratio) * w_d
+                    mesh = rep.mesh_efficiency.get(names[src], 1.0)
+                    if src == "pump_motor":
+                        cap = scalar(lambda v: hyd.regen_cap(w_s, v, dt) if st.may_regenerate(src, acc.pressure(v))
+                                     else 0.0, v_gas) * abs(ratio) / (self.eta_pm * mesh)
+                    else:
+                        cap = scalar(lambda s: ele.regen_cap(w_s, s, dt) if st.may_regenerate(src, s) else 0.0,
+                                     soc) * abs(ratio) / (self.eta_mg * mesh)
+                    c = np.where(active, np.maximum(remaining, -cap), 0.0)
+                    share[src] = (c, ratio, mesh)
+                    remaining = remaining - c
+                e_ratio = rep.ratios.get(names["engine"])
+                if e_ratio:
+                    w_e = np.full(shape, e_ratio * w_d)     # dragged, fuel cut
+            soc_new, v_new = np.broadcast_to(soc, shape), np.broadcast_to(v_gas, shape)
+            if "motor_generator" in share or extra > 0:
+                c, ratio, mesh = share.get("motor_generator", (zeros, rep.ratios.get(names["motor_generator"], 0.0),
+                                                                1.0))
+                w_mg = (ratio or 0.0) * w_d
+                p_shaft = _machine_power_array(_machine_power_array(c * w_d, mesh), self.eta_mg)
+                t_mg = p_shaft / w_mg if abs(w_mg) > 1e-6 else zeros
+                soc_new = ele.apply_array(abs(w_mg), t_mg * (1 if w_mg >= 0 else -1), soc, dt, extra)[0]
+            if "pump_motor" in share:
+                c, ratio, mesh = share["pump_motor"]
+                w_pm = ratio * w_d
+                p_shaft = _machine_power_array(_machine_power_array(c * w_d, mesh), self.eta_pm)
+                t_pm = p_shaft / abs(w_pm) if abs(w_pm) > 1e-9 else zeros
+                v_new = hyd.apply_array(abs(w_pm), t_pm, v_gas, dt)[0]
+            return {"fuel_rate": fuel, "soc": np.broadcast_to(soc_new, shape), "gas_volume": np.broadcast_to(v_new, shape),
+                    "engine_on": on, "starting": starting, "engine_speed": w_e}
+        # standing: the parking charge below its threshold (Table 1's first parking row)
+        rep = self.coast_reports.get("parking_charge")
+        soc_new, v_new = np.broadcast_to(soc, shape), np.broadcast_to(v_gas, shape)
+        if rep is not None and st.parking_charge_below is not None:
+            want = np.broadcast_to(np.asarray(acc.pressure(v_gas)) < st.parking_charge_below, shape)
+            if want.any():
+                w_park = st.parking_engine_speed
+                ratio_pm = rep.ratios.get(names["pump_motor"], 0.0)
+                w_pm = abs(ratio_pm) * w_park
+                mesh = rep.mesh_efficiency.get(names["engine"], 1.0)
+                cap = scalar(lambda v: hyd.regen_cap(w_pm, v, dt), v_gas)
+                t_e_member = np.minimum(cap * abs(ratio_pm) / (self.eta_pm * mesh), float(eng.max_torque(w_park)))
+                t_member = -t_e_member * mesh / abs(ratio_pm) if ratio_pm else np.zeros_like(t_e_member)
+                p_member = t_member * w_pm
+                p_shaft = _machine_power_array(p_member, self.eta_pm)
+                t_pm = p_shaft / w_pm if w_pm > 1e-9 else np.zeros_like(p_shaft)
+                v_park, t_done, _ = hyd.apply_array(w_pm, t_pm, v_gas, dt)
+                # the accumulator full within the step: the P/M took less, and so did the engine
+                p_done = t_done * w_pm
+                p_member_done = np.where(p_done > 0, p_done * self.eta_pm, p_done / self.eta_pm)
+                t_e = np.where(t_done != t_pm, -p_member_done / (mesh * w_park), t_e_member)
+                starting = want & ~np.asarray(engine_was_on, dtype=bool)
+                fuel = np.where(want, eng.fuel_rate(np.full(shape, w_park), np.broadcast_to(t_e, shape)
+                                                     + self.p_acc / w_park), 0.0) \
+                    + np.where(starting, self.start_fuel / dt, 0.0)
+                crank = electric_crank_energy(self.mg, w_park, crank_energy(self.j_crank, w_park, engine_speed_before),
+                                              dt) / dt
+                soc_run = ele.apply_array(0.0, 0.0, soc, dt, np.where(starting, crank, 0.0))[0]
+                soc_off = ele.apply_array(0.0, 0.0, soc, dt, extra)[0]
+                soc_new = np.where(want, soc_run, soc_off)
+                v_new = np.where(want, v_park, v_gas)
+                on = want
+                w_e = np.where(want, w_park, 0.0)
+                return {"fuel_rate": np.broadcast_to(fuel, shape), "soc": np.broadcast_to(soc_new, shape),
+                        "gas_volume": np.broadcast_to(v_new, shape), "engine_on": on, "starting": starting,
+                        "engine_speed": w_e}
+        if extra > 0:
+            soc_new = np.broadcast_to(ele.apply_array(0.0, 0.0, soc, dt, extra)[0], shape)
+        return {"fuel_rate": fuel, "soc": soc_new, "gas_volume": v_new, "engine_on": on, "starting": starting,
+                "engine_speed": w_e}
 
 
 def _machine_power_array(member_power, eta):

@@ -12,11 +12,12 @@ from hesbus_cli.strategies.dynamic_programming import DynamicProgramming
 from hesbus_cli.strategies.ecms import Ecms
 from hesbus_cli.strategies.parallel_rule_based import ParallelRuleBased
 from hesbus_cli.strategies.regenerative_braking import RegenerativeBraking
+from hesbus_cli.strategies.synergy_dynamic_programming import SynergyDynamicProgramming
 from hesbus_cli.strategies.synergy_ecms import SynergyEcms
 from hesbus_cli.strategies.synergy_rule_based import SynergyRuleBased
 
 STRATEGIES: dict = {cls.type: cls for cls in (ParallelRuleBased, SynergyRuleBased, RegenerativeBraking, Ecms,
-                                               DynamicProgramming, SynergyEcms)}
+                                               DynamicProgramming, SynergyEcms, SynergyDynamicProgramming)}
 
 
 def register(cls):
