@@ -231,7 +231,8 @@ def test_dp_keys(hesv_optimum):
 # ---------------------------------------------------------------------------- the command line
 def test_cli_optimize_and_simulate_hesv(tmp_path):
     out = tmp_path / "dp.csv"
-    p = run_cli("optimize", "hesv", "--cycle", "ccbc", "--grid", "21", "--no-compare", "--json", "--out", str(out))
+    p = run_cli("optimize", "hesv", "--cycle", "ccbc", "--grid", "21", "--no-compare", "--json", "--out", str(out),
+                timeout=600)
     assert p.returncode == 0, p.stderr
     doc = json.loads(p.stdout)
     assert doc["grid"]["soc_levels"] == 21 and doc["rule_based_fuel_l_per_100km"] is None
@@ -246,17 +247,22 @@ def test_cli_simulate_and_compare_with_the_hesv_dp(tmp_path):
     text = (bundled_text("hesv_dp")).replace("soc_grid: 81", "soc_grid: 21").replace("pressure_grid: 30",
                                                                                        "pressure_grid: 10")
     small.write_text(text)
-    p = run_cli("simulate", "hesv", "--cycle", "ccbc", "--strategy", str(small), "--json")
+    # a cycle the bus cannot follow everywhere: planned on the speed its rule-based run achieves,
+    # the replay's forward check lowering the speed where the cycle asks too much
+    p = run_cli("simulate", "hesv", "--cycle", "manhattan_bus", "--strategy", str(small), "--json", timeout=900)
     assert p.returncode == 0, p.stderr
     doc = json.loads(p.stdout)
+    assert doc["corrected_steps"] > 0 and "speed_not_followed" in p.stderr
     assert abs(doc["pressure_final_bar"] - doc["pressure_initial_bar"]) <= 1.0
-    p = run_cli("compare", "hev", "hesv", "--cycle", "manhattan_bus", "--strategy", "rule,ecms,dp", "--json")
+    assert abs(doc["soc_final"] - doc["soc_initial"]) <= 0.01
+    p = run_cli("compare", "hesv", "--cycle", "ccbc", "--strategy", "rule,ecms,dp", "--json", timeout=900)
     assert p.returncode == 0, p.stderr
     doc = json.loads(p.stdout)
-    rows = [(r["vehicle"], r.get("strategy")) for r in doc["vehicles"]]
-    assert rows == [("hev", "rule"), ("hev", "ecms"), ("hev", "dp"), ("hesv", "rule"), ("hesv", "ecms"),
-                    ("hesv", "dp")]
+    rows = {r.get("strategy"): r for r in doc["vehicles"]}
+    assert list(rows) == ["rule", "ecms", "dp"] and all(r["vehicle"] == "hesv" for r in doc["vehicles"])
     assert not any(w["code"] == "strategy_not_available" for w in doc["warnings"])
+    fuel = {k: r["equivalent_fuel_l_per_100km"] for k, r in rows.items()}
+    assert fuel["dp"] < fuel["ecms"] < fuel["rule"]
 
 
 def bundled_text(name: str) -> str:

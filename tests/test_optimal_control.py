@@ -311,7 +311,8 @@ def test_cli_compare_under_several_strategies():
     rows = [(r["vehicle"], r.get("strategy")) for r in doc["vehicles"]]
     assert rows == [("tv", None), ("hev", "rule"), ("hev", "ecms"), ("hesv", "rule"), ("hesv", "ecms")]
     assert not any(w["code"] == "strategy_not_available" for w in doc["warnings"])
-    p = run_cli("compare", "tv", "hesv", "--cycle", "ccbc", "--strategy", "rule,dp", "--json")   # the TV has none
+    p = run_cli("compare", "tv", "hesv", "--cycle", "ccbc", "--strategy", "rule,dp", "--json",   # the TV has none
+                timeout=900)
     assert p.returncode == 0, p.stderr
     doc = json.loads(p.stdout)
     assert [(r["vehicle"], r.get("strategy")) for r in doc["vehicles"]] == [("tv", None), ("hesv", "rule"),

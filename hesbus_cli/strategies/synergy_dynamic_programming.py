@@ -8,17 +8,21 @@ for the parallel hybrids, with two storages:
 - States: the battery's SOC × the accumulator's gas volume on a grid (the SOC evenly
   over the start ± ``soc_half_width``, kept above the SOC the M/G stops driving at; the
   gas volume spaced evenly in pressure from the precharge, or the start ±
-  ``pressure_half_width``, to p_h), the start a node of both; and whether the engine ran
-  in the interval before (a start costs what the run counts: the M/G cranking the
-  engine shaft from the battery, from the speed a dragged engine turned at).
+  ``pressure_half_width``, to p_h), the start a node of both; × the engine's state in the
+  interval before: stopped (a start costs what the run counts: the M/G cranking the
+  engine shaft from the battery, from the speed a dragged engine turned at), running in
+  parallel mode 1 or 2 (its speed follows from the trace), or in the power split at one of
+  ``split_candidates`` engine speeds (idle to top speed): the run counts the split's
+  engine acceleration from the interval before, so its speed is a state.
 - Controls of a traction interval: Table 1's traction modes with their split, the
   candidates the ECMS weighs (``SynergyEcms.candidates``: parallel mode 1 without the
   engine, the P/M's share; parallel mode 1 with it, the P/M's × the M/G's share and the
   rules' split; parallel mode 2, the M/G's share; the power split, the engine speed),
   here one set for every state of the grid: the shares span the widest range the
   machines and the storages give over the grid, and where a state cannot do one the
-  step model says so (``ok``).  The strategy's storage limits are the ECMS's (the P/M
-  drives above p1 and charges below p_h, the M/G between its SOC limits).
+  step model says so (``ok``); the split's engine speeds are the fixed ones of its
+  state.  The strategy's storage limits are the ECMS's (the P/M drives above p1 and
+  charges below p_h, the M/G between its SOC limits).
 - Braking and standing are the rules' (``SynergyRuleBased``: the P/M first, then the
   M/G; the parking charge below its threshold), on the grid too: their step is
   ``PlanetaryStepModel.coast``.
@@ -28,13 +32,20 @@ for the parallel hybrids, with two storages:
   every grid state against every candidate at once: each storage's next state
   follows from its own (an SOC column, a gas-volume row, the candidates along the
   last axis), the cost-to-go is interpolated bilinearly on the grid.
-- The end: each storage's energy away from its start, either way, is priced at
-  ``END_PRICE`` (20) times its fuel energy, so the optimum ends where it began on both
-  (cyclic); a linear price rather than a wall, which interpolated would creep back a
-  cell a step.
-- Not in the sweep's state: where the power split follows the power split, the
-  engine's acceleration from its speed in the interval before (its inertia's torque);
-  the sweep takes it as steady, the run counts it (the replay's Bellman choice sees it).
+- The end: each storage's energy short of its start is priced at ``END_PRICE`` (5)
+  times its fuel energy, above what making it with the engine costs, so the optimum ends
+  where it began on both (cyclic), a surplus unpriced (a linear price rather than a wall,
+  which interpolated would creep back a cell a step; no steeper, since the cost-to-go's
+  kink at the start level, interpolated, biases the optimum by about the price).
+- The run does not count the jump of the engine speed where the mode changes into or out
+  of the split (``planetary``); a sweep that knows the speed would take such jumps up for
+  free and the speed's energy back within the split.  The sweep counts them
+  (``step_cost``), so the run burns no more than the sweep counts.
+- Where no candidate can follow the trace from a state (the bus is slower than the
+  cycle asks; the run's forward check lowers the speed there), parallel mode 1's
+  candidates as if the engine could give the rest (``FALLBACK_KG``); where the whole
+  trace cannot be followed from the start, the sweep runs on the speed the bus's own
+  rule-based strategy achieves (as ``hesbus optimize`` plans).
 
 ``prepare`` runs the backward sweep; the run then takes, in each traction interval at
 the state it is really in, the candidate of least fuel now plus cost-to-go after it
