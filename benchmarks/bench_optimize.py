@@ -22,7 +22,15 @@ accumulator's cyclic steady state; the rule-based strategy's charge balance sear
 step).  Both storages held on 10 of the 16 bundled cycles and the CCBC x4; the cycles above
 85 km/h (parallel mode 2's top speed) drain the battery through the split's M/G.
 
-Usage: python benchmarks/bench_optimize.py [--repeats N] [--quick]
+HESV DP (synergy_dynamic_programming, 81 SOC x 30 pressure levels x 13 engine states, about 93
+candidates per traction interval), measured on branch hesv-dp with the 2 cores shared by four
+sessions: the CCBC sweep 21 s at a load average of 3, 56-102 s at 5-6 (the rule-based single
+pass took 166 ms then, 53 ms unloaded); `--fuel --buses hesv`: CCBC rule 19.63 / ECMS 19.23 /
+DP 18.67 (replay 18.60), Manhattan 35.54 / 28.74 / 28.88 (28.69), Orange County 29.98 / 27.22 /
+27.11 (26.77); on the last two the DP plans on the rule-based run's achieved speed from its
+150 bar start, the ECMS runs the cycle from its own cyclic start.
+
+Usage: python benchmarks/bench_optimize.py [--repeats N] [--quick] [--fuel] [--buses hev,hhv,hesv]
 
 Measured on branch ecms-targets against 4c0d76d (shared 2-core machine, noisy):
 charge sustaining, HEV 12/17 within 0.005 SOC (worst +0.0099, CCBC x4) -> 17/17

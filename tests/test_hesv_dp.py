@@ -112,7 +112,7 @@ def test_dp_replay_does_what_the_step_model_said(hesv, ccbc, monkeypatch):
 
     monkeypatch.setattr(sdp.SynergyDynamicProgramming, "choose_traction", spy)
     cyc = dataclasses.replace(ccbc, time_s=ccbc.time_s[:400], speed_mps=ccbc.speed_mps[:400], grade=ccbc.grade[:400])
-    dp = dataclasses.replace(load_strategy("dp", hesv), soc_grid=21, pressure_grid=10)
+    dp = dataclasses.replace(load_strategy("dp", hesv), soc_grid=41, pressure_grid=15)
     r = run(dataclasses.replace(hesv, strategy=dp), cyc, balance=False, initial_levels={"accumulator": 320e5})
     m = r.strategy.model
     split_name = m.reports["power_split"].name
@@ -231,11 +231,12 @@ def test_dp_keys(hesv_optimum):
 # ---------------------------------------------------------------------------- the command line
 def test_cli_optimize_and_simulate_hesv(tmp_path):
     out = tmp_path / "dp.csv"
-    p = run_cli("optimize", "hesv", "--cycle", "ccbc", "--grid", "21", "--no-compare", "--json", "--out", str(out),
+    p = run_cli("optimize", "hesv", "--cycle", "ccbc", "--grid", "41", "--no-compare", "--json", "--out", str(out),
                 timeout=600)
     assert p.returncode == 0, p.stderr
     doc = json.loads(p.stdout)
-    assert doc["grid"]["soc_levels"] == 21 and doc["rule_based_fuel_l_per_100km"] is None
+    assert doc["grid"]["soc_levels"] == 41 and doc["grid"]["pressure_levels"] == 15
+    assert doc["rule_based_fuel_l_per_100km"] is None and 17.0 < doc["fuel_l_per_100km"] < 20.0
     assert {"soc_initial", "soc_final", "pressure_initial_bar", "pressure_final_bar"} <= set(doc)
     assert out.read_text().startswith("time_s")
     p = run_cli("optimize", "hesv", "--cycle", "ccbc", "--strategy", "ecms")
@@ -244,8 +245,8 @@ def test_cli_optimize_and_simulate_hesv(tmp_path):
 
 def test_cli_simulate_and_compare_with_the_hesv_dp(tmp_path):
     small = tmp_path / "small_dp.yaml"
-    text = (bundled_text("hesv_dp")).replace("soc_grid: 81", "soc_grid: 21").replace("pressure_grid: 30",
-                                                                                       "pressure_grid: 10")
+    text = (bundled_text("hesv_dp")).replace("soc_grid: 81", "soc_grid: 41").replace("pressure_grid: 30",
+                                                                                       "pressure_grid: 15")
     small.write_text(text)
     # a cycle the bus cannot follow everywhere: planned on the speed its rule-based run achieves,
     # the replay's forward check lowering the speed where the cycle asks too much

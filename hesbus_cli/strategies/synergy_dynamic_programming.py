@@ -66,7 +66,7 @@ from hesbus_cli.errors import SimulationError
 from hesbus_cli.io.schema import Spec
 from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, Positive
 from hesbus_cli.simulation.planetary_step import ROLES, SPLIT, Controls, PlanetaryStepModel, controls, grid_controls
-from hesbus_cli.strategies.dynamic_programming import BIG, INFEASIBLE_KG
+from hesbus_cli.strategies.dynamic_programming import BIG
 from hesbus_cli.strategies.synergy_ecms import ROLE_FALLBACK
 from hesbus_cli.strategies.synergy_rule_based import KMH, RPM, SynergyModes, SynergyRuleBased, check_modes
 
@@ -80,6 +80,9 @@ END_PRICE = 5.0
 # as if the engine could give the rest, each at this much more fuel [kg], so that a state from
 # which some candidate can follow is preferred
 FALLBACK_KG = 1e-3
+# an optimum above this [kg] leans, however little, on states no sequence can leave (BIG times a
+# small interpolation weight): no feasible plan on this grid
+UNREACHABLE_KG = 1e6
 
 
 class SynergyDynamicProgrammingSpec(Spec):
@@ -199,7 +202,7 @@ class SynergyDynamicProgramming(SynergyRuleBased):
         if plan is None:
             plan = backward_sweep(replace(self, model=model), cycle, soc0, p0)
             own = self.graph.strategy
-            if plan.fuel_kg >= INFEASIBLE_KG and type(own) is SynergyRuleBased:
+            if plan.fuel_kg >= UNREACHABLE_KG and type(own) is SynergyRuleBased:
                 # the cycle asks more than the bus gives somewhere (no control follows its trace
                 # there): planned on the speed the bus's own rule-based run follows (its forward
                 # check's), as ``hesbus optimize`` plans; the replay's forward check lowers the
@@ -213,9 +216,12 @@ class SynergyDynamicProgramming(SynergyRuleBased):
                                           soc0, p0)
             self.plans.clear()          # one sweep kept: a search moves the start, each is large
             self.plans[key] = plan
-        if plan.fuel_kg >= INFEASIBLE_KG:
+        if plan.fuel_kg >= UNREACHABLE_KG:
             raise SimulationError(f"{self.graph.name} on {cycle.name}: from SOC {soc0:.3f} and {p0 / 1e5:.1f} bar no "
-                                  "sequence of controls follows the cycle within the storages' windows")
+                                  "sequence of controls follows the cycle within the storages' windows on a grid of "
+                                  f"{self.soc_grid} SOC x {self.pressure_grid} pressure levels (on a coarse grid "
+                                  "the interpolation next to the states a launch cannot leave makes every path "
+                                  "infeasible: give more levels)")
         return replace(self, model=model, plan=plan)
 
     # ------------------------------------------------------------------ what the runs ask
