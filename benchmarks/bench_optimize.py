@@ -8,7 +8,8 @@
   |dp| <= 2 bar;
 - rule-based, ECMS and DP equivalent fuel [L/100 km] of each bus on the CCBC, the
   Manhattan and the Orange County cycles, and each one's gap to the optimum;
-- time: the DP's backward sweep (targets: HEV on the CCBC <= 10 s), and an ECMS run
+- time: the DP's backward sweep (targets: HEV on the CCBC <= 10 s, the HESV's two-state
+  sweep <= 60 s), and an ECMS run
   against the rule-based run of the same bus (target: at most 3 times), both its
   single pass and the run each strategy gives by default (the rule-based HEV's
   charge balance search, the HHV's cyclic steady state);
@@ -21,7 +22,15 @@ accumulator's cyclic steady state; the rule-based strategy's charge balance sear
 step).  Both storages held on 10 of the 16 bundled cycles and the CCBC x4; the cycles above
 85 km/h (parallel mode 2's top speed) drain the battery through the split's M/G.
 
-Usage: python benchmarks/bench_optimize.py [--repeats N] [--quick]
+HESV DP (synergy_dynamic_programming, 81 SOC x 30 pressure levels x 13 engine states, about 93
+candidates per traction interval), measured on branch hesv-dp with the 2 cores shared by four
+sessions: the CCBC sweep 21 s at a load average of 3, 56-102 s at 5-6 (the rule-based single
+pass took 166 ms then, 53 ms unloaded); `--fuel --buses hesv`: CCBC rule 19.63 / ECMS 19.23 /
+DP 18.67 (replay 18.60), Manhattan 35.54 / 28.74 / 28.88 (28.69), Orange County 29.98 / 27.22 /
+27.11 (26.77); on the last two the DP plans on the rule-based run's achieved speed from its
+150 bar start, the ECMS runs the cycle from its own cyclic start.
+
+Usage: python benchmarks/bench_optimize.py [--repeats N] [--quick] [--fuel] [--buses hev,hhv,hesv]
 
 Measured on branch ecms-targets against 4c0d76d (shared 2-core machine, noisy):
 charge sustaining, HEV 12/17 within 0.005 SOC (worst +0.0099, CCBC x4) -> 17/17
@@ -48,7 +57,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_core import median_time, repeated_cycle  # noqa: E402
 
 BUSES = ("hev", "hhv")
-PLANETARY = ("hesv",)          # two storages, the ECMS only (no DP yet)
+PLANETARY = ("hesv",)          # two storages: its ECMS, and its DP over SOC x pressure
 FUEL_CYCLES = ("ccbc", "manhattan_bus", "orange_county_bus")
 
 
@@ -114,7 +123,9 @@ def fuels(names, cycles):
             doc, _ = optimize(g, load_cycle(c))
             out[bus][c] = {k: (round(doc[k], 3) if isinstance(doc[k], float) else doc[k]) for k in
                            ("fuel_l_per_100km", "replay_fuel_l_per_100km", "rule_based_fuel_l_per_100km",
-                            "ecms_fuel_l_per_100km", "rule_based_gap_pct", "ecms_gap_pct", "sweep_runtime_s")}
+                            "ecms_fuel_l_per_100km", "rule_based_gap_pct", "ecms_gap_pct", "sweep_runtime_s",
+                            "runtime_s")}
+            out[bus][c]["trace"] = doc["trace"]
     return out
 
 
@@ -137,10 +148,16 @@ def timing(names, repeats):
             ecms = median_time(lambda: run(e, ccbc, balance=balance), repeats, warm=1)
             row[label] = {"rule_based_ms": round(rule * 1e3, 2), "ecms_ms": round(ecms * 1e3, 2),
                           "ratio": round(ecms / rule, 2)}
+        dp = load_strategy("dp", g)
         if g.powertrain == "planetary_hybrid":
+            # from the rule-based run's cyclic start, as ``hesbus optimize`` plans
+            start = float(run(g, ccbc).pressure[0])
+            sweeps = [dataclasses.replace(dp, plans={}).prepare(ccbc, {"accumulator": start}).plan.runtime_s
+                      for _ in range(max(1, repeats // 2))]
+            row["dp_sweep_s"] = round(statistics.median(sweeps), 3)
+            row["dp_grid"] = {"soc": dp.soc_grid, "pressure": dp.pressure_grid, "split_speeds": dp.split_candidates}
             out[bus] = row
             continue
-        dp = load_strategy("dp", g)
         levels = None
         if bus == "hhv":
             start = run(g, ccbc).storages[g.machine_paths()[0].source.storage].level[0]
@@ -156,11 +173,17 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="the timing only")
+    ap.add_argument("--fuel", action="store_true", help="the fuel table only")
+    ap.add_argument("--buses", default=",".join(BUSES + PLANETARY), help="comma-separated (default: all)")
     a = ap.parse_args()
-    result = {"timing_ccbc": timing(BUSES + PLANETARY, a.repeats)}
+    buses = tuple(a.buses.split(","))
+    if a.fuel:
+        print(json.dumps({"fuel_l_per_100km": fuels(buses, FUEL_CYCLES)}, indent=2))
+        return
+    result = {"timing_ccbc": timing(buses, a.repeats)}
     if not a.quick:
-        result["ecms_charge_sustaining"] = sustaining(BUSES + PLANETARY, 4)
-        result["fuel_l_per_100km"] = fuels(BUSES, FUEL_CYCLES)
+        result["ecms_charge_sustaining"] = sustaining(buses, 4)
+        result["fuel_l_per_100km"] = fuels(buses, FUEL_CYCLES)
     print(json.dumps(result, indent=2))
 
 
