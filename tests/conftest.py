@@ -50,6 +50,12 @@ def hhv():
 
 
 @pytest.fixture(scope="session")
+def hesv():
+    from hesbus_cli.loader.vehicle_files import load_vehicle
+    return load_vehicle("hesv")
+
+
+@pytest.fixture(scope="session")
 def ccbc():
     from hesbus_cli.io.cycle_files import load_cycle
     return load_cycle("ccbc")

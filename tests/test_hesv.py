@@ -14,11 +14,6 @@ KMH = 1 / 3.6
 
 
 @pytest.fixture(scope="module")
-def hesv():
-    return load_vehicle("hesv")
-
-
-@pytest.fixture(scope="module")
 def hesv_ccbc(hesv, ccbc):
     return run(hesv, ccbc)
 

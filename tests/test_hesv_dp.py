@@ -25,23 +25,11 @@ import pytest
 from hesbus_cli.analyses.optimize import optimize
 from hesbus_cli.io.cycle_files import Cycle
 from hesbus_cli.loader.strategy_files import load_strategy
-from hesbus_cli.loader.vehicle_files import load_vehicle
 from hesbus_cli.simulation import run
 from hesbus_cli.simulation.planetary_step import PlanetaryStepModel
 from hesbus_cli.strategies import synergy_dynamic_programming as sdp
 
 from conftest import run_cli
-
-
-@pytest.fixture(scope="module")
-def hesv():
-    return load_vehicle("hesv")
-
-
-@pytest.fixture(scope="module")
-def ccbc():
-    from hesbus_cli.api import load_cycle
-    return load_cycle("ccbc")
 
 
 @pytest.fixture(scope="module")

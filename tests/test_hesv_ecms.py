@@ -20,22 +20,10 @@ import numpy as np
 import pytest
 
 from hesbus_cli.io.cycle_files import Cycle
-from hesbus_cli.loader.vehicle_files import load_vehicle
 from hesbus_cli.simulation import run
 from hesbus_cli.simulation.planetary_step import ROLES, PlanetaryStepModel, controls
 
 from conftest import run_cli
-
-
-@pytest.fixture(scope="module")
-def hesv():
-    return load_vehicle("hesv")
-
-
-@pytest.fixture(scope="module")
-def ccbc():
-    from hesbus_cli.api import load_cycle
-    return load_cycle("ccbc")
 
 
 def _drive_share(model, j, src, w_shaft, t_shaft, eta, w_d):

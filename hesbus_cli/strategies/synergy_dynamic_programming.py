@@ -68,7 +68,8 @@ from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, Positive
 from hesbus_cli.simulation.planetary_step import ROLES, SPLIT, Controls, PlanetaryStepModel, controls, grid_controls
 from hesbus_cli.strategies.dynamic_programming import BIG
 from hesbus_cli.strategies.synergy_ecms import ROLE_FALLBACK
-from hesbus_cli.strategies.synergy_rule_based import KMH, RPM, SynergyModes, SynergyRuleBased, check_modes
+from hesbus_cli.strategies.synergy_rule_based import (KMH, RPM, SynergyModes, SynergyRuleBased, check_modes,
+                                                   storage_windows_in_order)
 
 Soc = Annotated[float, Field(ge=0, le=1)]
 # fuel energy per unit of stored energy an end level is short of its start: above what making it
@@ -118,11 +119,7 @@ class SynergyDynamicProgrammingSpec(Spec):
 
     @model_validator(mode="after")
     def _order(self):
-        if self.pump_motor_regeneration_off_above_bar <= self.pump_motor_off_below_bar:
-            raise ValueError("pump_motor_regeneration_off_above_bar (p_h) must be above pump_motor_off_below_bar (p1)")
-        if self.regeneration_off_above_soc <= self.machine_off_below_soc:
-            raise ValueError("regeneration_off_above_soc must be above machine_off_below_soc")
-        return self
+        return storage_windows_in_order(self)
 
 
 @dataclass(frozen=True)

@@ -75,11 +75,17 @@ class SynergyStrategySpec(Spec):
     def _order(self):
         if self.parallel_2_above_kmh <= self.electric_below_kmh:
             raise ValueError("parallel_2_above_kmh (v2) must be above electric_below_kmh (v1)")
-        if self.pump_motor_regeneration_off_above_bar <= self.pump_motor_off_below_bar:
-            raise ValueError("pump_motor_regeneration_off_above_bar (p_h) must be above pump_motor_off_below_bar (p1)")
-        if self.regeneration_off_above_soc <= self.machine_off_below_soc:
-            raise ValueError("regeneration_off_above_soc must be above machine_off_below_soc")
-        return self
+        return storage_windows_in_order(self)
+
+
+def storage_windows_in_order(spec):
+    """A synergy strategy's storage windows, each bottom below its top (p1 < p_h, the SOC's
+    machine-off level below its regeneration-off level): the spec, or ValueError."""
+    if spec.pump_motor_regeneration_off_above_bar <= spec.pump_motor_off_below_bar:
+        raise ValueError("pump_motor_regeneration_off_above_bar (p_h) must be above pump_motor_off_below_bar (p1)")
+    if spec.regeneration_off_above_soc <= spec.machine_off_below_soc:
+        raise ValueError("regeneration_off_above_soc must be above machine_off_below_soc")
+    return spec
 
 
 @dataclass(frozen=True)
