@@ -670,10 +670,20 @@ class PlanetaryRun:
         return None
 
     def feasible_at(self, k, cand):
+        """Which candidate end speeds of interval k the step delivers (``highest_first``).  A
+        strategy that weighs candidate controls may say cheaply where no path of the step can
+        (``traction_possible``, a necessary condition): the step is run only where it may."""
         soc, vgas, m = self.soc, self.vgas, len(cand)
         dem = list(zip(*self._wheel_demand(np.full(m, self.v[k]), cand, np.full(m, self.dt[k]),
                                            np.full(m, self.grade[k]))))
-        return highest_first(lambda j: self._step(k, dem[j], soc[k], vgas[k], self.band_state)[5], m)
+        possible = None
+        bound = getattr(self.strategy, "traction_possible", None)
+        if bound is not None:
+            rec = self.rec
+            possible = bound(k, dem, self.t[k + 1] - self.t[k], soc[k], vgas[k],
+                             (k == 0 or bool(rec["engine_on"][k - 1]), rec["w_e"][k - 1] if k > 0 else 0.0,
+                              self.mode_of[k - 1] if k > 0 else MODE_NONE))
+        return highest_first(lambda j: self._step(k, dem[j], soc[k], vgas[k], self.band_state)[5], m, possible)
 
     def cannot_follow(self, k):
         return f"{self.graph.name}: at t = {self.t[k]:g} s no mode can follow the cycle"

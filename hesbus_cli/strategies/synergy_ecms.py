@@ -39,6 +39,8 @@ from typing import Annotated, ClassVar, Literal, Optional
 import numpy as np
 from pydantic import Field, model_validator
 
+from hesbus_cli.components.electric import MachineLossModel
+from hesbus_cli.components.engine import optimal_operating_line
 from hesbus_cli.io.schema import Spec
 from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, Positive
 from hesbus_cli.simulation.planetary_step import ROLES, Controls, PlanetaryStepModel, controls, grid_controls
@@ -127,6 +129,7 @@ class SynergyEcms(SynergyRuleBased):
     graph: object = field(default=None, repr=False, compare=False)
     model: object = field(default=None, repr=False, compare=False)          # prepare's step model
     integrals: tuple = field(default=(), repr=False, compare=False)         # prepare's (battery, accumulator)
+    _memo: dict = field(default_factory=dict, repr=False, compare=False)    # derived once (the OOL)
 
     @classmethod
     def build(cls, spec: SynergyEcmsSpec, graph, doc) -> "SynergyEcms":
@@ -210,28 +213,8 @@ class SynergyEcms(SynergyRuleBased):
         m = self.model
         w_d, al_d, t_road = m.drive_shaft(dem)
         n = self.torque_candidates
-        pressure = m.acc.pressure(v_gas)
         parts = []
-        caps_of = {}          # modes that couple the machines alike have the same caps
-        for role in ("electric", "electric_with_engine", "direct"):
-            j = ROLES.index(role)
-            t_d = t_road + m.j_role[j] * al_d
-            key = tuple(float(m.ratio[src][j] * m.mesh[src][j]) for src in ("pump_motor", "motor_generator"))
-            if key not in caps_of:
-                caps_of[key] = m.source_caps(role, dem, soc, v_gas, dt)
-            caps = caps_of[key]
-            pm_lo, pm_hi = caps.get("pump_motor", (0.0, 0.0))
-            mg_lo, mg_hi = caps.get("motor_generator", (0.0, 0.0))
-            if not self.may_drive("pump_motor", pressure):
-                pm_hi = 0.0
-            if not self.may_drive("motor_generator", soc):
-                mg_hi = 0.0
-            if not self.may_regenerate("pump_motor", pressure):
-                pm_lo = 0.0
-            if not self.may_regenerate("motor_generator", soc):
-                mg_lo = 0.0
-            if m.engine_drive_cap(role, dem) + pm_hi + mg_hi < t_d * (1 - 1e-9) - 1e-6:
-                continue      # the mode cannot give the demand whatever its split
+        for role, t_d, pm_lo, pm_hi, mg_lo, mg_hi in self._role_ranges(dem, soc, v_gas, dt):
             if role == "electric":
                 pm = _grid(0.0, min(pm_hi, t_d), n)
                 parts.append(controls(role, pm, t_d - pm))
@@ -250,6 +233,152 @@ class SynergyEcms(SynergyRuleBased):
             speeds = np.append(np.linspace(lo, hi, self.split_candidates), min(hi, max(lo, m.split_zero_speed(dem))))
             parts.append(controls("power_split", engine_speed=speeds))
         return Controls.join(parts)
+
+    def _role_ranges(self, dem, soc: float, v_gas: float, dt: float):
+        """The one-degree-of-freedom roles whose sources together can give this interval's
+        demand whatever their split (in the order ``candidates`` weighs them), each as (role,
+        its drive-shaft torque demand, the P/M's and the M/G's drive-shaft torque ranges within
+        their drive and charge caps and the strategy's storage limits), lazily."""
+        m = self.model
+        w_d, al_d, t_road = m.drive_shaft(dem)
+        pressure = m.acc.pressure(v_gas)
+        caps_of = {}          # modes that couple the machines alike (ratio and meshes) have the same caps
+        for role in ("electric", "electric_with_engine", "direct"):
+            j = ROLES.index(role)
+            t_d = t_road + m.j_role[j] * al_d
+            key = tuple((float(m.ratio[src][j]), float(m.mesh[src][j])) for src in ("pump_motor", "motor_generator"))
+            if key not in caps_of:
+                caps_of[key] = m.source_caps(role, dem, soc, v_gas, dt)
+            caps = caps_of[key]
+            pm_lo, pm_hi = caps.get("pump_motor", (0.0, 0.0))
+            mg_lo, mg_hi = caps.get("motor_generator", (0.0, 0.0))
+            if not self.may_drive("pump_motor", pressure):
+                pm_hi = 0.0
+            if not self.may_drive("motor_generator", soc):
+                mg_hi = 0.0
+            if not self.may_regenerate("pump_motor", pressure):
+                pm_lo = 0.0
+            if not self.may_regenerate("motor_generator", soc):
+                mg_lo = 0.0
+            if m.engine_drive_cap(role, dem) + pm_hi + mg_hi < t_d * (1 - 1e-9) - 1e-6:
+                continue      # the mode cannot give the demand whatever its split
+            yield role, t_d, pm_lo, pm_hi, mg_lo, mg_hi
+
+    def traction_possible(self, k: int, dems: list, dt: float, soc: float, v_gas: float, before: tuple):
+        """For each of several wheel demands of interval k (``dems``: the forward check's
+        candidate end speeds, ``planetary.DEMAND_KEYS`` each) from this state, whether the
+        run's step may deliver it: a necessary condition, cheap beside weighing the
+        candidates.  False only where no path of the step can deliver it: no candidate
+        this strategy would weigh (``candidates``: a one-degree-of-freedom role whose
+        sources together can give the demand, or a split speed) and no fallback role
+        (``traction_roles``: parallel mode 1 and 2 within the same caps, the rules' split at
+        its minimum-BSFC or zero-M/G-power speed) could: every such path needs a role that
+        ``_role_ranges`` gives, or a split speed among those at which the engine's full
+        load, the M/G's envelope and the battery's discharge limit hold the torque balance
+        (``planetary._split_traction``'s operating point, with a margin for rounding).
+        A demand that is no traction (standing, braking) is always possible.
+
+        An indexable, judged on first use (``forward_check.highest_first`` asks from the top
+        down): the split's speeds, and bounds of the roles' caps (the engine's full load, the
+        M/G's envelope and, for a machine whose losses are not negative, the battery's
+        discharge power over its speed, the P/M's motoring limit), on arrays for every demand
+        at once; the caps themselves one demand at a time, only where those bounds allow it and
+        no split speed holds.  ``planetary.PlanetaryRun.feasible_at`` then runs the step only
+        where this says it may: the same answer as running it at every candidate, the step
+        weighing every candidate control, at a fraction of the work."""
+        m = self.model
+        eng, mg = m.eng, m.mg
+        rep = m.reports["power_split"]
+        a_mg, b_mg = rep.speed_relations[mg.name]
+        out_ratio = rep.torque_balance["output"]
+        j_a, j_b, j_c = m.split_inertia
+        d = np.asarray(dems, dtype=float).reshape(len(dems), -1)
+        vm, acc, t_w = d[:, 0], d[:, 1], d[:, 2]
+        traction = (vm > 0) & (t_w > 0)
+        w_d = vm / m.r * m.i_fd
+        al_d = acc / m.r * m.i_fd
+        t_road = t_w / (m.i_fd * m.eta_fd)
+        t_d = t_road + m.j_role[ROLES.index("power_split")] * al_d
+        # the split's speeds: the rules' (minimum-BSFC line, at least the M/G's standstill) and
+        # the M/G's standstill, and this strategy's where it weighs the split
+        idle, top = eng.idle_speed, eng.speed_max
+        w_zero = np.minimum(top, np.maximum(idle, -a_mg * w_d / b_mg))
+        w_rule = np.minimum(top, np.maximum(np.maximum(idle, np.interp(t_d / out_ratio, *self._ool())), w_zero))
+        w_max = mg.model.max_speed
+        b1, b2 = (w_max - a_mg * w_d) / b_mg, (-w_max - a_mg * w_d) / b_mg
+        lo, hi = np.maximum(idle, np.minimum(b1, b2)), np.minimum(top, np.maximum(b1, b2))
+        weighed = (hi > lo) & (t_d <= m.engine_peak_torque * out_ratio)
+        n = self.split_candidates
+        ecms = lo[:, None] + (hi - lo)[:, None] * (np.arange(n) / (n - 1))[None, :]
+        speeds = np.column_stack([w_zero, w_rule, ecms, np.minimum(hi, np.maximum(lo, w_zero))])
+        use = np.ones(speeds.shape, dtype=bool)
+        use[:, 2:] = weighed[:, None]
+        speeds = np.where(use, speeds, idle)
+        split_before = before[2] == rep.name
+        al_e = (speeds - before[1]) / dt if split_before else 0.0
+        q_d, q_e = j_a * al_d[:, None] + j_b * al_e, j_b * al_d[:, None] + j_c * al_e
+        t_sun = (t_d[:, None] + q_d) / a_mg
+        t_e = q_e - b_mg * t_sun
+        w_sun = a_mg * w_d[:, None] + b_mg * speeds
+        t_e = t_e + rep.split_mesh_loss(t_e, w_d[:, None], speeds) / speeds
+        p_member = t_sun * w_sun
+        p_shaft = np.where(p_member > 0, p_member / m.eta_mg, p_member * m.eta_mg)
+        aw = np.abs(w_sun)
+        turning = aw > 1e-3
+        p_el = mg.electric_power_array(aw, np.where(turning, p_shaft / np.where(turning, aw, 1.0), 0.0))
+        p_dis = m.battery.power_limits(soc, dt)[0]
+        t_max, t_env = eng.max_torque(speeds), mg.max_torque_array(aw)
+        margin = 1e-6
+        held = use & (t_e <= t_max + np.abs(t_max) * margin + 1e-3) \
+            & (np.abs(t_sun) <= t_env + np.abs(t_env) * margin + 1e-3) \
+            & (~turning | (p_el <= p_dis + (abs(p_dis) + np.abs(p_el)) * margin + 1.0))
+        split = (~traction | held.any(axis=1)).tolist()
+        # the one-degree-of-freedom roles, first within bounds of the caps on arrays (the engine's
+        # full load, the M/G's envelope, the P/M's motoring limit at the gas pressure: each cap
+        # is at most its bound), then where those allow it by the caps themselves
+        pressure = m.acc.pressure(v_gas)
+        pm_on = self.may_drive("pump_motor", pressure)
+        p_mg = p_dis - m.ele.accessory_power          # the M/G's traction cap: this power at most
+        mg_on = self.may_drive("motor_generator", soc) and p_mg > 0
+        loose = np.zeros(len(dems), dtype=bool)
+        for role in ("electric", "electric_with_engine", "direct"):
+            j = ROLES.index(role)
+            t_role = t_road + m.j_role[j] * al_d
+            cap = np.zeros(len(dems))
+            r_e = float(m.ratio["engine"][j])
+            if r_e:
+                w_in = r_e * w_d
+                c = eng.max_torque(np.maximum(w_in, idle))
+                if m.clutch_slip is not None:
+                    c = np.where(w_in < idle, np.minimum(c, m.clutch_slip), c)
+                cap += np.where(w_in > top, 0.0, c * r_e * float(m.mesh["engine"][j]))
+            for src, on, eta in (("pump_motor", pm_on, m.eta_pm), ("motor_generator", mg_on, m.eta_mg)):
+                ratio = abs(float(m.ratio[src][j]))
+                if not ratio or not on:
+                    continue
+                w_s = ratio * w_d
+                if src == "pump_motor":
+                    c = m.hyd.torque_range_array(w_s, v_gas)[1]
+                else:
+                    c = mg.max_torque_array(w_s)
+                    if _losses_not_negative(mg):
+                        # a machine that loses power draws at least its shaft power
+                        with np.errstate(divide="ignore"):
+                            c = np.minimum(c, np.where(w_s > 0, p_mg / w_s, np.inf))
+                cap += np.maximum(0.0, c * ratio * eta * float(m.mesh[src][j]))
+            loose |= cap + np.abs(cap) * margin + 1e-3 >= t_role * (1 - 1e-9) - 1e-6
+        loose = loose.tolist()
+
+        def judge(j):
+            return split[j] or (loose[j] and next(self._role_ranges(dems[j], soc, v_gas, dt), None) is not None)
+        return _Judged(judge, len(dems))
+
+    def _ool(self) -> tuple:
+        """The engine's minimum-BSFC line as (torques, speeds), as the run's split reads it."""
+        if "ool" not in self._memo:
+            _, ool_w, ool_t = optimal_operating_line(self.model.eng)
+            self._memo["ool"] = (ool_t, ool_w)
+        return self._memo["ool"]
 
     def choose_traction(self, k: int, dem, dt: float, soc: float, v_gas: float, before: tuple):
         """The candidate control of least fuel power + s_b · battery power + s_a · accumulator
@@ -278,6 +407,34 @@ class SynergyEcms(SynergyRuleBased):
         if not np.isfinite(cost[j]):
             return None
         return c.at(j)
+
+
+def _losses_not_negative(machine) -> bool:
+    """Whether every loss coefficient of the machine's loss model is at least 0 (it then draws at
+    least its shaft power: ``ElectricDrive.traction_cap`` at power P is at most P / ω)."""
+    model = machine.model
+    if not isinstance(model, MachineLossModel):
+        return False
+    return min(model.copper_motoring, model.copper_generating, model.load_motoring, model.load_generating,
+               model.no_load_linear, model.no_load_quadratic) >= 0 and model.load_knee_speed > 0
+
+
+class _Judged:
+    """A sequence of booleans, each judged on first use."""
+
+    __slots__ = ("judge", "values")
+
+    def __init__(self, judge, n: int):
+        self.judge, self.values = judge, [None] * n
+
+    def __len__(self):
+        return len(self.values)
+
+    def __getitem__(self, j: int) -> bool:
+        v = self.values[j]
+        if v is None:
+            v = self.values[j] = bool(self.judge(j))
+        return v
 
 
 def _grid(lo: float, hi: float, n: int) -> np.ndarray:
