@@ -23,6 +23,23 @@ one run each; the figures vary by some 10-30 % with the load), before (a1115be) 
 (The brief's figures, 5 s and 89 s for the arterial, 210 s for the commuter, were taken on a
 more loaded machine.)  Of the arterial single pass's forward check, the step ran 1910 times
 before (every candidate from the top down to the first feasible one), 115 after.
+
+Why the default runs take 16 and 12 runs (``balance.cyclic_accumulator``): the end pressure
+jumps.  Arterial: g = p_end - p0 is +52.6 bar from 250 bar, and across 295.146 -> 295.171 bar it
+falls from +17.5 to -15.9 bar: one interval (t = 273 s, 64 km/h) flips between parallel mode 2
+and parallel mode 1 on the P/M and M/G, the P/M's second taking 33 bar that the last braking
+does not give back (every other interval, the speed and the fuel within 0.1 % the same).  No
+start in [125, 320] bar ends within 1 bar (a scan every 5 bar: g from +177 to +16 bar below
+the jump, -13 to -17 above): the secant and bisection take 12 runs to close the bracket to
+0.025 bar around the jump, then the 4 fixed-point runs alternate 285.7 -> 306.4 -> 290.9 ->
+309.9 bar (driven again and again the bus would swing between two cycles).  Commuter: the same
+at 272.41 -> 272.69 bar (+15.0 to -24.7 bar), 12 runs (the limit), the fixed point stopping
+at once (it would repeat a start).  Neither a staircase nor the 1-bar tolerance: a jump in a
+strategy decision.  Stopping the bisection once its bracket is narrower than the tolerance
+would save 5 runs on the arterial with the same result, but it is not honest in general: on
+denver_16th_st_mall_bus g steps +8.5 bar at 236.10 and -4.3 bar at 237.03 and the run between
+(236.715 bar) balances within 0.32 bar, found only by that refinement (tried: it changed the
+result there).
 """
 
 from __future__ import annotations
