@@ -28,6 +28,7 @@ method adds only the dynamics.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -39,6 +40,12 @@ from hesbus_cli.simulation.result import RunResult
 
 DEFAULT_DT_S = 0.01          # the issue's 10 ms: a tenth of the fastest lag of the bundled buses
 MAX_DT_S = 0.1               # above this the engine's 0.3 s lag and the 0.6 s shifts are not resolved
+
+
+def lag_share(time_constant_s: float, step_s: float) -> float:
+    """Eqs. (2) and (3): the share of the gap to its command a first-order lagged torque closes
+    over one step, exact (``1 - exp(-h / tau)``; 1 for no lag)."""
+    return 1.0 if time_constant_s <= 0 else 1.0 - math.exp(-step_s / time_constant_s)
 
 
 @dataclass(frozen=True)

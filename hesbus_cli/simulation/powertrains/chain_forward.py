@@ -50,7 +50,7 @@ import numpy as np
 from hesbus_cli.components.driveline import FrictionClutch, Gearbox
 from hesbus_cli.errors import InputError
 from hesbus_cli.simulation.audit import Ledger
-from hesbus_cli.simulation.forward import ForwardResult, driver_demand, road_coefficients, standing
+from hesbus_cli.simulation.forward import ForwardResult, driver_demand, lag_share, road_coefficients, standing
 
 LOCKED, SLIPPING, OPEN, OFF = "engaged", "slipping", "open", "off"   # OFF: the engine stopped, its clutch open
 SPEED_CONTROL_TIME_S = 0.2       # the engine's speed controller: a speed error closes in about this long
@@ -135,7 +135,7 @@ class ChainForward:
         self.t_max = _Curve(eng.max_torque, w_top)
         self.t_ct = _Curve(eng.closed_throttle_torque, w_top)
         tau = eng.time_constant_s
-        self.lag = 1.0 if tau <= 0 else 1.0 - math.exp(-h / tau)
+        self.lag = lag_share(tau, h)
         self.tau_speed = max(SPEED_CONTROL_TIME_S, 2 * tau)
         self.j_e = sum(j[: self.ci + 1])          # the shafts on the engine's side of the clutch
         if self.j_e <= 0:

@@ -18,11 +18,10 @@ life are read the same way.
 
 from __future__ import annotations
 
-import math
 import numpy as np
 
 from hesbus_cli.simulation.core import STANDSTILL
-from hesbus_cli.simulation.forward import driver_demand, road_coefficients, standing
+from hesbus_cli.simulation.forward import driver_demand, lag_share, road_coefficients, standing
 from hesbus_cli.simulation.powertrains.electric_result import ForwardElectricResult
 
 
@@ -46,7 +45,7 @@ class ElectricForward:
         self.cneg = [a / b for a, b in zip(ratio, eff)]
         self.mass = pt.mass_kg                  # every rotor turns with the wheels
         tau = pt.machine.time_constant_s
-        self.lag = 1.0 if tau <= 0 else 1.0 - math.exp(-h / tau)
+        self.lag = lag_share(tau, h)
         self.v_regen = self.strategy.regeneration_min_speed
         c0, c1, c2, fg = road_coefficients(graph, ref.grade)
         self.c0, self.c1, self.c2, self.fg = c0.tolist(), c1.tolist(), c2.tolist(), fg.tolist()

@@ -41,7 +41,7 @@ from hesbus_cli.errors import InputError
 from hesbus_cli.simulation.audit import Ledger, electric_terms, hydraulic_terms
 from hesbus_cli.simulation.core import STANDSTILL
 from hesbus_cli.simulation.drives import ElectricDrive
-from hesbus_cli.simulation.forward import ForwardResult
+from hesbus_cli.simulation.forward import ForwardResult, lag_share
 from hesbus_cli.simulation.hybrid import ChainStarter, decide_interval, make_drive
 from hesbus_cli.simulation.parallel_step import ParallelStepModel
 from hesbus_cli.simulation.powertrains.chain_forward import LOCKED, OFF, OPEN, ChainForward
@@ -108,7 +108,7 @@ class ParallelForward(ChainForward):
         self.eta_m = [self.cmp * math.prod(self.cpos[g][self.kj:]) / rm for g, rm in enumerate(self.rho_m)]
         self.starter = ChainStarter(graph, path, drive, strategy)
         tau_m = getattr(mp.source, "time_constant_s", 0.0)
-        self.lag_m = 1.0 if tau_m <= 0 else 1.0 - math.exp(-self.h / tau_m)
+        self.lag_m = lag_share(tau_m, self.h)
         self._tm = self._tm_cmd = 0.0
         self._state_now = None
         self.crank_left, self.crank_power, self.cranked = 0.0, 0.0, False
