@@ -22,11 +22,12 @@ from hesbus_cli import api
 from hesbus_cli.analyses.fuel import summary
 from hesbus_cli.analyses.performance import forward_performance, performance
 from hesbus_cli.io.cycle_files import load_cycle
+from hesbus_cli.io.profile_files import load_profile
 from hesbus_cli.loader.vehicle_files import load_vehicle
 from hesbus_cli.simulation import run, run_forward
 from hesbus_cli.simulation.forward import reference
 from hesbus_cli.simulation.powertrains import powertrain_of
-from hesbus_cli.simulation.powertrains.planetary_forward import LOCKED, SPLIT, PlanetaryForward
+from hesbus_cli.simulation.powertrains.planetary_forward import FREE, LOCKED, PARK, SPLIT, PlanetaryForward
 from hesbus_cli.simulation.result import STANDARD_SERIES
 
 
@@ -154,6 +155,79 @@ def test_a_mode_change_keeps_angular_momentum(hesv, ccbc):
     assert e0 - e1 == pytest.approx(lost, rel=1e-9)
     assert rotors == pytest.approx(e1 - 0.5 * plant.j_vehicle_d * w_d2 ** 2
                                    - (e0 - 0.5 * plant.j_vehicle_d * w_d ** 2), rel=1e-9)
+
+
+def _idealised():
+    return load_vehicle("hesv", profile=load_profile("paper_idealised")[0])
+
+
+def test_with_delta_declared_a_release_into_the_split_keeps_the_engine_turning(ccbc):
+    """With delta declared no shaft's inertia is counted apart from the vehicle but the free
+    engine's own flywheel, which carries its angular momentum through every change of
+    kinematics: leaving a lock for the split, or idling declutched for the parking charge,
+    changes no speed (before, the momentum balance had no inertia on the engine's degree of
+    freedom and stopped the engine and the bus: the split was entered at w_e = 0)."""
+    plant = PlanetaryForward(powertrain_of(_idealised()), reference(ccbc, 0.01))
+    assert plant.rot == [] and plant.j_free > 0.0
+    v = 6.08
+    p1 = plant.m_p1
+    plant.config, plant.mode, plant.on = LOCKED, p1, True
+    plant.w_e = plant.rho_e[p1] * plant.k * v
+    w_lock = plant.w_e
+    v2, rotors, lost = plant._change(v, SPLIT, plant.m_split)
+    assert (plant.config, v2) == (SPLIT, pytest.approx(v, rel=1e-12))
+    assert plant.w_e == pytest.approx(w_lock, rel=1e-12)
+    assert rotors == pytest.approx(0.0, abs=1e-6) and lost == pytest.approx(0.0, abs=1e-6)
+    # the engine idling declutched goes into the parking charge at its own speed
+    idle = plant.eng.idle_speed
+    plant.config, plant.mode, plant.w_e = FREE, plant.m_elec, idle
+    v3, _, lost = plant._change(0.0, PARK, plant.m_park)
+    assert plant.w_e == pytest.approx(idle, rel=1e-12) and lost == pytest.approx(0.0, abs=1e-6)
+
+
+@pytest.fixture(scope="module")
+def idealised_runs(ccbc):
+    graph = _idealised()
+    return run_forward(graph, ccbc, dt_s=0.01), run(graph, ccbc, balance=False)
+
+
+def test_under_the_papers_assumptions(idealised_runs):
+    """``paper_idealised`` (delta = 1, no shift time, no torque lag) on the CCBC, both from SOC
+    0.60 and 150 bar.  Measured: equivalent fuel 21.23 L/100 km forward against 20.85 backward
+    (+1.8 %), engine fuel 18.17 against 18.45 (−1.5 %), SOC 0.492 against 0.515, the speed within
+    0.80 km/h, the audit to 1e-11.  The paper's 0.5 % is not met, for a measured cause the profile
+    does not take out: each mode change of the forward plant takes time the backward run's
+    intervals give none (the engine cranked 0.3 s at each of its 24 starts, brought to its
+    clutch's speed and locked before the split), 13.5 s in all in which the M/G drives alone
+    (0.10 kWh from the battery) and the engine burns 0.029 kg spinning up its own flywheel,
+    whose spin energy goes at its stops (0.034 kWh into the rotors); 13 s less in the split
+    (248 s against 261 s), the battery carrying the difference (0.41 kWh into the M/G against
+    0.19 kWh backward)."""
+    fwd_r, back_r = idealised_runs
+    fwd, back = summary(fwd_r), summary(back_r)
+    assert abs(fwd_r.audit.residual_fraction) < 1e-6
+    assert fwd["max_speed_error_kmh"] < 1.0
+    ratio = fwd["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"]
+    assert 1.0 < ratio < 1.03
+    assert 0.97 < fwd["engine_fuel_l_per_100km"] / back["engine_fuel_l_per_100km"] < 1.0
+    # the engine is never in the split, nor running at all, below its idle
+    eng = next(c for c in fwd_r.graph.components.values() if hasattr(c, "idle_speed"))
+    on = fwd_r.rec["engine_on"] > 0
+    assert np.min(fwd_r.rec["w_e"][on]) > 0.95 * eng.idle_speed
+
+
+def test_with_delta_declared_and_the_lags_kept(ccbc):
+    """``chassis.rotating_mass_factor = 1.1`` alone (the lags and shift time kept): it runs, its
+    audit closes and the running engine never sits at its stall floor.  Measured: equivalent
+    fuel 22.75 L/100 km against 21.71 backward, the engine at 98.4 rad/s at the least (idle
+    99.2), 1.72 km/h at most."""
+    graph = load_vehicle("hesv", overrides={"chassis.rotating_mass_factor": 1.1})
+    fwd = run_forward(graph, ccbc, dt_s=0.01)
+    assert abs(fwd.audit.residual_fraction) < 1e-6
+    eng = next(c for c in graph.components.values() if hasattr(c, "idle_speed"))
+    on = fwd.rec["engine_on"] > 0
+    assert np.min(fwd.rec["w_e"][on]) > 0.95 * eng.idle_speed
+    assert fwd.max_speed_error_kmh < 2.0
 
 
 def test_forward_performance_shares_the_steady_physics(hesv):

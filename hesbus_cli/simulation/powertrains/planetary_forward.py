@@ -170,15 +170,19 @@ class PlanetaryForward:
         rs = reports[self.m_split]
         self.a_mg, self.b_mg = rs.speed_relations[mg.name]
         self.tb_out = rs.torque_balance["output"]
+        # the rotors a change of kinematics must keep the angular momentum of (``_change``): those
+        # above and, with delta declared, the engine's own flywheel, which it carries into every
+        # configuration (locked, its speed is the lock's: a clutch or brake that opens changes no speed)
+        self.rot_x = self.rot + ([(self.crank, self.j_free)] if self.j_free > 0.0 else [])
         # every mode's shaft coefficients (ω = a ω_d + b ω_e) and the engine's ratio where it is locked
         self.coef, self.rho_e = {}, {}
         for name, rep in reports.items():
             if rep.dof == 2:
-                self.coef[name] = {s: rep.shaft_relations.get(s, (0.0, 0.0)) for s, _ in self.rot}
+                self.coef[name] = {s: rep.shaft_relations.get(s, (0.0, 0.0)) for s, _ in self.rot_x}
             elif name == self.m_park:
-                self.coef[name] = {s: (0.0, rep.shaft_ratios.get(s, 0.0)) for s, _ in self.rot}
+                self.coef[name] = {s: (0.0, rep.shaft_ratios.get(s, 0.0)) for s, _ in self.rot_x}
             else:
-                self.coef[name] = {s: (rep.shaft_ratios.get(s, 0.0), 0.0) for s, _ in self.rot}
+                self.coef[name] = {s: (rep.shaft_ratios.get(s, 0.0), 0.0) for s, _ in self.rot_x}
                 if self.crank in rep.shaft_ratios:
                     self.rho_e[name] = rep.shaft_ratios[self.crank]
         # the split's rotors: ½ (A ω_d² + 2 B ω_d ω_e + C ω_e²)
@@ -241,7 +245,7 @@ class PlanetaryForward:
         """Every rotor's speed in a configuration (the engine's own where it is declutched)."""
         c = self.coef[mode]
         out = []
-        for s, _ in self.rot:
+        for s, _ in self.rot_x:
             if s == self.crank and config in (FREE, MGFREE):
                 out.append(w_e)
             elif config == MGFREE and s == self.mg_shaft:
@@ -275,7 +279,7 @@ class PlanetaryForward:
         use_d = config != PARK and v > 0.0
         use_e = config in (SPLIT, PARK) or (config == FREE and self.on)
         rows, keep = [], []
-        for s, _ in self.rot:
+        for s, _ in self.rot_x:
             if s == self.crank and config == FREE:
                 rows.append((0.0, 1.0 if self.on else 0.0))
                 keep.append(self.on)
@@ -289,7 +293,7 @@ class PlanetaryForward:
         n = len(idx)
         mm = np.zeros((n, n))
         rhs = np.zeros(n)
-        for (_, jj), row, om, kp in zip(self.rot, rows, old, keep):
+        for (_, jj), row, om, kp in zip(self.rot_x, rows, old, keep):
             if not kp:
                 continue
             rr = np.array([row[c] for c in idx])
@@ -300,14 +304,19 @@ class PlanetaryForward:
             rhs[0] += self.j_vehicle_d * w_d
         q = [0.0, 0.0]
         if n:
-            sol = np.linalg.solve(mm, rhs) if abs(np.linalg.det(mm)) > 1e-12 else np.zeros(n)
+            if abs(np.linalg.det(mm)) <= 1e-12:
+                # a degree of freedom with no rotor on it has no speed that keeps angular momentum (a
+                # model without the inertia it needs: not to be hidden by stopping the shafts)
+                raise RuntimeError(f"{self.graph.name}: the change from {self.config} {self.mode} to {config} "
+                                   f"{mode} has a degree of freedom without inertia")
+            sol = np.linalg.solve(mm, rhs)
             for c, x in zip(idx, sol.tolist()):
                 q[c] = x
         if not use_d:
             q[0] = w_d if config == PARK else 0.0
         new = [row[0] * (q[0] if config != PARK else 0.0) + row[1] * q[1] for row in rows]
-        e_old = sum(0.5 * jj * om * om for (_, jj), om, kp in zip(self.rot, old, keep) if kp)
-        e_new = sum(0.5 * jj * om * om for (_, jj), om, kp in zip(self.rot, new, keep) if kp)
+        e_old = sum(0.5 * jj * om * om for (_, jj), om, kp in zip(self.rot_x, old, keep) if kp)
+        e_new = sum(0.5 * jj * om * om for (_, jj), om, kp in zip(self.rot_x, new, keep) if kp)
         dv_e = 0.5 * self.j_vehicle_d * (q[0] * q[0] - w_d * w_d) if use_d else 0.0
         lost = e_old - e_new - dv_e
         self.config, self.mode = config, mode
