@@ -33,16 +33,6 @@ from hesbus_cli.simulation.result import STANDARD_SERIES
 
 
 @pytest.fixture(scope="module")
-def tv():
-    return load_vehicle("tv")
-
-
-@pytest.fixture(scope="module")
-def ccbc():
-    return load_cycle("ccbc")
-
-
-@pytest.fixture(scope="module")
 def forward_tv(tv, ccbc):
     return run_forward(tv, ccbc, dt_s=0.01)
 

@@ -21,7 +21,6 @@ import pytest
 from hesbus_cli import api
 from hesbus_cli.analyses.fuel import summary
 from hesbus_cli.analyses.performance import forward_performance, performance
-from hesbus_cli.io.cycle_files import load_cycle
 from hesbus_cli.io.profile_files import load_profile
 from hesbus_cli.loader.vehicle_files import load_vehicle
 from hesbus_cli.simulation import run, run_forward
@@ -29,16 +28,6 @@ from hesbus_cli.simulation.forward import reference
 from hesbus_cli.simulation.powertrains import powertrain_of
 from hesbus_cli.simulation.powertrains.planetary_forward import FREE, LOCKED, PARK, SPLIT, PlanetaryForward
 from hesbus_cli.simulation.result import STANDARD_SERIES
-
-
-@pytest.fixture(scope="module")
-def hesv():
-    return load_vehicle("hesv")
-
-
-@pytest.fixture(scope="module")
-def ccbc():
-    return load_cycle("ccbc")
 
 
 @pytest.fixture(scope="module")

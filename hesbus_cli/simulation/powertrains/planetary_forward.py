@@ -57,15 +57,13 @@ the energy audit closes by construction.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from hesbus_cli.errors import InputError
 from hesbus_cli.components.engine import optimal_operating_line
 from hesbus_cli.simulation.core import STANDSTILL
 from hesbus_cli.simulation.drives import ElectricDrive, HydraulicDrive
-from hesbus_cli.simulation.forward import driver_demand, road_coefficients, standing
+from hesbus_cli.simulation.forward import driver_demand, lag_share, road_coefficients, standing
 from hesbus_cli.simulation.planetary import (
     START_KEYS,
     PlanetaryResult,
@@ -200,12 +198,12 @@ class PlanetaryForward:
         self.t_max = Curve(eng.max_torque, w_top)
         self.t_ct = Curve(eng.closed_throttle_torque, w_top)
         tau = eng.time_constant_s
-        self.lag_e = 1.0 if tau <= 0 else 1.0 - math.exp(-h / tau)
+        self.lag_e = lag_share(tau, h)
         self.tau_speed = max(SPEED_CONTROL_TIME_S, 2 * tau)
         tau_m = getattr(mg, "time_constant_s", 0.0) or 0.0
-        self.lag_m = 1.0 if tau_m <= 0 else 1.0 - math.exp(-h / tau_m)
+        self.lag_m = lag_share(tau_m, h)
         tau_p = getattr(pm, "time_constant_s", 0.0) or 0.0
-        self.lag_p = 1.0 if tau_p <= 0 else 1.0 - math.exp(-h / tau_p)
+        self.lag_p = lag_share(tau_p, h)
         c0, c1, c2, fg = road_coefficients(graph, ref.grade)
         self.c0, self.c1, self.c2, self.fg = c0.tolist(), c1.tolist(), c2.tolist(), fg.tolist()
         self.f_ff = driver_demand(graph, ref).tolist()
