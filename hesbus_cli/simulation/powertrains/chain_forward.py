@@ -401,8 +401,9 @@ class ChainForward:
             elif state == SLIPPING:
                 t_c = want_c
             tau = t_c
-        # what the tyres still carry besides the engine's side: a machine's drive within it
-        self.grip_left = self.t_grip[i] - self._engine_side_at_wheels(tau, k0, g)
+        if self.kj is not None:
+            # what the tyres still carry besides the engine's side: a machine's drive within it
+            self.grip_left = self.t_grip[i] - self._engine_side_at_wheels(tau, k0, g)
         saturated = self._machine(i, v0, g, saturated)
         if self.kj is None:
             t_drive, first = self._steady(tau, k0, g), None
