@@ -112,6 +112,7 @@ class ChainForward:
         # the rotors a lock keeps the momentum of, per shaft (a hybrid's machine joins its own,
         # ``j_lock_wheel`` the wheel shaft's beyond m_kin)
         self.j_lock, self.j_lock_wheel = list(j), 0.0
+        self.grip_left = math.inf                # what the tyres carry besides the engine's side (a hybrid's)
         self.m_kin = ch.mass_kg * delta if delta is not None else ch.mass_kg + j[-1] / r ** 2
         gears = self.gearbox.n_states if self.gearbox is not None else 1
         self.rho, self.cpos, self.cneg = [], [], []
