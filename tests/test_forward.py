@@ -460,3 +460,24 @@ def test_a_declared_rotating_mass_factor_with_the_engines_lag_keeps_the_audit(cc
     s = fwd.series
     idle = graph.primary.source.idle_speed
     assert np.sum(s["engine_on"] & (s["engine_speed"] < 0.8 * idle)) == 0
+
+
+def test_a_weighing_strategy_decides_once_per_interval_not_per_step(ccbc, monkeypatch):
+    """The ECMS forward weighs its candidates as a supervisory controller does: about once per
+    traction interval of the cycle (and again only where the held choice cannot be met), not
+    at every 10 ms step of the plant."""
+    import hesbus_cli.simulation.powertrains.parallel_forward as pf
+
+    weighed = []
+    real = pf.decide_interval
+
+    def counting(*args, **kwargs):
+        if len(args) > 11 and args[11] is not None:
+            weighed.append(args[11][1])            # the interval the decision is for
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(pf, "decide_interval", counting)
+    run_forward(api.load_vehicle("hev", strategy="ecms"), ccbc, dt_s=0.01)
+    traction_intervals = len(set(weighed))
+    assert 300 < traction_intervals < len(ccbc.time_s)
+    assert len(weighed) < 1.5 * traction_intervals        # against 131 300 steps
