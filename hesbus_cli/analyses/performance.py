@@ -160,7 +160,7 @@ def _forward_plant(graph, ref):
     plant_class = pt.forward_plant()
     if plant_class is None:
         raise InputError(f"{graph.name}: the forward method (--method forward) is not built yet for a "
-                         f"{graph.powertrain}; it runs the TV, the parallel hybrids and the BEV (the backward method runs every bus)")
+                         f"{graph.powertrain} (its powertrain module gives no forward plant; the backward method runs it)")
     return plant_class(pt, ref, graph.strategy, pt.performance_levels())
 
 

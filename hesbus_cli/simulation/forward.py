@@ -125,7 +125,7 @@ def simulate_forward(powertrain, cycle, *, dt_s: float = DEFAULT_DT_S, driver: D
     plant_class = powertrain.forward_plant()
     if plant_class is None:
         raise InputError(f"{powertrain.graph.name}: the forward method (--method forward) is not built yet for a "
-                         f"{powertrain.type}; it runs the TV, the parallel hybrids and the BEV (the backward method runs every bus)")
+                         f"{powertrain.type} (its powertrain module gives no forward plant; the backward method runs it)")
     strategy = strategy if strategy is not None else powertrain.graph.strategy
     if strategy is not None:
         # as every backward run's strategy, it sees the whole cycle first (``core.Strategy.prepare``):
