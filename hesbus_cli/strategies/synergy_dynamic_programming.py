@@ -57,21 +57,19 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
-from typing import Annotated, ClassVar, Literal, Optional
+from typing import ClassVar, Literal, Optional
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from hesbus_cli.errors import SimulationError
 from hesbus_cli.io.schema import Spec
-from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, Positive
+from hesbus_cli.io.specs import Efficiency, Notes, Positive
 from hesbus_cli.simulation.planetary_step import ROLES, SPLIT, Controls, PlanetaryStepModel, controls, grid_controls
 from hesbus_cli.strategies.dynamic_programming import BIG
 from hesbus_cli.strategies.synergy_ecms import ROLE_FALLBACK
-from hesbus_cli.strategies.synergy_rule_based import (KMH, RPM, SynergyModes, SynergyRuleBased, check_modes,
-                                                   storage_windows_in_order)
+from hesbus_cli.strategies.synergy_rule_based import KMH, RPM, SynergyRuleBased, SynergyWindowsSpec, check_modes
 
-Soc = Annotated[float, Field(ge=0, le=1)]
 # fuel energy per unit of stored energy an end level is short of its start: above what making it
 # with the engine costs (about 2.5-3), so the optimum ends where it began; no more, since the
 # cost-to-go's kink at the start level, interpolated, biases the optimum by about the price
@@ -86,20 +84,11 @@ FALLBACK_KG = 1e-3
 UNREACHABLE_KG = 1e6
 
 
-class SynergyDynamicProgrammingSpec(Spec):
+class SynergyDynamicProgrammingSpec(SynergyWindowsSpec):
     """The fuel optimum over the whole cycle (dynamic programming) for the hydraulic/electric
     synergy bus: SOC × accumulator pressure; braking and standing as the rule-based strategy."""
 
     type: Literal["synergy_dynamic_programming"]
-    modes: SynergyModes
-    regeneration_1_above_kmh: Positive
-    regeneration_min_speed_kmh: NonNegative = 5.0
-    pump_motor_off_below_bar: Positive
-    pump_motor_regeneration_off_above_bar: Positive
-    machine_off_below_soc: Soc
-    regeneration_off_above_soc: Soc
-    parking_charge_below_bar: Optional[Positive] = None
-    parking_engine_speed_rpm: Positive = 1500.0
     soc_grid: int = Field(default=81, ge=3, le=801, description="SOC levels on the grid")
     soc_half_width: float = Field(default=0.08, gt=0, le=0.5,
                                   description="the SOC grid spans the start SOC ± this (above machine_off_below_soc)")
@@ -116,10 +105,6 @@ class SynergyDynamicProgrammingSpec(Spec):
                                   "(simulate); omitted: p_h")
     equivalent_fuel_conversion_efficiency: Efficiency
     notes: Notes = None
-
-    @model_validator(mode="after")
-    def _order(self):
-        return storage_windows_in_order(self)
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field, replace
 from typing import Annotated, ClassVar, Literal, Optional
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from hesbus_cli.components.electric import MachineLossModel
 from hesbus_cli.components.engine import optimal_operating_line
@@ -45,26 +45,16 @@ from hesbus_cli.io.schema import Spec
 from hesbus_cli.io.specs import Efficiency, NonNegative, Notes, Positive
 from hesbus_cli.simulation.planetary_step import ROLES, Controls, PlanetaryStepModel, controls, grid_controls
 from hesbus_cli.strategies.ecms import ErrorIntegral
-from hesbus_cli.strategies.synergy_rule_based import (KMH, RPM, SynergyModes, SynergyRuleBased, check_modes,
-                                                   storage_windows_in_order)
+from hesbus_cli.strategies.synergy_rule_based import KMH, RPM, SynergyRuleBased, SynergyWindowsSpec, check_modes
 
 Soc = Annotated[float, Field(ge=0, le=1)]
 
 
-class SynergyEcmsSpec(Spec):
+class SynergyEcmsSpec(SynergyWindowsSpec):
     """Adaptive ECMS of the hydraulic/electric synergy bus: two equivalence factors, each
     with PI feedback on its own storage; braking and standing as the rule-based strategy."""
 
     type: Literal["synergy_ecms"]
-    modes: SynergyModes
-    regeneration_1_above_kmh: Positive
-    regeneration_min_speed_kmh: NonNegative = 5.0
-    pump_motor_off_below_bar: Positive
-    pump_motor_regeneration_off_above_bar: Positive
-    machine_off_below_soc: Soc
-    regeneration_off_above_soc: Soc
-    parking_charge_below_bar: Optional[Positive] = None
-    parking_engine_speed_rpm: Positive = 1500.0
     battery_equivalence_factor: Positive = Field(
         description="s_b0: fuel energy per unit of battery energy at the target (about 1 / (engine x "
                     "M/G path efficiency), 2-4)")
@@ -94,10 +84,6 @@ class SynergyEcmsSpec(Spec):
     split_candidates: int = Field(default=16, ge=3, le=100, description="engine speeds weighed in the split")
     equivalent_fuel_conversion_efficiency: Efficiency
     notes: Notes = None
-
-    @model_validator(mode="after")
-    def _order(self):
-        return storage_windows_in_order(self)
 
 
 ROLE_FALLBACK = ("electric_with_engine", "direct", "power_split")

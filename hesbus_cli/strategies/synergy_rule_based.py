@@ -78,6 +78,26 @@ class SynergyStrategySpec(Spec):
         return storage_windows_in_order(self)
 
 
+class SynergyWindowsSpec(Spec):
+    """What a synergy strategy that weighs candidate controls (the ECMS, the dynamic programme)
+    declares as the rule-based one does: Table 1's modes, braking's speeds and each storage's
+    window (p1 .. p_h, the SOC's machine-off .. regeneration-off), in order."""
+
+    modes: SynergyModes
+    regeneration_1_above_kmh: Positive
+    regeneration_min_speed_kmh: NonNegative = 5.0
+    pump_motor_off_below_bar: Positive
+    pump_motor_regeneration_off_above_bar: Positive
+    machine_off_below_soc: Annotated[float, Field(ge=0, le=1)]
+    regeneration_off_above_soc: Annotated[float, Field(ge=0, le=1)]
+    parking_charge_below_bar: Optional[Positive] = None
+    parking_engine_speed_rpm: Positive = 1500.0
+
+    @model_validator(mode="after")
+    def _order(self):
+        return storage_windows_in_order(self)
+
+
 def storage_windows_in_order(spec):
     """A synergy strategy's storage windows, each bottom below its top (p1 < p_h, the SOC's
     machine-off level below its regeneration-off level): the spec, or ValueError."""
