@@ -87,6 +87,16 @@ class _Curve:
 Curve = _Curve                   # public for the other forward plants (``planetary_forward``)
 
 
+def engine_response(eng, h: float) -> tuple:
+    """What a forward plant reads of its engine each step of h: the full-load and the
+    closed-throttle torque curves (``Curve``), the share of Eq. (2)'s lag a step closes, and
+    the time its speed controller takes (``SPEED_CONTROL_TIME_S``, slower behind a slow lag)."""
+    w_top = eng.speed_max * 1.2
+    tau = eng.time_constant_s
+    return (Curve(eng.max_torque, w_top), Curve(eng.closed_throttle_torque, w_top), lag_share(tau, h),
+            max(SPEED_CONTROL_TIME_S, 2 * tau))
+
+
 class ChainForward:
     """Forward plant of a conventional bus (see the module docstring)."""
 
@@ -132,12 +142,8 @@ class ChainForward:
         self.slip_torque = self.clutch.slip_torque
         self.shift_time = self.gearbox.shift_time_s if self.gearbox is not None else 0.0
         self.p_acc = ch.accessory_power_w
-        w_top = eng.speed_max * 1.2
-        self.t_max = _Curve(eng.max_torque, w_top)
-        self.t_ct = _Curve(eng.closed_throttle_torque, w_top)
+        self.t_max, self.t_ct, self.lag, self.tau_speed = engine_response(eng, h)
         tau = eng.time_constant_s
-        self.lag = lag_share(tau, h)
-        self.tau_speed = max(SPEED_CONTROL_TIME_S, 2 * tau)
         self.j_e = sum(j[: self.ci + 1])          # the shafts on the engine's side of the clutch
         if self.j_e <= 0:
             # with delta declared no rotor is counted apart from the vehicle (as the backward method

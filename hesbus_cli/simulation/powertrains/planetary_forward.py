@@ -72,13 +72,7 @@ from hesbus_cli.simulation.planetary import (
     planetary_parts,
     split_traction,
 )
-from hesbus_cli.simulation.powertrains.chain_forward import (
-    SPEED_CONTROL_TIME_S,
-    SYNC_SHARE,
-    SYNC_TIME_S,
-    SYNC_TOL_RAD_S,
-    Curve,
-)
+from hesbus_cli.simulation.powertrains.chain_forward import SYNC_SHARE, SYNC_TIME_S, SYNC_TOL_RAD_S, engine_response
 from hesbus_cli.simulation.starts import crank_energy, electric_crank_energy, fuel_crank_kg
 
 CRANK_TIME_S = 0.3           # a start: the engine brought from rest to idle in this long (as the parallel hybrids)
@@ -194,12 +188,7 @@ class PlanetaryForward:
                                   for c in graph.components.values()))
         self.rho_ring = reports[self.m_elec].shaft_ratios[clutch_ring]
         _, self.ool_w, self.ool_t = optimal_operating_line(eng)
-        w_top = eng.speed_max * 1.2
-        self.t_max = Curve(eng.max_torque, w_top)
-        self.t_ct = Curve(eng.closed_throttle_torque, w_top)
-        tau = eng.time_constant_s
-        self.lag_e = lag_share(tau, h)
-        self.tau_speed = max(SPEED_CONTROL_TIME_S, 2 * tau)
+        self.t_max, self.t_ct, self.lag_e, self.tau_speed = engine_response(eng, h)
         tau_m = getattr(mg, "time_constant_s", 0.0) or 0.0
         self.lag_m = lag_share(tau_m, h)
         tau_p = getattr(pm, "time_constant_s", 0.0) or 0.0
