@@ -67,7 +67,7 @@ from hesbus_cli.io.schema import Spec
 from hesbus_cli.io.specs import Efficiency, Notes, Positive
 from hesbus_cli.simulation.planetary_step import ROLES, SPLIT, Controls, PlanetaryStepModel, controls, grid_controls
 from hesbus_cli.strategies.dynamic_programming import BIG
-from hesbus_cli.strategies.synergy_ecms import ROLE_FALLBACK
+from hesbus_cli.strategies.synergy_ecms import ROLE_FALLBACK, share_grid
 from hesbus_cli.strategies.synergy_rule_based import KMH, RPM, SynergyRuleBased, SynergyWindowsSpec, check_modes
 
 # fuel energy per unit of stored energy an end level is short of its start: above what making it
@@ -272,10 +272,10 @@ def interval_candidates(m: PlanetaryStepModel, st, dem, dt: float, socs, gas_vol
         if m.engine_drive_cap(role, dem) + pm_hi + mg_hi < t_d * (1 - 1e-9) - 1e-6:
             continue      # the mode cannot give the demand whatever its split
         if role == "electric":
-            pm = _grid(0.0, min(pm_hi, t_d), n)
+            pm = share_grid(0.0, min(pm_hi, t_d), n)
             parts.append(controls(role, pm, t_d - pm))
         elif role == "electric_with_engine":
-            parts.append(grid_controls(role, _grid(pm_lo, min(pm_hi, t_d), n), _grid(mg_lo, mg_hi, n)))
+            parts.append(grid_controls(role, share_grid(pm_lo, min(pm_hi, t_d), n), share_grid(mg_lo, mg_hi, n)))
             # the rules' split (the P/M first, then the M/G, the engine the rest) at each probe's caps
             rules = set()
             for pc in probe_caps[key]:
@@ -284,7 +284,7 @@ def interval_candidates(m: PlanetaryStepModel, st, dem, dt: float, socs, gas_vol
             for p, g in sorted(rules):
                 parts.append(controls(role, p, g))
         else:
-            parts.append(controls(role, 0.0, _grid(mg_lo, min(mg_hi, t_d), n)))
+            parts.append(controls(role, 0.0, share_grid(mg_lo, min(mg_hi, t_d), n)))
     lo, hi = m.split_speeds(dem)
     split_max = m.engine_peak_torque * m.reports["power_split"].torque_balance["output"]
     speeds = split_speeds(m, st)
@@ -342,16 +342,6 @@ def exit_jump_kg(m: PlanetaryStepModel, st, w_new, w_split: float):
 
 def subset(c: Controls, mask) -> Controls:
     return Controls(c.role[mask], c.pump_motor_nm[mask], c.motor_generator_nm[mask], c.engine_speed[mask])
-
-
-def _grid(lo: float, hi: float, n: int) -> np.ndarray:
-    """n shares from lo to hi, and 0 besides where it lies between (the ECMS's grid of shares)."""
-    if hi <= lo:
-        return np.array([max(lo, min(hi, 0.0))])
-    g = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
-    if lo < 0.0 < hi:
-        g.append(0.0)
-    return np.array(g)
 
 
 def allowed(st, m: PlanetaryStepModel, c: Controls, soc, v_gas, soc_new):

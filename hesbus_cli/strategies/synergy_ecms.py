@@ -199,17 +199,17 @@ class SynergyEcms(SynergyRuleBased):
         parts = []
         for role, t_d, pm_lo, pm_hi, mg_lo, mg_hi in self._role_ranges(dem, soc, v_gas, dt):
             if role == "electric":
-                pm = _grid(0.0, min(pm_hi, t_d), n)
+                pm = share_grid(0.0, min(pm_hi, t_d), n)
                 parts.append(controls(role, pm, t_d - pm))
             elif role == "electric_with_engine":
-                pm = _grid(pm_lo, min(pm_hi, t_d), n)
-                mg = _grid(mg_lo, mg_hi, n)
+                pm = share_grid(pm_lo, min(pm_hi, t_d), n)
+                mg = share_grid(mg_lo, mg_hi, n)
                 parts.append(grid_controls(role, pm, mg))
                 # the rules' split: the P/M first, then the M/G, the engine the rest
                 p = min(pm_hi, t_d)
                 parts.append(controls(role, p, min(mg_hi, t_d - p)))
             else:
-                parts.append(controls(role, 0.0, _grid(mg_lo, min(mg_hi, t_d), n)))
+                parts.append(controls(role, 0.0, share_grid(mg_lo, min(mg_hi, t_d), n)))
         lo, hi = m.split_speeds(dem)
         split_max = m.engine_peak_torque * m.reports["power_split"].torque_balance["output"]
         if hi > lo and t_road + m.j_role[ROLES.index("power_split")] * al_d <= split_max:
@@ -420,8 +420,8 @@ class _Judged:
         return v
 
 
-def _grid(lo: float, hi: float, n: int) -> np.ndarray:
-    """n values from lo to hi, and 0 besides where it lies between."""
+def share_grid(lo: float, hi: float, n: int) -> np.ndarray:
+    """n machine shares from lo to hi, and 0 besides where it lies between."""
     if hi <= lo:
         return np.array([max(lo, min(hi, 0.0))])
     g = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
