@@ -227,11 +227,7 @@ class ChainForward:
         """Torque at the wheels from ``tau`` at shaft k0, no shaft accelerating."""
         if self.kj is not None:
             return self._pass(tau, 0.0, k0, g)[0]
-        t = tau
-        cp, cn = self.cpos[g], self.cneg[g]
-        for k in range(k0, self.n_el):
-            t *= cp[k] if t >= 0 else cn[k]
-        return t
+        return self._engine_side_at_wheels(tau, k0, g)
 
     def _engine_side_at_wheels(self, tau, k0, g):
         """Torque at the wheels from ``tau`` at shaft k0 alone, steady (a machine's left out)."""
