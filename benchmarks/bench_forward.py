@@ -6,10 +6,9 @@ Per bus that runs forward, on the CCBC at the default 10 ms step:
   targets: TV <= 2 s, each hybrid <= 5 s, on the 2-core machine);
 - its fuel (a diesel bus; equivalent fuel for a hybrid) or battery energy (a BEV)
   beside the backward method's single pass (the same strategy from the same storage
-  levels), and the difference (target: within 2 %); for a hybrid also the backward
-  method's own run (charge balanced, the accumulator in cyclic steady state) beside the
-  forward run of its strategy from its start levels (``as_balanced``, with both runs'
-  start and end levels);
+  levels), and the difference; for a hybrid also each method's default run
+  (``default_runs``: charge balanced by the same search, the accumulator in cyclic steady
+  state), the comparison the 2 % target is read on, with both runs' start and end levels;
 - the largest and the rms speed-following error (target: below 1 km/h);
 - the energy audit's residual (target: within 0.5 %) and the clutch's slip energy;
 - what halving the step does to the fuel or energy (target: below 0.5 %);
@@ -25,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -51,7 +51,6 @@ def main():
     from hesbus_cli.io.cycle_files import load_cycle
     from hesbus_cli.loader.vehicle_files import load_vehicle
     from hesbus_cli.simulation import run, run_forward
-    from hesbus_cli.simulation.forward import simulate_forward
     from hesbus_cli.simulation.powertrains import powertrain_of
 
     ccbc = load_cycle("ccbc")
@@ -93,15 +92,20 @@ def main():
                                            for k, t in fwd.storages.items()}
         if graph.strategy is not None and graph.strategy.balance is not None or graph.storages and \
                 powertrain_of(graph).cyclic_storage is not None:
-            # the backward method's own run (charge balanced, accumulator in cyclic steady state) beside
-            # the forward run of its strategy from its start levels
+            # each method's default run: charge balanced by the same search, the accumulator in cyclic
+            # steady state (the forward search's every step a forward pass)
             b = run(graph, ccbc)
-            levels = {k: float(t.level[0]) for k, t in b.storages.items()}
-            f = simulate_forward(powertrain_of(graph), ccbc, dt_s=0.01, strategy=b.strategy, initial_levels=levels)
+            t0 = time.perf_counter()
+            f = run(graph, ccbc, method="forward", dt_s=0.01)
+            t_f = time.perf_counter() - t0
             sb, sf = summary(b), summary(f)
-            out[name]["as_balanced"] = {
+            out[name]["default_runs"] = {
                 "backward": round(figure(sb)[1], 4), "forward": round(figure(sf)[1], 4),
                 "difference_pct": round(100 * (figure(sf)[1] / figure(sb)[1] - 1), 3),
+                "engine_fuel_backward": round(sb["engine_fuel_l_per_100km"], 4),
+                "engine_fuel_forward": round(sf["engine_fuel_l_per_100km"], 4),
+                "balance_backward": b.balance, "balance_forward": f.balance,
+                "forward_time_s": round(t_f, 1),
                 "levels_backward": {k: [round(float(t.level[0]), 4), round(float(t.level[-1]), 4)]
                                     for k, t in b.storages.items()},
                 "levels_forward": {k: [round(float(t.level[0]), 4), round(float(t.level[-1]), 4)]

@@ -198,7 +198,8 @@ def simulate(vehicle, cycle, *, balance: bool | None = None, initial_soc: float 
     ``strategy.balance`` says); a hybrid that cannot be balanced on the cycle gets its
     single pass, with ``summary["balanced"] = False`` and the reason in ``balance_note``.
     ``method="forward"`` runs the forward dynamic simulation (``simulation.forward``) at
-    the step ``dt_s`` (default 10 ms); its columns are at 1 s unless ``full``."""
+    the step ``dt_s`` (default 10 ms), charge balanced as the backward method is (each
+    step of the search a forward pass); its columns are at 1 s unless ``full``."""
     from hesbus_cli.analyses.compare import run_or_single_pass
     from hesbus_cli.analyses.fuel import summary
     from hesbus_cli.analyses.plausibility import result_warnings
@@ -208,25 +209,16 @@ def simulate(vehicle, cycle, *, balance: bool | None = None, initial_soc: float 
     graph = load_vehicle(vehicle, set=set, profile=profile, strategy=strategy)
     cyc = load_cycle(cycle)
     level = initial_level(graph, label, initial_soc, initial_pressure_bar)
-    if method == "forward":
-        from hesbus_cli.simulation.forward import DEFAULT_DT_S
-        from hesbus_cli.simulation import run_forward
-
-        if balance:
-            raise InputError("--balance: the forward method runs the file's strategy as it is; charge "
-                             "sustaining is searched by the backward method")
-        result = run_forward(graph, cyc, dt_s=dt_s if dt_s is not None else DEFAULT_DT_S, initial_level=level)
-        result_warnings(result)
-        return Run(result, summary(result), None, None if full else 1.0)
     if graph.powertrain == "conventional" and balance:
         raise InputError(f"--balance: {label!r} is a conventional bus with no storage to balance")
-    result, note = run_or_single_pass(graph, cyc, balance=balance, initial_level=level)
+    # charge balanced (and an accumulator in cyclic steady state) by either method alike
+    result, note = run_or_single_pass(graph, cyc, balance=balance, initial_level=level, method=method, dt_s=dt_s)
     result_warnings(result)
     summ = summary(result)
     if graph.strategy is not None and graph.strategy.balance is not None and balance is not False:
         summ["balanced"] = note is None
         summ["balance_note"] = note
-    return Run(result, summ, note)
+    return Run(result, summ, note, None if method != "forward" or full else 1.0)
 
 
 METHODS = ("backward", "forward")

@@ -91,6 +91,17 @@ def test_under_the_papers_assumptions_both_targets_are_met(name, ccbc):
     assert fwd[key] == pytest.approx(back[key], rel=0.005)
 
 
+@pytest.mark.parametrize("name", ["hev", "hhv"])
+def test_under_the_papers_assumptions_the_default_runs_agree(name):
+    """The same with each method's default run (the HEV's threshold balanced, the HHV's
+    accumulator cyclic), as the 2 % target reads: measured HEV 20.57 forward against 20.40
+    (+0.87 %), HHV 21.73 against 21.92 (-0.84 %)."""
+    prof = load_profile("paper_idealised")[0]
+    fwd = api.simulate(name, "ccbc", method="forward", profile=prof).summary
+    back = api.simulate(name, "ccbc", profile=prof).summary
+    assert fwd["equivalent_fuel_l_per_100km"] == pytest.approx(back["equivalent_fuel_l_per_100km"], rel=0.02)
+
+
 def _cruise(speed_kmh, seconds=120.0, ramp_s=40.0):
     t = np.arange(0.0, seconds + 1.0)
     v = np.minimum(t / ramp_s, 1.0) * speed_kmh / 3.6
@@ -216,7 +227,7 @@ def test_cli_forward(cli, tmp_path):
     (["simulate", "tv", "--cycle", "ccbc", "--method", "forward", "--dt", "0"], "above 0"),
     (["simulate", "tv", "--cycle", "ccbc", "--method", "forward", "--dt", "0.5"], "at most 0.1"),
     (["simulate", "tv", "--cycle", "ccbc", "--method", "sideways"], "backward, forward"),
-    (["simulate", "hev", "--cycle", "ccbc", "--method", "forward", "--balance"], "charge sustaining"),
+    (["simulate", "tv", "--cycle", "ccbc", "--method", "forward", "--balance"], "no storage to balance"),
 ])
 def test_cli_refuses_with_exit_2(cli, tmp_path, args, words):
     out = tmp_path / "run.csv"
@@ -225,6 +236,34 @@ def test_cli_refuses_with_exit_2(cli, tmp_path, args, words):
     assert words in (res.stdout + res.stderr)
     assert "Traceback" not in (res.stdout + res.stderr)
     assert not out.exists()
+
+
+# ---------------------------------------------------------------------- charge balanced forward
+def test_the_forward_method_balances_charge_as_the_backward_does(hev):
+    """By default a hybrid's forward run is charge balanced like its backward run (the same
+    search, each step of it a forward pass): the HEV's battery ends within the file's
+    tolerance of where it began, and its fuel is then within 2 % of the backward method's
+    (measured +0.28 %: 21.86 against 21.80 L/100 km).  Single passes from the same start
+    differ by +3.3 %: the forward battery gives 0.37 kWh more (the machine fills the
+    engine's lag and the shifts) and the equivalence prices what the balance removes."""
+    fwd, back = api.simulate("hev", "ccbc", method="forward"), api.simulate("hev", "ccbc")
+    s, b = fwd.summary, back.summary
+    tol = hev.strategy.balance.soc_tolerance
+    assert s["method"] == "forward" and s["balanced"] is True and b["balanced"] is True
+    assert s["balance"]["threshold"] == b["balance"]["threshold"]
+    assert abs(s["soc_final"] - s["soc_initial"]) <= tol
+    assert s["balance"]["evaluations"] >= 2
+    assert s["equivalent_fuel_l_per_100km"] == pytest.approx(b["equivalent_fuel_l_per_100km"], rel=0.02)
+    single = api.simulate("hev", "ccbc", method="forward", balance=False).summary
+    assert abs(single["soc_final"] - single["soc_initial"]) > tol      # what the search removed
+
+
+def test_a_forward_accumulator_runs_in_cyclic_steady_state(hhv):
+    """The HHV's accumulator, forward as backward, starts where the cycle leaves it."""
+    s = api.simulate("hhv", "ccbc", method="forward").summary
+    assert s["accumulator_steady_state"]["converged"] is True
+    assert s["pressure_final_bar"] == pytest.approx(s["pressure_initial_bar"], abs=2.0)
+    assert s["pressure_initial_bar"] != pytest.approx(150.0, abs=1.0)     # not the file's start
 
 
 # ---------------------------------------------------------------------- strategies that weigh candidates
@@ -336,14 +375,28 @@ def test_hybrid_forward_beside_the_backward_method(hybrid, ccbc):
     assert s["regen_energy_kwh"] == pytest.approx(back["regen_energy_kwh"], rel=0.05)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 13's target: forward, the HEV's M/G does 0.35 kWh more drive "
-                   "work on the CCBC (0.21 kWh of it filling the shifts' torque gaps) and its battery ends lower "
-                   "(+3.3 % equivalent fuel); the HHV's backward run loses 0.36 kWh more spin energy of the "
-                   "engine and its shafts at upshifts and disengagements (forward -3.5 %)")
-def test_hybrid_forward_within_two_percent(hybrid, ccbc):
-    graph, fwd = hybrid
-    back = summary(run(graph, ccbc, balance=False))
-    assert abs(summary(fwd)["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"] - 1) < 0.02
+@pytest.mark.xfail(strict=True, reason="issue 13's target: the HHV's default runs (the accumulator in cyclic "
+                   "steady state by both methods) differ by -3.6 %: at each upshift and disengagement the backward "
+                   "run loses the engine flywheel's spin energy, the forward run's slipping clutch gives part of it "
+                   "to the bus (see test_the_hhv_gap_is_its_engine_flywheel)")
+def test_hhv_forward_within_two_percent():
+    fwd, back = api.simulate("hhv", "ccbc", method="forward").summary, api.simulate("hhv", "ccbc").summary
+    assert abs(fwd["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"] - 1) < 0.02
+
+
+def test_the_hhv_gap_is_its_engine_flywheel():
+    """The cause of the HHV's gap, measured: with the engine's inertia 1.5 -> 0.05 kg m² (the
+    rest as the file says) its default runs agree within 1 % (measured -0.39 %: 21.87 forward
+    against 21.96 backward, from -3.6 %: 23.00 against 23.86).  The backward run books the
+    flywheel's spin energy above the next gear's speed as lost at each upshift (0.48 kWh on the
+    CCBC, 8 % of its fuel); forward the clutch closes slipping and hands J Δω ω of it to the bus."""
+    light = {"components.engine.inertia_kg_m2": 0.05}
+    k = "equivalent_fuel_l_per_100km"
+    heavy_f, heavy_b = (api.simulate("hhv", "ccbc", method=m).summary[k] for m in ("forward", "backward"))
+    light_f, light_b = (api.simulate("hhv", "ccbc", method=m, set=light).summary[k] for m in ("forward", "backward"))
+    assert heavy_f / heavy_b - 1 < -0.02
+    assert abs(light_f / light_b - 1) < 0.01
+    assert light_b < heavy_b and light_f < heavy_f        # the flywheel's spin costs fuel by either method
 
 
 def test_hybrid_halving_the_step(hybrid, ccbc):

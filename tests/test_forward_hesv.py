@@ -113,6 +113,46 @@ def test_speed_followed_within_one_kmh(forward_hesv):
     assert forward_hesv.max_speed_error_kmh < 1.0
 
 
+# ---------------------------------------------------------------------- charge balanced, both methods
+@pytest.fixture(scope="module")
+def default_runs():
+    """Each method's default run on the CCBC: the battery's threshold balanced by the same
+    search (each forward step of it a forward pass), the accumulator in cyclic steady state."""
+    return api.simulate("hesv", "ccbc", method="forward").summary, api.simulate("hesv", "ccbc").summary
+
+
+def test_both_methods_balance_both_storages(default_runs, hesv):
+    fwd, back = default_runs
+    tol = hesv.strategy.balance.soc_tolerance
+    for s in default_runs:
+        assert s["balanced"] is True and s["balance"]["threshold"] == "electric_below_kmh"
+        assert abs(s["soc_final"] - s["soc_initial"]) <= tol
+        assert s["accumulator_steady_state"]["converged"] is True
+    # measured: 20.18 L/100 km forward against 19.63 backward (+2.8 %), where the single passes
+    # from the file's levels differ by +6.2 % (the battery's end priced by the equivalence)
+    ratio = fwd["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"]
+    assert 1.0 < ratio < 1.05
+
+
+@pytest.mark.xfail(strict=True, reason="issue 13's target: balanced, the HESV's forward run burns 2.8 % more: "
+                   "each time the engine joins, the M/G drives alone from the battery while the engine is "
+                   "cranked and brought to its clutch's speed (about 1 s), time the backward run's intervals "
+                   "give none; under paper_idealised the balanced runs agree within 0.7 %")
+def test_balanced_within_two_percent(default_runs):
+    fwd, back = default_runs
+    assert abs(fwd["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"] - 1) < 0.02
+
+
+def test_balanced_under_the_papers_assumptions_within_two_percent():
+    """``paper_idealised`` (delta = 1, no shift time, no torque lag), both methods charge
+    balanced, the accumulator cyclic: measured 19.38 L/100 km forward against 19.25 (+0.70 %)."""
+    prof = load_profile("paper_idealised")[0]
+    fwd = api.simulate("hesv", "ccbc", method="forward", profile=prof).summary
+    back = api.simulate("hesv", "ccbc", profile=prof).summary
+    assert fwd["balanced"] is True and back["balanced"] is True
+    assert abs(fwd["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"] - 1) < 0.02
+
+
 def test_the_engine_runs_where_the_backward_run_runs_it(forward_hesv, backward_hesv):
     """Starts and engine time of the same order as the backward run's (the forward engine idles
     declutched for 1 s before it stops and is cranked 0.3 s before it drives)."""
@@ -231,7 +271,7 @@ def test_forward_performance_shares_the_steady_physics(hesv):
 
 
 def test_api_forward_keys_and_columns_are_the_backward_runs(hesv):
-    fwd = api.simulate("hesv", "ccbc", method="forward")
+    fwd = api.simulate("hesv", "ccbc", method="forward", balance=False)
     back = api.simulate("hesv", "ccbc", balance=False)
     s = fwd.summary
     for key in ("method", "dt_s", "max_speed_error_kmh", "rms_speed_error_kmh", "clutch_slip_energy_kwh"):
@@ -247,7 +287,8 @@ def test_api_forward_keys_and_columns_are_the_backward_runs(hesv):
 
 def test_cli_forward(cli, tmp_path):
     out = tmp_path / "run.csv"
-    res = cli("simulate", "hesv", "--cycle", "ccbc", "--method", "forward", "--json", "--out", str(out))
+    res = cli("simulate", "hesv", "--cycle", "ccbc", "--method", "forward", "--no-balance", "--json", "--out",
+              str(out))
     assert res.returncode == 0, res.stderr
     doc = json.loads(res.stdout)
     assert doc["method"] == "forward"

@@ -93,7 +93,8 @@ def simulate(vehicle: str = typer.Argument(..., help=VEHICLE_HELP),
              balance: Optional[bool] = typer.Option(
                  None, "--balance/--no-balance",
                  help="hybrids: search the strategy threshold until the storage ends where it "
-                      "started (default: as the vehicle file's strategy.balance says)"),
+                      "started, by either method (default: as the vehicle file's strategy.balance "
+                      "says; a forward run then takes one forward pass per step of the search)"),
              initial_soc: Optional[float] = typer.Option(None, help="hybrids: initial state of charge [0-1]"),
              initial_pressure_bar: Optional[float] = typer.Option(
                  None, help="hydraulic hybrids: initial accumulator pressure [bar]"),

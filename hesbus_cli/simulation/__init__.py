@@ -8,16 +8,26 @@ from hesbus_cli.simulation.engine import simulate
 from hesbus_cli.simulation.powertrains import POWERTRAINS, powertrain_of
 
 
+METHODS = ("backward", "forward")
+
+
 def run(graph, cycle, *, balance: bool | None = None, initial_levels: dict | None = None,
-        initial_level: float | None = None, strategy=None):
+        initial_level: float | None = None, strategy=None, method: str = "backward", dt_s: float | None = None):
     """Simulate ``graph`` over ``cycle`` with its registered powertrain.
 
     ``strategy``: the file's when None.  ``initial_levels``: storage name → SOC
     [-] or pressure [Pa]; ``initial_level`` is the shorthand for the storage the
     strategy balances (the machine's, or the HESV's battery).  Balanced (charge
     sustaining, ``simulation.balance``) when ``balance`` is true or, if it is
-    None, when the strategy asks for it.
+    None, when the strategy asks for it; an accumulator the strategy does not
+    balance runs in cyclic steady state unless ``balance`` is False or its start
+    is given.  ``method``: ``backward`` (``simulation.engine``: quasi-static from
+    the trace, with the forward check) or ``forward`` (``simulation.forward``: the
+    driver's loop at the fixed step ``dt_s``); both search the balance the same
+    way, each single pass by its own method.
     """
+    if method not in METHODS:
+        raise InputError(f"method {method!r}: expected one of {', '.join(METHODS)}")
     strategy = strategy if strategy is not None else graph.strategy
     if POWERTRAINS[graph.powertrain].needs_strategy and strategy is None:
         raise InputError(f"{graph.name}: a {graph.powertrain} needs a strategy section to be simulated")
@@ -37,6 +47,12 @@ def run(graph, cycle, *, balance: bool | None = None, initial_levels: dict | Non
 
     def plain(s, p0=None):
         lv = levels if p0 is None else {**levels, pt.cyclic_storage: p0}
+        if method == "forward":
+            from hesbus_cli.simulation.forward import DEFAULT_DT_S, simulate_forward
+
+            # the strategy sees the whole cycle first there too (``simulate_forward`` prepares it)
+            return simulate_forward(pt, cycle, dt_s=DEFAULT_DT_S if dt_s is None else dt_s, strategy=s,
+                                    initial_levels=lv or None)
         # every run's strategy sees the whole cycle before the loop (``core.Strategy.prepare``)
         return simulate(pt.start(cycle, s.prepare(cycle, lv) if s is not None else None, lv))
 
@@ -77,13 +93,8 @@ ROUNDS = 4
 
 def run_forward(graph, cycle, *, dt_s: float, strategy=None, initial_level: float | None = None):
     """The forward dynamic simulation of ``graph`` over ``cycle`` (``simulation.forward``) at the
-    fixed step ``dt_s``, with the file's strategy (or ``strategy``) as it is: no charge
-    balancing (the backward method searches it)."""
-    from hesbus_cli.simulation.forward import simulate_forward
-
-    strategy = strategy if strategy is not None else graph.strategy
-    if POWERTRAINS[graph.powertrain].needs_strategy and strategy is None:
-        raise InputError(f"{graph.name}: a {graph.powertrain} needs a strategy section to be simulated")
-    pt = powertrain_of(graph)
-    levels = {pt.balanced_storage: initial_level} if initial_level is not None else None
-    return simulate_forward(pt, cycle, dt_s=dt_s, strategy=strategy, initial_levels=levels)
+    fixed step ``dt_s``, with the file's strategy (or ``strategy``) as it is, from the file's
+    storage levels (or ``initial_level``): one pass, no charge balancing (``run(...,
+    method="forward")`` searches it)."""
+    return run(graph, cycle, balance=False, strategy=strategy, initial_level=initial_level, method="forward",
+               dt_s=dt_s)
