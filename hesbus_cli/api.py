@@ -211,6 +211,9 @@ def simulate(vehicle, cycle, *, balance: bool | None = None, initial_soc: float 
     level = initial_level(graph, label, initial_soc, initial_pressure_bar)
     if graph.powertrain == "conventional" and balance:
         raise InputError(f"--balance: {label!r} is a conventional bus with no storage to balance")
+    if graph.powertrain == "battery_electric" and balance:
+        raise InputError(f"--balance: {label!r} is a battery-electric bus: nothing on board recharges its "
+                         "battery, so no threshold can make it end where it began (drop --balance)")
     # charge balanced (and an accumulator in cyclic steady state) by either method alike
     result, note = run_or_single_pass(graph, cyc, balance=balance, initial_level=level, method=method, dt_s=dt_s)
     result_warnings(result)
@@ -221,11 +224,10 @@ def simulate(vehicle, cycle, *, balance: bool | None = None, initial_soc: float 
     return Run(result, summ, note, None if method != "forward" or full else 1.0)
 
 
-METHODS = ("backward", "forward")
-
-
 def check_method(method: str, dt_s, full: bool = False):
     """``--method``, ``--dt`` and ``--full`` checked together before any work."""
+    from hesbus_cli.simulation import METHODS
+
     if method not in METHODS:
         raise InputError(f"--method {method!r}: expected one of {', '.join(METHODS)}")
     if method != "forward" and (dt_s is not None or full):

@@ -99,6 +99,11 @@ def test_under_the_papers_assumptions_the_default_runs_agree(name):
     prof = load_profile("paper_idealised")[0]
     fwd = api.simulate(name, "ccbc", method="forward", profile=prof).summary
     back = api.simulate(name, "ccbc", profile=prof).summary
+    for s in (fwd, back):
+        if name == "hev":
+            assert s["balanced"] is True
+        else:
+            assert s["accumulator_steady_state"]["converged"] is True
     assert fwd["equivalent_fuel_l_per_100km"] == pytest.approx(back["equivalent_fuel_l_per_100km"], rel=0.02)
 
 
@@ -228,6 +233,7 @@ def test_cli_forward(cli, tmp_path):
     (["simulate", "tv", "--cycle", "ccbc", "--method", "forward", "--dt", "0.5"], "at most 0.1"),
     (["simulate", "tv", "--cycle", "ccbc", "--method", "sideways"], "backward, forward"),
     (["simulate", "tv", "--cycle", "ccbc", "--method", "forward", "--balance"], "no storage to balance"),
+    (["simulate", "bev", "--cycle", "ccbc", "--method", "forward", "--balance"], "nothing on board recharges"),
 ])
 def test_cli_refuses_with_exit_2(cli, tmp_path, args, words):
     out = tmp_path / "run.csv"
@@ -246,7 +252,7 @@ def test_the_forward_method_balances_charge_as_the_backward_does(hev):
     (measured +0.28 %: 21.86 against 21.80 L/100 km).  Single passes from the same start
     differ by +3.3 %: the forward battery gives 0.37 kWh more (the machine fills the
     engine's lag and the shifts) and the equivalence prices what the balance removes."""
-    fwd, back = api.simulate("hev", "ccbc", method="forward"), api.simulate("hev", "ccbc")
+    fwd, back = api.simulate("hev", "ccbc", method="forward", balance=True), api.simulate("hev", "ccbc")
     s, b = fwd.summary, back.summary
     tol = hev.strategy.balance.soc_tolerance
     assert s["method"] == "forward" and s["balanced"] is True and b["balanced"] is True
@@ -258,9 +264,15 @@ def test_the_forward_method_balances_charge_as_the_backward_does(hev):
     assert abs(single["soc_final"] - single["soc_initial"]) > tol      # what the search removed
 
 
-def test_a_forward_accumulator_runs_in_cyclic_steady_state(hhv):
+@pytest.fixture(scope="module")
+def hhv_default_runs():
+    """The HHV's default run by each method: its accumulator in cyclic steady state."""
+    return api.simulate("hhv", "ccbc", method="forward").summary, api.simulate("hhv", "ccbc").summary
+
+
+def test_a_forward_accumulator_runs_in_cyclic_steady_state(hhv_default_runs):
     """The HHV's accumulator, forward as backward, starts where the cycle leaves it."""
-    s = api.simulate("hhv", "ccbc", method="forward").summary
+    s = hhv_default_runs[0]
     assert s["accumulator_steady_state"]["converged"] is True
     assert s["pressure_final_bar"] == pytest.approx(s["pressure_initial_bar"], abs=2.0)
     assert s["pressure_initial_bar"] != pytest.approx(150.0, abs=1.0)     # not the file's start
@@ -379,12 +391,12 @@ def test_hybrid_forward_beside_the_backward_method(hybrid, ccbc):
                    "steady state by both methods) differ by -3.6 %: at each upshift and disengagement the backward "
                    "run loses the engine flywheel's spin energy, the forward run's slipping clutch gives part of it "
                    "to the bus (see test_the_hhv_gap_is_its_engine_flywheel)")
-def test_hhv_forward_within_two_percent():
-    fwd, back = api.simulate("hhv", "ccbc", method="forward").summary, api.simulate("hhv", "ccbc").summary
+def test_hhv_forward_within_two_percent(hhv_default_runs):
+    fwd, back = hhv_default_runs
     assert abs(fwd["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"] - 1) < 0.02
 
 
-def test_the_hhv_gap_is_its_engine_flywheel():
+def test_the_hhv_gap_is_its_engine_flywheel(hhv_default_runs):
     """The cause of the HHV's gap, measured: with the engine's inertia 1.5 -> 0.05 kg m² (the
     rest as the file says) its default runs agree within 1 % (measured -0.39 %: 21.87 forward
     against 21.96 backward, from -3.6 %: 23.00 against 23.86).  The backward run books the
@@ -392,7 +404,7 @@ def test_the_hhv_gap_is_its_engine_flywheel():
     CCBC, 8 % of its fuel); forward the clutch closes slipping and hands J Δω ω of it to the bus."""
     light = {"components.engine.inertia_kg_m2": 0.05}
     k = "equivalent_fuel_l_per_100km"
-    heavy_f, heavy_b = (api.simulate("hhv", "ccbc", method=m).summary[k] for m in ("forward", "backward"))
+    heavy_f, heavy_b = (s[k] for s in hhv_default_runs)
     light_f, light_b = (api.simulate("hhv", "ccbc", method=m, set=light).summary[k] for m in ("forward", "backward"))
     assert heavy_f / heavy_b - 1 < -0.02
     assert abs(light_f / light_b - 1) < 0.01

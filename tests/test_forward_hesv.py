@@ -306,3 +306,17 @@ def test_cli_refuses_the_ecms_forward(cli):
     assert res.returncode == 2
     assert "rule-based" in (res.stdout + res.stderr)
     assert "Traceback" not in (res.stdout + res.stderr)
+
+
+def test_the_dp_forward_is_refused_before_its_plan_is_made(monkeypatch, ccbc):
+    """The refusal comes before the strategy prepares (the HESV's DP plan takes tens of seconds)."""
+    from hesbus_cli.errors import InputError
+    from hesbus_cli.strategies.synergy_dynamic_programming import SynergyDynamicProgramming
+
+    def no_plan(self, *args, **kwargs):
+        raise AssertionError("the plan was made before the refusal")
+
+    monkeypatch.setattr(SynergyDynamicProgramming, "prepare", no_plan)
+    graph = api.load_vehicle("hesv", strategy="dp")
+    with pytest.raises(InputError, match="rule-based"):
+        run_forward(graph, ccbc, dt_s=0.01)

@@ -81,3 +81,29 @@ def test_windows_change_no_result(bus, monkeypatch):
     assert sorted(got) == sorted(want)
     for key in want:
         assert np.array_equal(got[key], want[key], equal_nan=True), key
+
+
+def test_the_cyclic_search_keeps_only_its_closest_run():
+    """A day-long or forward run holds tens of MB: the accumulator's cyclic search keeps the
+    closest run only, the others let go once judged (here a search that never converges)."""
+    import gc
+    import weakref
+
+    from hesbus_cli.simulation.balance import cyclic_accumulator
+
+    class Run:
+        pass
+
+    alive, most = [], []
+
+    def run_from(p0):
+        gc.collect()
+        most.append(sum(ref() is not None for ref in alive))     # runs held when the next starts
+        r = Run()
+        alive.append(weakref.ref(r))
+        return r, p0 + 5e5 + 1e-3 * p0 ** 0.5       # always ends above its start: no steady state
+
+    result, record = cyclic_accumulator(run_from, 100e5, 300e5, 150e5)
+    assert record["converged"] is False and record["runs"] > 3
+    assert max(most) <= 1
+    assert isinstance(result, Run)

@@ -28,6 +28,8 @@ def run(graph, cycle, *, balance: bool | None = None, initial_levels: dict | Non
     """
     if method not in METHODS:
         raise InputError(f"method {method!r}: expected one of {', '.join(METHODS)}")
+    if method != "forward" and dt_s is not None:
+        raise InputError(f"dt_s {dt_s:g}: a step applies to the forward method only (method='forward')")
     strategy = strategy if strategy is not None else graph.strategy
     if POWERTRAINS[graph.powertrain].needs_strategy and strategy is None:
         raise InputError(f"{graph.name}: a {graph.powertrain} needs a strategy section to be simulated")

@@ -195,11 +195,19 @@ def cyclic_accumulator(run_from, p_lo: float, p_hi: float, p_start: float, tol_p
     ``fixed_point_runs`` runs each from where the one before ended.  Returns (result,
     record): the record says where it started and ended, how many runs it took, and,
     where no initial pressure in the range ends where it began, why."""
-    runs = []
+    runs = []         # (|end - start|, start, the run where it is the closest so far else None, end)
 
     def g(p0):
         r, p_end = run_from(p0)
-        runs.append((abs(p_end - p0), p0, r, p_end))
+        err = abs(p_end - p0)
+        best = min(runs, key=lambda x: x[0]) if runs else None
+        if best is None or err < best[0]:
+            # only the closest run is kept (each of a day-long cycle, or a forward one, holds tens of MB)
+            if best is not None:
+                runs[runs.index(best)] = (best[0], best[1], None, best[3])
+            runs.append((err, p0, r, p_end))
+        else:
+            runs.append((err, p0, None, p_end))
         return p_end - p0
 
     def record(converged, note=None):

@@ -127,6 +127,9 @@ def simulate_forward(powertrain, cycle, *, dt_s: float = DEFAULT_DT_S, driver: D
         raise InputError(f"{powertrain.graph.name}: the forward method (--method forward) is not built yet for a "
                          f"{powertrain.type} (its powertrain module gives no forward plant; the backward method runs it)")
     strategy = strategy if strategy is not None else powertrain.graph.strategy
+    why = plant_class.refusal(powertrain.graph, strategy)
+    if why is not None:
+        raise InputError(why)
     if strategy is not None:
         # as every backward run's strategy, it sees the whole cycle first (``core.Strategy.prepare``):
         # the dynamic programme its plan, the ECMS a fresh memory of its feedback
@@ -152,6 +155,16 @@ def simulate_forward(powertrain, cycle, *, dt_s: float = DEFAULT_DT_S, driver: D
             integral += e * h        # conditional integration: no wind-up while the plant gives its all
         speeds[i + 1] = v
     return plant.result(cycle, ref, np.asarray(speeds), driver)
+
+
+class ForwardPlant:
+    """What ``simulate_forward`` asks of every forward plant besides its ``step`` and ``result``."""
+
+    @staticmethod
+    def refusal(graph, strategy) -> str | None:
+        """Why this plant cannot run ``strategy`` (None: it can), asked before the strategy
+        prepares (a dynamic programme's plan takes tens of seconds)."""
+        return None
 
 
 class ForwardResult(RunResult):

@@ -50,7 +50,8 @@ import numpy as np
 from hesbus_cli.components.driveline import FrictionClutch, Gearbox
 from hesbus_cli.errors import InputError
 from hesbus_cli.simulation.audit import Ledger
-from hesbus_cli.simulation.forward import ForwardResult, driver_demand, lag_share, road_coefficients, standing
+from hesbus_cli.simulation.forward import (ForwardPlant, ForwardResult, driver_demand, lag_share, road_coefficients,
+                                         standing)
 
 LOCKED, SLIPPING, OPEN, OFF = "engaged", "slipping", "open", "off"   # OFF: the engine stopped, its clutch open
 SPEED_CONTROL_TIME_S = 0.2       # the engine's speed controller: a speed error closes in about this long
@@ -97,7 +98,7 @@ def engine_response(eng, h: float) -> tuple:
             max(SPEED_CONTROL_TIME_S, 2 * tau))
 
 
-class ChainForward:
+class ChainForward(ForwardPlant):
     """Forward plant of a conventional bus (see the module docstring)."""
 
     def __init__(self, pt, ref, strategy=None, initial_levels=None):

@@ -21,11 +21,11 @@ from __future__ import annotations
 import numpy as np
 
 from hesbus_cli.simulation.core import STANDSTILL
-from hesbus_cli.simulation.forward import driver_demand, lag_share, road_coefficients, standing
+from hesbus_cli.simulation.forward import ForwardPlant, driver_demand, lag_share, road_coefficients, standing
 from hesbus_cli.simulation.powertrains.electric_result import ForwardElectricResult
 
 
-class ElectricForward:
+class ElectricForward(ForwardPlant):
     """Forward plant of a battery-electric bus (see the module docstring)."""
 
     def __init__(self, pt, ref, strategy=None, initial_levels=None):

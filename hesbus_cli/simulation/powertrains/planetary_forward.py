@@ -63,7 +63,7 @@ from hesbus_cli.errors import InputError
 from hesbus_cli.components.engine import optimal_operating_line
 from hesbus_cli.simulation.core import STANDSTILL
 from hesbus_cli.simulation.drives import ElectricDrive, HydraulicDrive
-from hesbus_cli.simulation.forward import driver_demand, lag_share, road_coefficients, standing
+from hesbus_cli.simulation.forward import ForwardPlant, driver_demand, lag_share, road_coefficients, standing
 from hesbus_cli.simulation.planetary import (
     START_KEYS,
     PlanetaryResult,
@@ -110,17 +110,26 @@ class ForwardPlanetaryResult(PlanetaryResult):
         return led
 
 
-class PlanetaryForward:
+class PlanetaryForward(ForwardPlant):
     """Forward plant of the planetary hybrid (see the module docstring)."""
+
+    @staticmethod
+    def refusal(graph, strategy) -> str | None:
+        """Only the rule-based strategy runs forward here (see ``ForwardPlant.refusal``)."""
+        st = strategy if strategy is not None else graph.strategy
+        if st.type != "synergy_rule_based":
+            return (f"{graph.name}: the HESV's forward method runs its rule-based strategy; the {st.type} "
+                    "strategy weighs its candidates on the backward method's planetary step model, which "
+                    "the forward plant does not evaluate yet (run it with the backward method)")
+        return None
 
     def __init__(self, pt, ref, strategy=None, initial_levels=None):
         graph = pt.graph
         self.pt, self.graph, self.ref = pt, graph, ref
         st = self.st = strategy if strategy is not None else graph.strategy
-        if st.type != "synergy_rule_based":
-            raise InputError(f"{graph.name}: the HESV's forward method runs its rule-based strategy; the {st.type} "
-                             "strategy weighs its candidates on the backward method's planetary step model, which "
-                             "the forward plant does not evaluate yet (run it with the backward method)")
+        why = self.refusal(graph, st)
+        if why is not None:
+            raise InputError(why)
         eng, mg, pm, battery, acc, reports, gear_of, fd = planetary_parts(graph)
         self.eng, self.mg, self.pm, self.battery, self.acc = eng, mg, pm, battery, acc
         self.reports = reports
