@@ -30,6 +30,15 @@ DP 18.67 (replay 18.60), Manhattan 35.54 / 28.74 / 28.88 (28.69), Orange County 
 27.11 (26.77); on the last two the DP plans on the rule-based run's achieved speed from its
 150 bar start, the ECMS runs the cycle from its own cyclic start.
 
+HESV ECMS with a stop within the start cost's horizon paying the rest of its start (branch
+hesv-ecms-gap; ``synergy_ecms.StartLedger``), against 9043882: CCBC 19.232 -> 19.108 L/100 km
+(43 -> 34 engine starts; 3.03 -> 2.36 % above the DP's 18.667), Manhattan 28.744 -> 28.580,
+Orange County 27.219 -> 27.145; both storages held on 11 of 17 before and after (the same
+cycles: the sustaining rows of this file's runs); the equivalent fuel lower on 12 of the 17,
+the same on 4, +0.14 % on the WVU interstate (which neither holds: +0.138 SOC).  CCBC run
+time unchanged within the noise (alternating processes, medians of 14, process time: single
+pass 1.50 -> 1.43 s, default run 2.96 -> 2.87 s; the ledger costs about 10 ms a pass).
+
 Usage: python benchmarks/bench_optimize.py [--repeats N] [--quick] [--fuel] [--buses hev,hhv,hesv]
 
 Measured on branch ecms-targets against 4c0d76d (shared 2-core machine, noisy):

@@ -36,7 +36,7 @@ strategy:
   accumulator_integral_gain_per_s: 0
   target_pressure_bar: 250           # where the P/M works efficiently and a stop's energy still fits in
   stop_return_share: 0.36            # assumption: about a third of the kinetic energy comes back from a stop (the rule-based CCBC run returns 1.85 kWh over its stops); the feedbacks count it as stored, so the storages end near their targets where the bus stops
-  start_cost_horizon_s: 10           # a start's cranking energy spread over 10 s of running
+  start_cost_horizon_s: 10           # a start's cranking energy spread over 10 s of running (a stop sooner pays the rest)
   torque_candidates: 9               # shares per machine and mode (parallel mode 1: 9 x 9 with the engine)
   split_candidates: 16               # engine speeds in the power split
   equivalent_fuel_conversion_efficiency: 0.30   # as the rule-based strategy, for the SOC correction

@@ -8,7 +8,8 @@
 - halving the grid step changes the optimum by less than 0.5 %;
 - the DP's controls replayed through ``simulate`` give its fuel within 0.5 %, and both
   storages end where they began;
-- the optimum is below the rule-based strategy's and the ECMS's fuel on the CCBC;
+- the optimum is below the rule-based strategy's and the ECMS's fuel on the CCBC, the ECMS
+  within 3 % of it (issue 12);
 - ``optimize hesv --json`` keys, ``simulate hesv --strategy dp``, ``compare --strategy
   rule,ecms,dp`` with the HESV, bad strategy files refused with exit 2.
 """
@@ -203,6 +204,9 @@ def test_dp_is_never_above_a_simulated_strategy(hesv_optimum):
     best = doc["fuel_l_per_100km"]
     assert doc["rule_based_fuel_l_per_100km"] >= best and doc["rule_based_gap_pct"] > 0
     assert doc["ecms_fuel_l_per_100km"] >= best and doc["ecms_gap_pct"] > 0
+    # issue 12's target, the ECMS within 3 % of the optimum: 2.36 % (19.108 against 18.667 L/100 km;
+    # 3.03 % before a stop within the start cost's horizon paid the rest of its start)
+    assert doc["ecms_gap_pct"] <= 3.0
     assert doc["runtime_s"] <= 60.0
 
 

@@ -8,6 +8,8 @@ its ECMS sustains both storages.
 - an ECMS run does, in every traction interval, what the step model said the chosen
   control would do (one definition of the physics);
 - each equivalence factor rises as its own storage falls below its target;
+- a stop within the start cost's horizon owes the rest of its on-period's start, and a
+  forward check's going back discards what later intervals recorded;
 - on the CCBC the ECMS ends with the battery near its start and the accumulator in
   cyclic steady state, burning less equivalent fuel than the rule-based strategy;
 - ``compare`` and ``performance`` take ``--strategy ecms`` for the HESV; a bad strategy
@@ -119,6 +121,27 @@ def test_ecms_equivalence_factors_follow_their_storages(hesv_ecms, ccbc):
     assert sa_lo > st.accumulator_equivalence_factor > sa_hi
 
 
+def test_a_stop_within_the_horizon_owes_the_rest_of_its_start():
+    from hesbus_cli.strategies.synergy_ecms import StartLedger
+
+    ledger = StartLedger(np.arange(0.0, 30.0))
+    assert ledger.owed(3, False, 10.0) == 0.0            # stopped before: nothing owed
+    ledger.record(3, True, True, 100.0)                   # started in interval 3 at 100 J
+    for i in range(4, 16):
+        assert ledger.owed(i, True, 10.0) == pytest.approx(100.0 * max(0.0, 1.0 - (i - 3) / 10.0)), i
+        ledger.record(i, True, False, 0.0)                # still running
+    # the forward check goes back to interval 6: what came after is gone, what came before holds
+    assert ledger.owed(6, True, 10.0) == pytest.approx(70.0)
+    assert ledger.since[7:16] == [None] * 9
+    ledger.record(6, False, False, 0.0)                   # stopped in interval 6
+    assert ledger.owed(7, False, 10.0) == 0.0
+    # an on-period the ECMS did not start (the run began with the engine on) owes nothing
+    fresh = StartLedger(np.arange(0.0, 5.0))
+    assert fresh.owed(0, True, 10.0) == 0.0
+    fresh.record(0, True, False, 0.0)
+    assert fresh.owed(1, True, 10.0) == 0.0
+
+
 def test_ecms_sustains_both_storages_on_the_ccbc_and_saves_fuel():
     rule = run_cli("simulate", "hesv", "--cycle", "ccbc", "--json")
     ecms = run_cli("simulate", "hesv", "--cycle", "ccbc", "--strategy", "ecms", "--json")
@@ -130,6 +153,10 @@ def test_ecms_sustains_both_storages_on_the_ccbc_and_saves_fuel():
     assert abs(e["pressure_final_bar"] - e["pressure_initial_bar"]) <= 2.0
     assert e["equivalent_fuel_l_per_100km"] < r["equivalent_fuel_l_per_100km"]
     assert abs(e["energy_audit_error"]) < 1e-6
+    # a stop within the horizon pays the rest of its start: 34 starts, 19.108 L/100 km (43 and
+    # 19.232 with the rest forgiven, the DP's optimum 18.667 with 17)
+    assert e["engine_starts"] <= 36
+    assert e["equivalent_fuel_l_per_100km"] < 19.2
 
 
 def test_ecms_from_the_command_line_and_bad_files(tmp_path):

@@ -22,7 +22,17 @@ rate its energy E falls (the battery's open-circuit voltage × charge, the accum
 gas energy), the window its strategy levels (machine off .. regeneration off), and
 takes the cheapest.  Each factor's PI feedback on its own storage holds that storage
 near its target on every cycle with one parameter set.  A start's cranking (the M/G
-from the battery) and start fuel are spread over ``start_cost_horizon_s``.
+from the battery) and start fuel are spread over ``start_cost_horizon_s`` of running, and
+a stop before the horizon is up pays what the running has not yet paid (``StartLedger``):
+the price a start is weighed at assumes the engine then runs that long, and an on-period
+pays its whole start however short it is.  (With the rest forgiven at a stop, every start
+was weighed at a tenth of its cost however soon the engine stopped again: on the CCBC the
+ECMS started the engine 43 times, 27 of its runs shorter than the horizon and 10 of 3 s or
+less, the DP 17 times.  Seven of the short runs were the split charging the battery at
+14-31 kW net at a launch below 12 km/h, stopped as soon as a second's charge had lowered
+s_b below 1 / that path's efficiency again; the rest a few seconds of engine between
+electric stretches.  A start to about 1400 rpm draws some 16 kJ from the battery, about
+1 g of fuel.  With the stop paying the rest: 34 starts, 19.23 -> 19.11 L/100 km.)
 
 Braking, standing and the limits of the storages are the rule-based strategy's
 (``synergy_rule_based``: P/M first, then the M/G, then friction; regeneration 1 or 2 by
@@ -79,7 +89,8 @@ class SynergyEcmsSpec(SynergyWindowsSpec):
                                  "speed would return at its target, so a cycle ending at a stop ends there")
     start_cost_horizon_s: Positive = Field(
         default=10.0, description="a start's cost is spread over this long (how long the engine runs once "
-                                  "started): weighed in one step it would keep a stopped engine off too long")
+                                  "started): weighed in one step it would keep a stopped engine off too long; "
+                                  "a stop before the horizon is up pays what the running has not yet paid")
     torque_candidates: int = Field(default=9, ge=3, le=60, description="shares weighed per machine and mode")
     split_candidates: int = Field(default=16, ge=3, le=100, description="engine speeds weighed in the split")
     equivalent_fuel_conversion_efficiency: Efficiency
@@ -112,6 +123,7 @@ class SynergyEcms(SynergyRuleBased):
     graph: object = field(default=None, repr=False, compare=False)
     model: object = field(default=None, repr=False, compare=False)          # prepare's step model
     integrals: tuple = field(default=(), repr=False, compare=False)         # prepare's (battery, accumulator)
+    starts: object = field(default=None, repr=False, compare=False)         # prepare's ``StartLedger``
     _memo: dict = field(default_factory=dict, repr=False, compare=False)    # derived once (the OOL)
 
     @classmethod
@@ -160,7 +172,8 @@ class SynergyEcms(SynergyRuleBased):
     def prepare(self, cycle, initial_levels: dict | None = None) -> "SynergyEcms":
         """The step model, and a fresh integral of each feedback's error over this run."""
         model = self.model if self.model is not None else PlanetaryStepModel(self.graph, self)
-        return replace(self, model=model, integrals=(ErrorIntegral(cycle.time_s), ErrorIntegral(cycle.time_s)))
+        return replace(self, model=model, integrals=(ErrorIntegral(cycle.time_s), ErrorIntegral(cycle.time_s)),
+                       starts=StartLedger(cycle.time_s))
 
     # ------------------------------------------------------------------ what the runs ask
     def traction_roles(self, speed: float, dt: float, band_state: tuple):
@@ -365,7 +378,8 @@ class SynergyEcms(SynergyRuleBased):
 
     def choose_traction(self, k: int, dem, dt: float, soc: float, v_gas: float, before: tuple):
         """The candidate control of least fuel power + s_b · battery power + s_a · accumulator
-        power (a start's cost spread over the horizon); None where none is feasible."""
+        power (a start's cost spread over the horizon, a stop within the horizon paying the rest
+        of the present on-period's start: ``StartLedger``); None where none is feasible."""
         m = self.model
         was_on, w_e_before, mode_before = before
         c = self.candidates(dem, soc, v_gas, dt)
@@ -377,10 +391,16 @@ class SynergyEcms(SynergyRuleBased):
         p_b = m.battery.energy_j * (soc - out["soc"]) / dt
         p_a = (m.acc.stored_energy(v_gas) - m.acc.stored_energy_array(out["gas_volume"])) / dt
         cost = out["fuel_rate"] * m.lhv + s_b * p_b + s_a * p_a
+        start_w = np.zeros(len(c))
         if not was_on:
             # a start's cranking energy and fuel, weighed as spread over the horizon
             start_w = s_b * out["crank_power_w"] + m.start_fuel / dt * m.lhv
             cost = cost + np.where(out["starting"], start_w * (dt / self.start_cost_horizon - 1.0), 0.0)
+        owed = self.starts.owed(k, was_on, self.start_cost_horizon) if self.starts is not None else 0.0
+        if owed > 0.0:
+            # stopping within the horizon: the part of the start's cost the running has not yet paid
+            # (the start was weighed as if the engine would run the whole horizon)
+            cost = cost + np.where(out["engine_on"], 0.0, owed / dt)
         # the split's M/G power follows from the engine speed: within the strategy's SOC window,
         # as the rules' split (``_split_traction``) keeps it
         split = c.role == ROLES.index("power_split")
@@ -389,6 +409,8 @@ class SynergyEcms(SynergyRuleBased):
         j = int(np.argmin(cost))
         if not np.isfinite(cost[j]):
             return None
+        if self.starts is not None:
+            self.starts.record(k, bool(out["engine_on"][j]), bool(out["starting"][j]), float(start_w[j]) * dt)
         return c.at(j)
 
 
@@ -400,6 +422,49 @@ def _losses_not_negative(machine) -> bool:
         return False
     return min(model.copper_motoring, model.copper_generating, model.load_motoring, model.load_generating,
                model.no_load_linear, model.no_load_quadratic) >= 0 and model.load_knee_speed > 0
+
+
+class StartLedger:
+    """The engine's on-periods as the ECMS chose them, kept by traction interval: for interval
+    i whose chosen control runs the engine, the time its on-period began and the cost [J of
+    fuel energy] its start was weighed at (in full, before spreading), so that a stop within the
+    horizon pays the unpaid rest.  An on-period that began outside the ECMS's choice (the
+    engine running at the run's start, a parking charge, a fallback role) owes nothing.  Entering
+    interval i discards what later intervals recorded (the forward check runs intervals again),
+    as ``ErrorIntegral``, so a run gets the same decisions however often the check goes back."""
+
+    def __init__(self, time_s):
+        self.t = np.asarray(time_s, dtype=float).tolist()
+        self.since = [None] * len(self.t)     # (start time, start cost) where the engine runs after i
+        self.last = -1
+
+    def _enter(self, i: int):
+        j = self.last
+        while j >= i:
+            self.since[j] = None
+            j -= 1
+        self.last = i
+
+    def owed(self, i: int, was_on: bool, horizon: float) -> float:
+        """What stopping in interval i leaves unpaid of the start of the present on-period: its
+        cost less what the time run since amortises at cost / horizon (all of it after one
+        horizon)."""
+        self._enter(i)
+        prev = self.since[i - 1] if was_on and i > 0 else None
+        if prev is None:
+            return 0.0
+        t0, cost = prev
+        return cost * max(0.0, 1.0 - (self.t[i] - t0) / horizon)
+
+    def record(self, i: int, on: bool, starting: bool, cost: float):
+        """Interval i's chosen control: the engine running after it (started in it at ``cost``)."""
+        self._enter(i)
+        if not on:
+            self.since[i] = None
+        elif starting:
+            self.since[i] = (self.t[i], cost)
+        else:
+            self.since[i] = self.since[i - 1] if i > 0 else None
 
 
 class _Judged:
