@@ -39,6 +39,19 @@ the same on 4, +0.14 % on the WVU interstate (which neither holds: +0.138 SOC). 
 time unchanged within the noise (alternating processes, medians of 14, process time: single
 pass 1.50 -> 1.43 s, default run 2.96 -> 2.87 s; the ledger costs about 10 ms a pass).
 
+The HESV's rule for the parallel hybrids' ECMS (``ecms``; branch parallel-ecms-starts, against
+c2791ad), measured and not taken.  Their ECMS does start the engine more often than the DP on
+the CCBC (HEV 35 starts, 19 on-periods under 10 s ended while the bus still drove, against the
+DP's 18 and 4; HHV 31 and 11 against 22 and 8), but with a stop within the horizon paying the
+rest of its start (``synergy_ecms.StartLedger`` shared by both): CCBC HEV 21.850 -> 22.007 L/100
+km (35 -> 35 starts; +2.91 -> +3.65 % over the DP's 21.232), HHV 23.125 -> 23.231 (31 -> 31;
++2.49 -> +2.96 % over 22.562); Manhattan HEV 35.579 -> 35.355, HHV 37.711 -> 37.254; Orange County
+HEV 31.155 -> 31.133, HHV 32.754 -> 32.738; the HEV held 0.005 SOC on 15 of 17 (Orange County
+-0.0051, WVU city -0.0052), the HHV 2 bar on 17 of 17.  The engine stops at every braking and
+standstill, which the ledger cannot charge, so it kept started engines running to the next
+braking instead of saving starts.  HEV single pass about 15 % slower (the ledger's ~10 ms a
+pass on a 53 ms run).
+
 Usage: python benchmarks/bench_optimize.py [--repeats N] [--quick] [--fuel] [--buses hev,hhv,hesv]
 
 Measured on branch ecms-targets against 4c0d76d (shared 2-core machine, noisy):

@@ -44,6 +44,17 @@ and its storage take, where that returns energy (above
 ``regeneration_min_speed_kmh``, below ``regeneration_off_above``), the friction
 brake does the rest.  The integral term is kept by interval (``ErrorIntegral``),
 so where the forward check runs an interval again it gets the same decision.
+
+A start's cranking and start fuel are weighed spread over ``start_cost_horizon_s`` of
+running, and a stop pays nothing of the rest.  The HESV's rule, a stop within the horizon
+paying what the running has not yet paid (``synergy_ecms.StartLedger``), was measured here
+and not taken: a parallel hybrid's engine stops at every braking and standstill, where no
+choice is made and so nothing is charged, and the ledger only kept a started engine running
+through low-load driving up to the next braking.  On the CCBC the starts stayed 35 (HEV)
+and 31 (HHV), the equivalent fuel rose 21.85 -> 22.01 and 23.13 -> 23.23 L/100 km, and the
+HEV held its charge on 15 of the 17 sustaining cycles instead of 17
+(``benchmarks/bench_optimize.py``).
+
 A bus whose accumulator would have to power accessories is refused: its engine
 can never stop, which this step model does not count.
 """
