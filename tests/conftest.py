@@ -61,6 +61,11 @@ def ccbc():
     return load_cycle("ccbc")
 
 
+def fuel_difference(fwd: dict, back: dict) -> float:
+    """A forward run's (equivalent) fuel against a backward run's, as a fraction: + burns more."""
+    return fwd["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"] - 1.0
+
+
 def run_cli(*args, cwd=None, timeout=120):
     """Run the installed command line as a user would."""
     return subprocess.run([sys.executable, "-m", "hesbus_cli", *map(str, args)],

@@ -17,6 +17,7 @@ import json
 import numpy as np
 import pytest
 
+from conftest import fuel_difference
 from hesbus_cli import api
 from hesbus_cli.analyses.fuel import summary
 from hesbus_cli.analyses.performance import forward_performance, performance
@@ -392,8 +393,7 @@ def test_hybrid_forward_beside_the_backward_method(hybrid, ccbc):
                    "run loses the engine flywheel's spin energy, the forward run's slipping clutch gives part of it "
                    "to the bus (see test_the_hhv_gap_is_its_engine_flywheel)")
 def test_hhv_forward_within_two_percent(hhv_default_runs):
-    fwd, back = hhv_default_runs
-    assert abs(fwd["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"] - 1) < 0.02
+    assert abs(fuel_difference(*hhv_default_runs)) < 0.02
 
 
 def test_the_hhv_gap_is_its_engine_flywheel(hhv_default_runs):

@@ -18,6 +18,7 @@ import json
 import numpy as np
 import pytest
 
+from conftest import fuel_difference
 from hesbus_cli import api
 from hesbus_cli.analyses.fuel import summary
 from hesbus_cli.analyses.performance import forward_performance, performance
@@ -134,13 +135,11 @@ def test_both_methods_balance_both_storages(default_runs, hesv):
     assert 1.0 < ratio < 1.05
 
 
-@pytest.mark.xfail(strict=True, reason="issue 13's target: balanced, the HESV's forward run burns 2.8 % more: "
-                   "each time the engine joins, the M/G drives alone from the battery while the engine is "
-                   "cranked and brought to its clutch's speed (about 1 s), time the backward run's intervals "
-                   "give none; under paper_idealised the balanced runs agree within 0.7 %")
+@pytest.mark.xfail(strict=True, reason="issue 13's target: balanced +2.8 %: each engine join (~1 s of crank and "
+                   "sync on the battery) the backward intervals give no time (README)")
 def test_balanced_within_two_percent(default_runs):
-    fwd, back = default_runs
-    assert abs(fwd["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"] - 1) < 0.02
+    """Under paper_idealised the balanced runs agree within 0.7 % (tested below)."""
+    assert abs(fuel_difference(*default_runs)) < 0.02
 
 
 def test_balanced_under_the_papers_assumptions_within_two_percent():
