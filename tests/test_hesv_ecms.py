@@ -177,3 +177,36 @@ def test_ecms_from_the_command_line_and_bad_files(tmp_path):
         p = run_cli("simulate", "hesv", "--cycle", "ccbc", "--strategy", str(bad))
         assert p.returncode == 2 and "bad_ecms.yaml" in p.stderr and field in p.stderr, (field, p.stderr)
         assert "Traceback" not in p.stderr
+
+
+def test_above_parallel_mode_2s_top_speed_every_traction_control_draws_the_battery(hesv_ecms, ccbc):
+    """Why no causal controller holds the HESV's charge on the commuter (its 88.5 km/h cruise)
+    and the UDDS (above 85 km/h for 110 s): above parallel mode 2's top speed only the power
+    split and the machines alone are left, and the split's torque ratio fixes the engine's torque
+    by the demand, so even at the engine's top speed (3300 rpm) the M/G must motor for the rest.
+    Every control the ECMS may weigh, at a steady speed on the level with the battery at 0.6 and
+    the accumulator at its 250 bar target, is measured; below the top speed some charge."""
+    from hesbus_cli.simulation.quasi_static import wheel_demand
+    strategy = hesv_ecms.strategy.prepare(ccbc)
+    m = strategy.model
+    v_gas = m.acc.gas_volume(250e5)
+    least_draw_kw = {}
+    for kmh in (80.0, 84.0, 86.0, 88.5, 95.0):
+        v = kmh / 3.6
+        d = wheel_demand(hesv_ecms, np.array([v]), np.array([v]), np.array([1.0]), np.array([0.0]))
+        dem = (v, 0.0, float(d["t_wheel"][0]))
+        c = strategy.candidates(dem, 0.6, v_gas, 1.0)
+        out = m.traction(c, dem, 0.6, v_gas, 1.0, True, 3000 * np.pi / 30, True)
+        ok = np.asarray(out["ok"], dtype=bool)
+        assert ok.any(), kmh          # the bus can drive it, from its storages
+        p_battery = m.battery.energy_j * (0.6 - np.asarray(out["soc"])) / 1.0
+        least_draw_kw[kmh] = float(p_battery[ok].min()) / 1e3
+        has_direct = ROLES.index("direct") in set(np.asarray(c.role)[ok].tolist())
+        assert has_direct == (kmh < 85.0), kmh
+    assert least_draw_kw[80.0] < -20 and least_draw_kw[84.0] < -20       # parallel mode 2 charges
+    # measured 27.95, 31.80 and 42.96 kW: the commuter's 190 s at 88.5 km/h alone takes at least
+    # 1.7 kWh, a third of the 5 kWh pack: from its 0.6 start the battery reaches the strategy's
+    # 0.35 floor (1.25 kWh down) within the cruise unless the 110 s before it, a launch to 85 km/h
+    # at nearly full power, had stored 0.45 kWh more than they drew
+    assert 25.0 < least_draw_kw[86.0] < least_draw_kw[88.5] < least_draw_kw[95.0]
+    assert least_draw_kw[88.5] * 190 / 3600 > 0.3 * 5.0
