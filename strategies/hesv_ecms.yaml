@@ -28,8 +28,9 @@ strategy:
   parking_charge_below_bar: 180      # as the rule-based strategy (Section 2.5's parking charge)
   parking_engine_speed_rpm: 1500
   battery_equivalence_factor: 2.5    # s_b0 ~ 1 / (engine ~40 % x M/G, gear and battery round trip ~0.8)
-  battery_feedback_gain: 60          # s_b rises 0.6 when the SOC is 1 % of its 0.35..0.85 window (0.005) below target
+  battery_feedback_gain: 30          # s_b rises 0.3 when the SOC is 1 % of its 0.35..0.85 window (0.005) below target
   battery_integral_gain_per_s: 0.1   # and 0.001 more for every second it stays 1 % of its window below
+  battery_standstill_integral_gain_per_s: 0.2   # and 0.002 more per second while the SOC at the last standstill was 1 % of its window below
   target_soc: 0.6                    # the battery's initial SOC
   accumulator_equivalence_factor: 2.0   # s_a0 ~ 1 / (engine ~40 % x P/M round trip ~0.8 x 0.96 storage)
   accumulator_feedback_gain: 2       # the gas energy is small (~0.1 kWh between p1 and p_h): a gentle feedback

@@ -121,6 +121,43 @@ def test_ecms_equivalence_factors_follow_their_storages(hesv_ecms, ccbc):
     assert sa_lo > st.accumulator_equivalence_factor > sa_hi
 
 
+def test_the_standstill_integral_takes_the_error_only_where_the_bus_stands():
+    """The battery's second integral: the SOC error taken at a launch from a standstill of the
+    trace and held until the next one, whatever the errors while the bus drives; a forward
+    check going back to an interval discards what came after it."""
+    from hesbus_cli.strategies.ecms import ErrorIntegral
+    t = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    v = [0.0, 5.0, 8.0, 0.0, 0.0, 4.0, 0.0]
+    mem = ErrorIntegral(t, v)
+    assert mem.at_standstill(0, 0.2) == 0.0          # a launch: 0.2 taken
+    assert mem.at_standstill(1, 9.0) == pytest.approx(0.2)     # driving: 9 ignored, 0.2 held
+    assert mem.at_standstill(2, -9.0) == pytest.approx(0.4)
+    assert mem.at_standstill(4, -0.1) == pytest.approx(0.8)    # a launch two seconds later
+    assert mem.at_standstill(5, 5.0) == pytest.approx(0.7)
+    # the check goes back to interval 4 with another error: the same integral there, the new
+    # error held from it
+    assert mem.at_standstill(4, 0.3) == pytest.approx(0.8)
+    assert mem.at_standstill(5, 5.0) == pytest.approx(1.1)
+    # without the trace's speeds nothing is taken
+    blind = ErrorIntegral(t)
+    blind.at_standstill(0, 0.2)
+    assert blind.at_standstill(1, 0.0) == 0.0
+
+
+@pytest.mark.parametrize("cycle, runs_at_most", [("cbd_bus_sae_j1376", 15), ("manhattan_bus", 13)])
+def test_ecms_holds_the_battery_where_the_bus_stops_and_goes(cycle, runs_at_most):
+    """The stop-and-go cycles on which the SOC at every stop sat 0.005-0.01 above the target
+    before the standstill integral (CBD +0.0077, Manhattan +0.0055 at the end): now within
+    0.005 (measured +0.0018 and +0.0002), both storages held."""
+    import json
+    out = run_cli("simulate", "hesv", "--cycle", cycle, "--strategy", "ecms", "--json")
+    assert out.returncode == 0, out.stderr
+    e = json.loads(out.stdout)
+    assert abs(e["soc_final"] - e["soc_initial"]) <= 0.005
+    assert abs(e["pressure_final_bar"] - e["pressure_initial_bar"]) <= 2.0
+    assert e["accumulator_steady_state"]["converged"] and e["accumulator_steady_state"]["runs"] <= runs_at_most
+
+
 def test_a_stop_within_the_horizon_owes_the_rest_of_its_start():
     from hesbus_cli.strategies.synergy_ecms import StartLedger
 
@@ -153,10 +190,11 @@ def test_ecms_sustains_both_storages_on_the_ccbc_and_saves_fuel():
     assert abs(e["pressure_final_bar"] - e["pressure_initial_bar"]) <= 2.0
     assert e["equivalent_fuel_l_per_100km"] < r["equivalent_fuel_l_per_100km"]
     assert abs(e["energy_audit_error"]) < 1e-6
-    # a stop within the horizon pays the rest of its start: 34 starts, 19.108 L/100 km (43 and
-    # 19.232 with the rest forgiven, the DP's optimum 18.667 with 17)
-    assert e["engine_starts"] <= 36
-    assert e["equivalent_fuel_l_per_100km"] < 19.2
+    # a stop within the horizon pays the rest of its start: 31 starts, 19.038 L/100 km (19.108
+    # with 34 before the standstill integral, 43 and 19.232 with the rest forgiven; the DP's
+    # optimum 18.667 with 17): within 3 % of the optimum
+    assert e["engine_starts"] <= 34
+    assert e["equivalent_fuel_l_per_100km"] < 18.667 * 1.03
 
 
 def test_ecms_from_the_command_line_and_bad_files(tmp_path):

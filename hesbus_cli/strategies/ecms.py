@@ -310,6 +310,20 @@ class ErrorIntegral:
         self.value[i], self.error[i] = value, error
         return value
 
+    def at_standstill(self, i: int, error: float) -> float:
+        """As ``at``, but the error is taken only where interval i starts from a standstill
+        of the trace (``speed_mps``) and held from there to the next standstill: the integral
+        of the storage's level where the bus stands, where no kinetic energy is yet to come
+        back and the level is the one a cycle ending at a stop is judged by."""
+        j = self._enter(i)
+        value = 0.0 if j < 0 else self.value[j] + self.error[j] * (self.t[i] - self.t[j])
+        self.value[i] = value
+        if self.v is not None and self.v[i] <= 0.0:
+            self.error[i] = error
+        else:
+            self.error[i] = self.error[j] if j >= 0 else 0.0
+        return value
+
     def return_ratio(self, i: int, energy: float, speed: float, stop_return, prior: float) -> float:
         """What the run's brakings before interval i returned over what R(v) (``stop_return``)
         gave them, R(v) counting as ``prior`` J of brakings: a braking is the intervals

@@ -15,13 +15,19 @@ candidate control of Table 1's traction modes
 by
 
     fuel power + s_b · battery power + s_a · accumulator power,
-    s_x = s_x0 + k_x · e_x + k_x,i · ∫ e_x dt,   e_x = (E_x,target − E_x) / (E_x,high − E_x,low)
+    s_x = s_x0 + k_x · e_x + k_x,i · ∫ e_x dt,   e_x = (E_x,target − E_x − R_x(v)) / (E_x,high − E_x,low)
+    s_b += k_b,st · ∫ e_b,st dt,   e_b,st = (SOC_target − SOC) / window at the last launch from a standstill
 
 the fuel power the engine's fuel rate × its lower heating value, a storage's power the
 rate its energy E falls (the battery's open-circuit voltage × charge, the accumulator's
-gas energy), the window its strategy levels (machine off .. regeneration off), and
-takes the cheapest.  Each factor's PI feedback on its own storage holds that storage
-near its target on every cycle with one parameter set.  A start's cranking (the M/G
+gas energy), R_x(v) what a stop from this speed would return to it, the window its
+strategy levels (machine off .. regeneration off), and takes the cheapest.  Each factor's
+PI feedback on its own storage holds that storage near its target on every cycle with one
+parameter set.  The battery's second integral acts on its level where the bus stands, free
+of R's estimate, which on the stop-and-go cycles is off by a steady amount (the CBD's stops
+return 72 % of their energy to the battery, R gives the accumulator all it can take first):
+without it the SOC at every stop of the CBD sat 0.005-0.01 above the target, with it within
+0.005 (measured across parameter sets in ``benchmarks/bench_optimize.py``).  A start's cranking (the M/G
 from the battery) and start fuel are spread over ``start_cost_horizon_s`` of running, and
 a stop before the horizon is up pays what the running has not yet paid (``StartLedger``):
 the price a start is weighed at assumes the engine then runs that long, and an on-period
@@ -72,6 +78,10 @@ class SynergyEcmsSpec(SynergyWindowsSpec):
         description="k_b: how much s_b rises per unit of SOC error, the error as a share of the window "
                     "machine_off_below_soc .. regeneration_off_above_soc")
     battery_integral_gain_per_s: NonNegative = 0.0
+    battery_standstill_integral_gain_per_s: NonNegative = Field(
+        default=0.0, description="k_b,st: how much s_b rises per second per unit of the SOC error where the bus "
+                                 "stands (taken at each launch from a standstill, held to the next one; the "
+                                 "error as a share of the window): the level a cycle ending at a stop ends at")
     target_soc: Optional[Soc] = Field(default=None, description="the SOC the feedback holds; omitted: the "
                                                                  "battery's initial SOC")
     accumulator_equivalence_factor: Positive = Field(
@@ -111,6 +121,7 @@ class SynergyEcms(SynergyRuleBased):
     battery_equivalence_factor: float = 2.5
     battery_feedback_gain: float = 0.0
     battery_integral_gain: float = 0.0      # 1/s
+    battery_standstill_integral_gain: float = 0.0   # 1/s
     target_soc: float = 0.6
     accumulator_equivalence_factor: float = 2.0
     accumulator_feedback_gain: float = 0.0
@@ -122,7 +133,7 @@ class SynergyEcms(SynergyRuleBased):
     split_candidates: int = 16
     graph: object = field(default=None, repr=False, compare=False)
     model: object = field(default=None, repr=False, compare=False)          # prepare's step model
-    integrals: tuple = field(default=(), repr=False, compare=False)         # prepare's (battery, accumulator)
+    integrals: tuple = field(default=(), repr=False, compare=False)         # prepare's (battery, accumulator, battery at standstill)
     starts: object = field(default=None, repr=False, compare=False)         # prepare's ``StartLedger``
     _memo: dict = field(default_factory=dict, repr=False, compare=False)    # derived once (the OOL)
 
@@ -153,7 +164,9 @@ class SynergyEcms(SynergyRuleBased):
                    balance=None,
                    battery_equivalence_factor=spec.battery_equivalence_factor,
                    battery_feedback_gain=spec.battery_feedback_gain,
-                   battery_integral_gain=spec.battery_integral_gain_per_s, target_soc=target_soc,
+                   battery_integral_gain=spec.battery_integral_gain_per_s,
+                   battery_standstill_integral_gain=spec.battery_standstill_integral_gain_per_s,
+                   target_soc=target_soc,
                    accumulator_equivalence_factor=spec.accumulator_equivalence_factor,
                    accumulator_feedback_gain=spec.accumulator_feedback_gain,
                    accumulator_integral_gain=spec.accumulator_integral_gain_per_s,
@@ -172,7 +185,8 @@ class SynergyEcms(SynergyRuleBased):
     def prepare(self, cycle, initial_levels: dict | None = None) -> "SynergyEcms":
         """The step model, and a fresh integral of each feedback's error over this run."""
         model = self.model if self.model is not None else PlanetaryStepModel(self.graph, self)
-        return replace(self, model=model, integrals=(ErrorIntegral(cycle.time_s), ErrorIntegral(cycle.time_s)),
+        return replace(self, model=model, integrals=(ErrorIntegral(cycle.time_s), ErrorIntegral(cycle.time_s),
+                                                     ErrorIntegral(cycle.time_s, cycle.speed_mps)),
                        starts=StartLedger(cycle.time_s))
 
     # ------------------------------------------------------------------ what the runs ask
@@ -199,6 +213,10 @@ class SynergyEcms(SynergyRuleBased):
         if self.integrals and i is not None:
             if self.battery_integral_gain > 0:
                 s_b += self.battery_integral_gain * self.integrals[0].at(i, e_b)
+            if self.battery_standstill_integral_gain > 0:
+                # where the bus stands the SOC error is the bare one (nothing is yet to come back)
+                s_b += self.battery_standstill_integral_gain * self.integrals[2].at_standstill(
+                    i, (self.target_soc - soc) / (self.soc_full - self.soc_off))
             if self.accumulator_integral_gain > 0:
                 s_a += self.accumulator_integral_gain * self.integrals[1].at(i, e_a)
         return max(0.0, s_b), max(0.0, s_a)
