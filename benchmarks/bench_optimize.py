@@ -39,6 +39,38 @@ the same on 4, +0.14 % on the WVU interstate (which neither holds: +0.138 SOC). 
 time unchanged within the noise (alternating processes, medians of 14, process time: single
 pass 1.50 -> 1.43 s, default run 2.96 -> 2.87 s; the ledger costs about 10 ms a pass).
 
+HESV ECMS with a second integral on the battery's SOC where the bus stands
+(``battery_standstill_integral_gain_per_s``; branch hesv-sustain against 0087fa3).  Before it the
+SOC at every stop of the CBD sat 0.005-0.01 above the target (its stops return 72 % of their energy
+to the battery, where ``stop_return_share``'s estimate gives the accumulator all it can take
+first), so the CBD (+0.0077) and Manhattan (+0.0055) ended just outside 0.005.  The default runs
+of all 17 (16 cycles and the CCBC x4; held = |dSOC| <= 0.005 and |dp| <= 2 bar; fuel L/100 km):
+
+| proportional k_b | time integral | standstill integral | held | CCBC  | Manhattan | Orange County |
+|------------------|---------------|---------------------|------|-------|-----------|---------------|
+| 60 (before)      | 0.1           | 0                   | 11   | 19.108| 28.580    | 27.145        |
+| 60               | 0.3           | 0                   | (5 of 8 tried; CBD +0.0056, Manhattan +0.0052) |
+| 60               | 0             | 0.1                 | 11   | 19.182| 28.72     | 27.18         |
+| 60               | 0.1           | 0.05                | 12   | 19.212| 28.603    | 27.165        |
+| 60               | 0.1           | 0.1                 | 12   | 19.197| 28.620    | 27.188        |
+| 60               | 0.1           | 0.2                 | 12   | 19.109| 28.616    | 27.197        |
+| 30 (bundled)     | 0.1           | 0.2                 | 12   | 19.038| 28.574    | 26.975        |
+| 30               | 0.1           | 0.1                 | 10   | 19.115| 28.633    | 26.984        |
+| 30               | 0.1           | 0.3                 | 9    | 19.079| 28.567    | 26.996        |
+| 20               | 0.1           | 0.2                 | 7    | 19.003| 28.611    | 27.028        |
+
+The bundled row holds all but the commuter, the UDDS (above 85 km/h every control draws the
+battery: ``test_above_parallel_mode_2s_top_speed_every_traction_control_draws_the_battery``), the
+New York bus and the WVU interstate (missed by 12.4 and 13 km/h: the bus cannot drive them) and the
+arterial (the accumulator's cyclic search meets a jump, 8 bar; ``bench_hesv_ecms.py``).  Its
+neighbours hold 7-10: 0.005 at the end of a cycle is held by a margin of 0.001-0.004 on most, so
+which cycles pass moves with any gain; the bundled set is the best measured on every column, not a
+robust optimum.  Also measured and not taken: learning what each storage's stops return from the
+run's own brakings (the HEV's ``learned_return_prior_kwh`` for two storages, prior 0.05 kWh): 13 of
+17 (the arterial within 0.001 SOC but +2.3 bar) but the CCBC 19.439 (+4.1 % over the DP): the
+battery's throughput rose from 0.94 / 1.03 kWh out / in to 1.07 / 1.17; a prior of 0.3 kWh, the
+CCBC 19.346 and its accumulator 10 bar off.
+
 The HESV's rule for the parallel hybrids' ECMS (``ecms``; branch parallel-ecms-starts, against
 c2791ad), measured and not taken.  Their ECMS does start the engine more often than the DP on
 the CCBC (HEV 35 starts, 19 on-periods under 10 s ended while the bus still drove, against the
