@@ -65,7 +65,8 @@ New York bus and the WVU interstate (missed by 12.4 and 13 km/h: the bus cannot 
 arterial (the accumulator's cyclic search meets a jump, 8 bar; ``bench_hesv_ecms.py``).  Its
 neighbours hold 7-10: 0.005 at the end of a cycle is held by a margin of 0.001-0.004 on most, so
 which cycles pass moves with any gain; the bundled set is the best measured on every column, not a
-robust optimum.  Also measured and not taken: learning what each storage's stops return from the
+robust optimum.  The accumulator's gain 2 -> 4 with the bundled row: 11 of 17, the arterial still
+12.5 bar off, the CCBC 19.232.  Also measured and not taken: learning what each storage's stops return from the
 run's own brakings (the HEV's ``learned_return_prior_kwh`` for two storages, prior 0.05 kWh): 13 of
 17 (the arterial within 0.001 SOC but +2.3 bar) but the CCBC 19.439 (+4.1 % over the DP): the
 battery's throughput rose from 0.94 / 1.03 kWh out / in to 1.07 / 1.17; a prior of 0.3 kWh, the
