@@ -121,6 +121,43 @@ def test_ecms_equivalence_factors_follow_their_storages(hesv_ecms, ccbc):
     assert sa_lo > st.accumulator_equivalence_factor > sa_hi
 
 
+def test_the_standstill_integral_takes_the_error_only_where_the_bus_stands():
+    """The battery's second integral: the SOC error taken at a launch from a standstill of the
+    trace and held until the next one, whatever the errors while the bus drives; a forward
+    check going back to an interval discards what came after it."""
+    from hesbus_cli.strategies.ecms import ErrorIntegral
+    t = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    v = [0.0, 5.0, 8.0, 0.0, 0.0, 4.0, 0.0]
+    mem = ErrorIntegral(t, v)
+    assert mem.at_standstill(0, 0.2) == 0.0          # a launch: 0.2 taken
+    assert mem.at_standstill(1, 9.0) == pytest.approx(0.2)     # driving: 9 ignored, 0.2 held
+    assert mem.at_standstill(2, -9.0) == pytest.approx(0.4)
+    assert mem.at_standstill(4, -0.1) == pytest.approx(0.8)    # a launch two seconds later
+    assert mem.at_standstill(5, 5.0) == pytest.approx(0.7)
+    # the check goes back to interval 4 with another error: the same integral there, the new
+    # error held from it
+    assert mem.at_standstill(4, 0.3) == pytest.approx(0.8)
+    assert mem.at_standstill(5, 5.0) == pytest.approx(1.1)
+    # without the trace's speeds nothing is taken
+    blind = ErrorIntegral(t)
+    blind.at_standstill(0, 0.2)
+    assert blind.at_standstill(1, 0.0) == 0.0
+
+
+@pytest.mark.parametrize("cycle, runs_at_most", [("cbd_bus_sae_j1376", 15), ("manhattan_bus", 13)])
+def test_ecms_holds_the_battery_where_the_bus_stops_and_goes(cycle, runs_at_most):
+    """The stop-and-go cycles on which the SOC at every stop sat 0.005-0.01 above the target
+    before the standstill integral (CBD +0.0077, Manhattan +0.0055 at the end): now within
+    0.005 (measured +0.0018 and +0.0002), both storages held."""
+    import json
+    out = run_cli("simulate", "hesv", "--cycle", cycle, "--strategy", "ecms", "--json")
+    assert out.returncode == 0, out.stderr
+    e = json.loads(out.stdout)
+    assert abs(e["soc_final"] - e["soc_initial"]) <= 0.005
+    assert abs(e["pressure_final_bar"] - e["pressure_initial_bar"]) <= 2.0
+    assert e["accumulator_steady_state"]["converged"] and e["accumulator_steady_state"]["runs"] <= runs_at_most
+
+
 def test_a_stop_within_the_horizon_owes_the_rest_of_its_start():
     from hesbus_cli.strategies.synergy_ecms import StartLedger
 
@@ -153,10 +190,11 @@ def test_ecms_sustains_both_storages_on_the_ccbc_and_saves_fuel():
     assert abs(e["pressure_final_bar"] - e["pressure_initial_bar"]) <= 2.0
     assert e["equivalent_fuel_l_per_100km"] < r["equivalent_fuel_l_per_100km"]
     assert abs(e["energy_audit_error"]) < 1e-6
-    # a stop within the horizon pays the rest of its start: 34 starts, 19.108 L/100 km (43 and
-    # 19.232 with the rest forgiven, the DP's optimum 18.667 with 17)
-    assert e["engine_starts"] <= 36
-    assert e["equivalent_fuel_l_per_100km"] < 19.2
+    # a stop within the horizon pays the rest of its start: 31 starts, 19.038 L/100 km (19.108
+    # with 34 before the standstill integral, 43 and 19.232 with the rest forgiven; the DP's
+    # optimum 18.667 with 17): within 3 % of the optimum
+    assert e["engine_starts"] <= 34
+    assert e["equivalent_fuel_l_per_100km"] < 18.667 * 1.03
 
 
 def test_ecms_from_the_command_line_and_bad_files(tmp_path):
@@ -177,3 +215,36 @@ def test_ecms_from_the_command_line_and_bad_files(tmp_path):
         p = run_cli("simulate", "hesv", "--cycle", "ccbc", "--strategy", str(bad))
         assert p.returncode == 2 and "bad_ecms.yaml" in p.stderr and field in p.stderr, (field, p.stderr)
         assert "Traceback" not in p.stderr
+
+
+def test_above_parallel_mode_2s_top_speed_every_traction_control_draws_the_battery(hesv_ecms, ccbc):
+    """Why no causal controller holds the HESV's charge on the commuter (its 88.5 km/h cruise)
+    and the UDDS (above 85 km/h for 110 s): above parallel mode 2's top speed only the power
+    split and the machines alone are left, and the split's torque ratio fixes the engine's torque
+    by the demand, so even at the engine's top speed (3300 rpm) the M/G must motor for the rest.
+    Every control the ECMS may weigh, at a steady speed on the level with the battery at 0.6 and
+    the accumulator at its 250 bar target, is measured; below the top speed some charge."""
+    from hesbus_cli.simulation.quasi_static import wheel_demand
+    strategy = hesv_ecms.strategy.prepare(ccbc)
+    m = strategy.model
+    v_gas = m.acc.gas_volume(250e5)
+    least_draw_kw = {}
+    for kmh in (80.0, 84.0, 86.0, 88.5, 95.0):
+        v = kmh / 3.6
+        d = wheel_demand(hesv_ecms, np.array([v]), np.array([v]), np.array([1.0]), np.array([0.0]))
+        dem = (v, 0.0, float(d["t_wheel"][0]))
+        c = strategy.candidates(dem, 0.6, v_gas, 1.0)
+        out = m.traction(c, dem, 0.6, v_gas, 1.0, True, 3000 * np.pi / 30, True)
+        ok = np.asarray(out["ok"], dtype=bool)
+        assert ok.any(), kmh          # the bus can drive it, from its storages
+        p_battery = m.battery.energy_j * (0.6 - np.asarray(out["soc"])) / 1.0
+        least_draw_kw[kmh] = float(p_battery[ok].min()) / 1e3
+        has_direct = ROLES.index("direct") in set(np.asarray(c.role)[ok].tolist())
+        assert has_direct == (kmh < 85.0), kmh
+    assert least_draw_kw[80.0] < -20 and least_draw_kw[84.0] < -20       # parallel mode 2 charges
+    # measured 27.95, 31.80 and 42.96 kW: the commuter's 190 s at 88.5 km/h alone takes at least
+    # 1.7 kWh, a third of the 5 kWh pack: from its 0.6 start the battery reaches the strategy's
+    # 0.35 floor (1.25 kWh down) within the cruise unless the 110 s before it, a launch to 85 km/h
+    # at nearly full power, had stored 0.45 kWh more than they drew
+    assert 25.0 < least_draw_kw[86.0] < least_draw_kw[88.5] < least_draw_kw[95.0]
+    assert least_draw_kw[88.5] * 190 / 3600 > 0.3 * 5.0
