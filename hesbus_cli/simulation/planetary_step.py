@@ -71,10 +71,14 @@ class Controls:
 
 def controls(role: str, pump_motor_nm=0.0, motor_generator_nm=0.0, engine_speed=0.0) -> Controls:
     """Candidates of one role, the splits broadcast against each other."""
-    pm, mg, we = np.broadcast_arrays(np.asarray(pump_motor_nm, dtype=float),
-                                     np.asarray(motor_generator_nm, dtype=float),
-                                     np.asarray(engine_speed, dtype=float))
-    pm, mg, we = pm.ravel(), mg.ravel(), we.ravel()
+    parts = [np.asarray(x, dtype=float) for x in (pump_motor_nm, motor_generator_nm, engine_speed)]
+    n = max(x.size for x in parts)
+    if all(x.ndim <= 1 and x.size in (1, n) for x in parts):
+        # the ECMS's every-step case (scalars and one 1-D grid): numpy's general broadcasting,
+        # a few microseconds a call, is most of the cost of a call
+        pm, mg, we = (x if x.size == n and x.ndim == 1 else np.full(n, x.item()) for x in parts)
+    else:
+        pm, mg, we = (x.ravel() for x in np.broadcast_arrays(*parts))
     return Controls(np.full(len(pm), ROLES.index(role)), pm, mg, we)
 
 
@@ -266,7 +270,12 @@ class PlanetaryStepModel:
             p_term = np.where(t_mg == 0.0, 0.0, self.mg.electric_power_array(np.abs(w_mg), t_mg)) + extra
             p_dis, p_chg = self.ele.power_limits_array(soc, dt)
             ok_b = np.where(split, (p_term <= p_dis + 1e-6) & (p_term >= -p_chg - 1e-6), ok_b)
-        v_new, t_done, ok_h = self.hyd.apply_array(w_pm, t_pm, v_gas, dt)
+        if np.ndim(v_gas) == 0:
+            # one gas volume (the ECMS's step): its pressure and the unit's limits once
+            # (``apply_from``: element by element ``apply_array``'s numbers)
+            v_new, t_done, ok_h = self.hyd.apply_from(w_pm, t_pm, float(v_gas), dt)
+        else:
+            v_new, t_done, ok_h = self.hyd.apply_array(w_pm, t_pm, v_gas, dt)
         # the accumulator running full or empty within the interval leaves the demand unmet
         # (motoring) or the engine working for fluid that does not go in (pumping)
         ok_h = ok_h & (np.abs(t_done - t_pm) <= 1e-9 * np.maximum(1.0, np.abs(t_pm)))
