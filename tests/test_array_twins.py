@@ -71,3 +71,95 @@ def test_start_twins(name, request):
             after = gas_volume_after_draw(drive.acc, v, e) if e is not None else None
             got = float(model.state_after_start(w, 1.0, v))
             assert got == pytest.approx(after if after is not None else v, rel=1e-12)
+
+
+def _candidate_twin(graph):
+    from hesbus_cli.simulation.hybrid import CandidateRow, GearTables, lumped_shafts
+    ep, mp = graph.engine_path, graph.machine_paths()[0]
+    lumped = lumped_shafts(graph, ep, mp)
+    tables = GearTables(graph, ep, mp, lumped)
+    return ep, mp, lumped, tables, CandidateRow(graph, ep, mp, tables)
+
+
+@pytest.mark.parametrize("name, profile", [("hev", None), ("hhv", None), ("hev", "paper_idealised")])
+def test_candidate_row_twin(name, profile):
+    """``hybrid.CandidateRow`` (plain floats, the forward check's candidates one at a time)
+    gives, to the bit, every value of the rows ``candidate_rows`` gives on arrays: moving
+    and standing, uphill and down, every gear before, the clutch slipping and engaged,
+    the engine over its speed; with the paper's δ as with the shafts' inertias."""
+    from hesbus_cli.io.profile_files import load_profile
+    from hesbus_cli.loader.vehicle_files import load_vehicle
+    from hesbus_cli.simulation.hybrid import candidate_rows
+    graph = load_vehicle(name, profile=load_profile(profile)[0] if profile else None)
+    ep, mp, lumped, tables, twin = _candidate_twin(graph)
+    assert twin.usable
+    gears = len(ep.gearbox.ratios)
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        v0 = float(rng.uniform(0, 25)) * (rng.random() < 0.95)
+        dt = float(rng.choice([0.5, 1.0, 2.0, 5.0]))
+        grade = float(rng.uniform(-0.08, 0.08)) * (rng.random() < 0.7)
+        gear_before = int(rng.integers(0, gears))
+        cand = np.linspace(0.0, float(rng.uniform(0, 40)), int(rng.choice([2, 48])))
+        rows = candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before, tables)
+        judge = twin.judge_at(v0, dt, grade, gear_before)
+        for j, v1 in enumerate(cand.tolist()):
+            row = twin.row(judge(v1), dt)
+            assert sorted(row) == sorted(rows)
+            for key, value in row.items():
+                want = [s[j] for s in rows["states"]] if key == "states" else rows[key][j]
+                assert np.array_equal(value, want), (key, v0, v1, dt, grade, gear_before)
+
+
+@pytest.mark.parametrize("name", ["hev", "hhv"])
+def test_falling_margin_is_a_prefix(name, request):
+    """Where ``CandidateRow.falls`` says the margin falls between two candidates, the
+    candidates between them that the engine path can carry (``hybrid.engine_path_possible``
+    on the arrays) are those below one end speed, so the check may skip the others; it says so
+    for most brackets a refining pass meets (one gear, the bus driving)."""
+    from hesbus_cli.simulation.hybrid import candidate_rows, engine_path_possible
+    graph = request.getfixturevalue(name)
+    ep, mp, lumped, tables, twin = _candidate_twin(graph)
+    gears = len(ep.gearbox.ratios)
+    rng = np.random.default_rng(11)
+    said = 0
+    for _ in range(400):
+        v0 = float(rng.uniform(0.5, 22))
+        dt = float(rng.choice([1.0, 2.0]))
+        grade = float(rng.uniform(-0.05, 0.08))
+        gear_before = int(rng.integers(0, gears))
+        lo = v0 + float(rng.uniform(-0.5, 2.5))
+        cand = np.linspace(max(lo, 0.0), max(lo, 0.0) + float(rng.uniform(0.001, 0.4)), 48)
+        judge = twin.judge_at(v0, dt, grade, gear_before)
+        c = cand.tolist()
+        if not twin.falls(judge(c[0]), judge(c[-1]), dt, 0.5 * (c[-1] - c[0]) / 47):
+            continue
+        said += 1
+        rows = candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before, tables)
+        possible = engine_path_possible(rows["t_wheel"], rows["cap_e"])
+        last = int(np.flatnonzero(possible)[-1]) if possible.any() else -1
+        assert possible[:last + 1].all() and not possible[last + 1:].any()
+    assert said > 200
+
+
+def test_full_load_slope_bounds():
+    """``max_torque_slope`` bounds the full load's slope from above over the range asked,
+    for the Willans engines, their scaled ratings and a tabulated curve."""
+    from hesbus_cli.components.engine import MapEngineModel, ScaledEngineModel
+    from hesbus_cli.loader.vehicle_files import load_vehicle
+    models = [load_vehicle(n).engine_path.source.model for n in ("hev", "hhv", "tv")]
+    models += [m.base for m in models if isinstance(m, ScaledEngineModel)]
+    models.append(MapEngineModel("m", [600, 2400], [0, 1000], [[1, 1], [2, 2]], [600, 1000, 1400, 1800, 2400],
+                                 [500, 900, 1000, 950, 700], [-50, -60, -70, -80, -100], 42.6e6, 835.0))
+    rng = np.random.default_rng(2)
+    for model in models:
+        w_all = np.linspace(model.speed_min * 0.8, model.speed_max * 1.05, 4001)
+        t_all = model.max_torque(w_all)
+        for _ in range(200):
+            a, b = sorted(rng.uniform(w_all[0], w_all[-1], 2).tolist())
+            bound = model.max_torque_slope(a, b)
+            inside = (w_all >= a) & (w_all <= b)
+            if inside.sum() < 2:
+                continue
+            slopes = np.diff(t_all[inside]) / np.diff(w_all[inside])
+            assert slopes.max() <= bound + 1e-9 * abs(bound) + 1e-9, (model.name, a, b)

@@ -1,7 +1,10 @@
 """The forward check's corrections cost little on a long day (issue 10): the candidate
-rows a correction evaluates ahead (``chain.SPECULATED`` grids of its last pass, and the
-first grid of the next interval at the end speeds it will likely reach, ``chain.AHEAD``)
-are the very rows each interval alone would give, so the work saved changes no result."""
+rows a correction evaluates ahead on arrays (``chain.SPECULATED`` grids of its last pass,
+and the first grid of the next interval at the end speeds it will likely reach,
+``chain.AHEAD``) are the very rows each interval alone would give, and where the machine
+may not drive the check judges its candidates in plain floats instead
+(``chain.ChainRun._walk``), skipping those a falling margin rules out, with the same
+answers; so the work saved changes no result."""
 
 import numpy as np
 import pytest
@@ -10,7 +13,8 @@ from hesbus_cli.io.cycle_files import Cycle, load_cycle
 from hesbus_cli.loader.vehicle_files import load_vehicle
 from hesbus_cli.simulation import chain, run
 from hesbus_cli.simulation.forward_check import grid
-from hesbus_cli.simulation.hybrid import GearTables, candidate_rows, candidate_rows_blocks, lumped_shafts
+from hesbus_cli.simulation.hybrid import (CandidateRow, GearTables, candidate_rows, candidate_rows_blocks,
+                                          lumped_shafts)
 
 
 def test_grid_is_linspace():
@@ -77,7 +81,9 @@ def _arrays(result):
 def test_rows_evaluated_ahead_change_no_result(bus, cycle, repeats, monkeypatch):
     """On the CCBC four times the HEV's battery reaches its floor and the check corrects
     tens of times where the machine may not drive, the case the rows ahead serve; the
-    same runs without them agree bit for bit."""
+    same runs without them agree bit for bit (the check on arrays throughout: the rows ahead
+    serve a strategy that weighs candidates, whose rows are arrays only)."""
+    monkeypatch.setattr(chain.ChainRun, "FLOAT_ROWS", False)
     graph = load_vehicle(bus)
     c = load_cycle(cycle)
     c = _repeated(c, repeats) if repeats > 1 else c
@@ -94,6 +100,37 @@ def test_rows_evaluated_ahead_change_no_result(bus, cycle, repeats, monkeypatch)
     assert plain.corrected_steps == default.corrected_steps
     assert plain.modes == default.modes
     want, got = _arrays(plain), _arrays(default)
+    assert sorted(got) == sorted(want)
+    for key in want:
+        assert np.array_equal(got[key], want[key], equal_nan=True), key
+
+
+@pytest.mark.parametrize("bus, cycle, repeats", [("hev", "ccbc", 4), ("hev", "orange_county_bus", 2),
+                                                 ("hhv", "nyc_truck", 2), ("hev", "manhattan_bus", 2)])
+def test_float_rows_change_no_result(bus, cycle, repeats, monkeypatch):
+    """Where the machine may not drive, the check judges candidates in plain floats and,
+    where the margin provably falls (``CandidateRow.falls``), only the few around where it
+    crosses; the runs agree bit for bit with the check on arrays."""
+    graph = load_vehicle(bus)
+    c = load_cycle(cycle)
+    c = _repeated(c, repeats) if repeats > 1 else c
+    judged, skipped = [], []
+    falls = CandidateRow.falls
+
+    def counted(self, lo, hi, dt, spacing):
+        out = falls(self, lo, hi, dt, spacing)
+        skipped.append(out)
+        return out
+    monkeypatch.setattr(CandidateRow, "falls", counted)
+    walk = chain.ChainRun._walk
+    monkeypatch.setattr(chain.ChainRun, "_walk", lambda self, i, cand: judged.append(i) or walk(self, i, cand))
+    floats = run(graph, c, balance=False)
+    monkeypatch.setattr(chain.ChainRun, "FLOAT_ROWS", False)
+    arrays = run(graph, c, balance=False)
+    assert judged and any(skipped)
+    assert floats.corrected_steps == arrays.corrected_steps > 10
+    assert floats.modes == arrays.modes
+    want, got = _arrays(arrays), _arrays(floats)
     assert sorted(got) == sorted(want)
     for key in want:
         assert np.array_equal(got[key], want[key], equal_nan=True), key

@@ -76,6 +76,12 @@ class EngineModel(ABC):
     def fuel_rate(self, w, torque):
         """See the class docstring."""
 
+    def max_torque_slope(self, w_lo: float, w_hi: float):
+        """An upper bound of the full-load torque's slope d(max_torque)/dw [N·m per rad/s]
+        over the speeds w_lo .. w_hi, or None where the model cannot say (the forward
+        check then judges every candidate: ``hybrid.CandidateRow.falls``)."""
+        return None
+
     def fuel_curve(self, w):
         """``fuel_rate`` at these speeds for torques given later, what depends on the speed
         alone worked out once (a caller that asks at many torques a speed):
@@ -121,6 +127,22 @@ class WillansEngineModel(EngineModel):
         if isinstance(n, float):
             return min(_poly(self.full_load_rising, n), _poly(self.full_load_falling, n))
         return np.minimum(_poly(self.full_load_rising, n), _poly(self.full_load_falling, n))
+
+    def max_torque_slope(self, w_lo: float, w_hi: float):
+        """The larger slope of the rising and the falling curve over the range (their minimum's
+        slope is one of the two's everywhere); each curve's slope is linear in the speed for
+        the quadratic curves the files give, so largest at an end; None for a higher degree."""
+        k = 30.0 / math.pi
+        out = -math.inf
+        for coeffs in (self.full_load_rising, self.full_load_falling):
+            d = [j * c for j, c in enumerate(coeffs)][1:]        # d/dn, ascending
+            if len(d) > 2:
+                return None
+            if not d:
+                out = max(out, 0.0)
+                continue
+            out = max(out, *(k * _poly(d, n * k) for n in (float(w_lo), float(w_hi))))
+        return out
 
     def closed_throttle_torque(self, w):
         return _poly(self.closed_throttle, w * (30.0 / math.pi))
@@ -181,6 +203,15 @@ class MapEngineModel(EngineModel):
     def max_torque(self, w):
         return np.interp(w, self._cw, self._tmax)
 
+    def max_torque_slope(self, w_lo: float, w_hi: float):
+        """The steepest segment of the full-load curve that the range touches (flat beyond its ends)."""
+        cw, tm = self._cw, self._tmax
+        slopes = [0.0] if w_lo < cw[0] or w_hi > cw[-1] else []
+        for j in range(len(cw) - 1):
+            if cw[j] <= w_hi and cw[j + 1] >= w_lo and cw[j + 1] > cw[j]:
+                slopes.append(float((tm[j + 1] - tm[j]) / (cw[j + 1] - cw[j])))
+        return max(slopes) if slopes else 0.0
+
     def closed_throttle_torque(self, w):
         return np.interp(w, self._cw, self._tct)
 
@@ -216,6 +247,10 @@ class ScaledEngineModel(EngineModel):
     def max_torque(self, w):
         return self.s_t * self.base.max_torque(w / self.s_n)
 
+    def max_torque_slope(self, w_lo: float, w_hi: float):
+        base = self.base.max_torque_slope(w_lo / self.s_n, w_hi / self.s_n)
+        return None if base is None else self.s_t / self.s_n * base
+
     def closed_throttle_torque(self, w):
         return self.s_t * self.base.closed_throttle_torque(w / self.s_n)
 
@@ -246,6 +281,9 @@ class Engine:
 
     def max_torque(self, w):
         return self.model.max_torque(w)
+
+    def max_torque_slope(self, w_lo: float, w_hi: float):
+        return self.model.max_torque_slope(w_lo, w_hi)
 
     def closed_throttle_torque(self, w):
         return self.model.closed_throttle_torque(w)

@@ -48,9 +48,10 @@ from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.simulation.core import STANDSTILL
 from hesbus_cli.simulation.drives import ElectricDrive
 from hesbus_cli.simulation.forward_check import PASSES, grid
-from hesbus_cli.simulation.hybrid import (ChainStarter, GearTables, HybridResult, candidate_feasible, candidate_rows,
-                                          candidate_rows_blocks, decide_interval, lumped_shafts, make_drive,
-                                          precompute, start_step)
+from hesbus_cli.simulation.hybrid import (TOL, CandidateRow, ChainStarter, GearTables, HybridResult,
+                                          candidate_feasible, candidate_rows, candidate_rows_blocks, decide_interval,
+                                          decide_step, engine_path_possible, lumped_shafts, make_drive, precompute,
+                                          start_step)
 from hesbus_cli.simulation.parallel_step import ParallelStepModel
 from hesbus_cli.simulation.quasi_static import Intervals, SimulationResult, evaluate
 
@@ -65,6 +66,10 @@ AHEAD_BELOW, AHEAD_ABOVE = 1.5, 2.5     # ... within these last-pass spacings be
 
 
 class ChainRun:
+    # a parallel hybrid's forward check in plain floats where it can (``_walk``); False: on
+    # arrays throughout (the tests compare the two)
+    FLOAT_ROWS = True
+
     def __init__(self, graph, cycle, *, strategy=None, initial_level=None):
         self.graph = graph
         self.cycle = cycle
@@ -152,6 +157,8 @@ class ChainRun:
         self.columns = self.COLUMNS + (self.ENGINE_COLUMNS if self.model is not None else ())
         self.cols = [[0.0] * self.n for _ in self.columns]
         self.tables = None              # hybrid.GearTables of the engine path, made at the first correction
+        self.twin = None                # hybrid.CandidateRow on them (not for a strategy that weighs candidates)
+        self.judged_key, self.judged, self.judge = None, {}, None      # ``_judge``
 
     def _precompute(self, k, size):
         """The precompute of intervals k .. k + size - 1 (fewer at the end), the gears on
@@ -208,8 +215,7 @@ class ChainRun:
             grids += more
             if more and depth + 1 == PASSES and i + 1 < self.n:
                 ahead = self._next_interval_blocks(i, gear_before, more, pred, first, last, m)
-        if self.tables is None:
-            self.tables = GearTables(self.graph, self.path, self.mp, self.lumped)
+        self._make_tables()
         if len(grids) == 1:
             rows_all = candidate_rows(self.graph, self.path, self.mp, self.lumped, self.v[i], grids[0], self.dt[i],
                                       self.grade[i], gear_before, self.tables, model=self.model)
@@ -273,6 +279,137 @@ class ChainRun:
         target = grid(0.0, float(self.v[i + 2]), self.candidates)
         return [(x, target, self.dt[i + 1], self.grade[i + 1], int(gear)) for x, gear in zip(ends, gears)]
 
+    def _make_tables(self):
+        """The engine path's ``GearTables`` and, where the forward check can judge candidates
+        in plain floats, their ``CandidateRow`` (once, at the first correction)."""
+        if self.tables is None:
+            self.tables = GearTables(self.graph, self.path, self.mp, self.lumped)
+            if self.model is None and self.FLOAT_ROWS:
+                twin = CandidateRow(self.graph, self.path, self.mp, self.tables)
+                self.twin = twin if twin.usable else None
+
+    def _gear_before(self, i) -> int:
+        gb = self.gb
+        return int(self.pre.data["states"][gb][i - 1]) if gb is not None and i > 0 else 0
+
+    def _judge(self, i):
+        """``hybrid.CandidateRow.judge_at`` of interval i from its current start speed and the
+        gear before it, and the candidates judged there so far (the check's passes share
+        their ends, and the run its answer: ``_rows_after_correction``)."""
+        v0, gear_before = float(self.v[i]), self._gear_before(i)
+        key = (i, v0, gear_before)
+        if self.judged_key != key:
+            self.judged_key = key
+            self.judged = {}
+            self.judge = self.twin.judge_at(v0, float(self.dt[i]), float(self.grade[i]), gear_before)
+        return self.judge, self.judged
+
+    def _walk(self, i, cand) -> list:
+        """``_feasible_hybrid`` where the machine may not drive, in plain floats
+        (``hybrid.CandidateRow``, the float twin of the candidate rows), the answer
+        ``candidate_feasible``'s element by element: candidates whose wheel torque the
+        engine path's full load cannot carry (``hybrid.engine_path_possible``) are passed
+        over and the others decided from the highest down, up to the first the strategy
+        delivers.
+
+        Which candidates are possible is found without judging each: where the margin
+        provably falls from one candidate to the next (``CandidateRow.falls``: one gear and
+        clutch state, the wheel torque rising faster than the full load can, as between the
+        neighbours of a pass the check refines), the possible ones are those below one end
+        speed, found by drawing the margin straight between the candidates known on either
+        side of it (two or three judged of 48); otherwise (the first pass, across gears) each
+        is judged from the top, and the first pass stops one or two below it.
+
+        Why: on a long day the battery at its floor makes hundreds of corrections in runs
+        where the engine alone cannot follow the trace; judged on arrays each pass cost some
+        60 numpy calls on a few dozen elements (about 0.45 ms per correction with the
+        bookkeeping of rows evaluated ahead: issue 10)."""
+        judge, judged = self._judge(i)
+        strategy, drive, starter, twin = self.strategy, self.drive, self.starter, self.twin
+        dt = float(self.dt[i])
+        c = cand.tolist()
+        m = len(c)
+
+        def at(j, gear=None):
+            got = judged.get(c[j])
+            if got is None:
+                got = judged[c[j]] = judge(c[j], gear)
+            return got
+
+        def margin(x):
+            dem, cap = x[1], x[2]
+            return (cap * (1 + 1e-9) + 2 * TOL + 1e-9 * abs(dem)) - (dem - TOL)
+
+        out = [False] * m
+        order = None
+        if m > 2:
+            lo_x, hi_x = at(0), at(m - 1)
+            if twin.falls(lo_x, hi_x, dt, 0.5 * (c[-1] - c[0]) / (m - 1)):
+                # the possible candidates are 0 .. top
+                if engine_path_possible(hi_x[1], hi_x[2]):
+                    top = m - 1
+                elif not engine_path_possible(lo_x[1], lo_x[2]):
+                    return out
+                else:
+                    top = self._last_possible(at, margin, lo_x, hi_x, m, lo_x[0])
+                order = range(top, -1, -1)
+        for j in (order if order is not None else range(m - 1, -1, -1)):
+            x = at(j)
+            gear, dem, cap_e, vm, ww, w_in = x
+            if order is None and not engine_path_possible(dem, cap_e):
+                continue
+            r_m = twin.mp_ratio[gear]
+            if decide_step(strategy, drive, starter, self.state[i], vm, dt, dem, ww, cap_e, r_m, twin.eta_m[gear],
+                           r_m * ww, w_in, bool(self.engine_on[i - 1]) if i > 0 else True)[4]:
+                out[j] = True
+                break
+        return out
+
+    @staticmethod
+    def _last_possible(at, margin, lo_x, hi_x, m, gear) -> int:
+        """The last possible candidate where they are a prefix, candidate 0 possible and
+        m - 1 not: the margin drawn straight between the nearest known on either side,
+        each guess and its neighbour judged (a bisection after three guesses)."""
+        lo, hi, h_lo, h_hi = 0, m - 1, margin(lo_x), margin(hi_x)
+        guesses = 0
+        while hi - lo > 1:
+            if guesses < 3 and h_lo > h_hi:
+                q = lo + int((hi - lo) * h_lo / (h_lo - h_hi))
+            else:
+                q = (lo + hi) // 2
+            q = min(max(q, lo + 1), hi - 1)
+            guesses += 1
+            x = at(q, gear)
+            if engine_path_possible(x[1], x[2]):
+                lo, h_lo = q, margin(x)
+                if q + 1 < hi:
+                    y = at(q + 1, gear)
+                    if engine_path_possible(y[1], y[2]):
+                        lo, h_lo = q + 1, margin(y)
+                    else:
+                        hi, h_hi = q + 1, margin(y)
+            else:
+                hi, h_hi = q, margin(x)
+                if q - 1 > lo:
+                    y = at(q - 1, gear)
+                    if engine_path_possible(y[1], y[2]):
+                        lo, h_lo = q - 1, margin(y)
+                    else:
+                        hi, h_hi = q - 1, margin(y)
+        return lo
+
+    def _set_values(self, i, row):
+        """Interval i's precompute set to one row of plain values (``hybrid.CandidateRow.row``)."""
+        pre = self.pre.data
+        for key, val in row.items():
+            if key == "states":
+                for dst, src in zip(pre[key], val):
+                    dst[i] = src
+            else:
+                pre[key][i] = val
+        for col, key in zip(self.cols, self.columns):
+            col[i] = row[key]
+
     def _set_row(self, i, rows, j):
         """Interval i's precompute set to row j of candidate rows."""
         pre = self.pre.data
@@ -292,20 +429,37 @@ class ChainRun:
         precompute is still to be made: the earlier one stays good from k + 2 on where
         interval k + 1 keeps its gear (the gears after it follow from it)."""
         v = self.v
-        for e in reversed(self.rows_cache):
-            if e.key[0] == k and e.key[1] == float(v[k]):
-                hit = np.flatnonzero(e.cand == v[k + 1])
-                if len(hit):
-                    self._set_row(k, e.rows, int(hit[-1]))
-                    break
+        self._make_tables()
+        twin = self.twin
+        if twin is not None:
+            # both rows in plain floats (``hybrid.CandidateRow``), the numbers the arrays give;
+            # interval k's as the check judged it
+            judge, judged = self._judge(k)
+            x = judged.get(float(v[k + 1]))
+            self._set_values(k, twin.row(x if x is not None else judge(float(v[k + 1])), float(self.dt[k])))
+            if k + 1 == self.n:
+                return self.n
         else:
-            return k
-        if k + 1 == self.n:
-            return self.n
+            for e in reversed(self.rows_cache):
+                if e.key[0] == k and e.key[1] == float(v[k]):
+                    hit = np.flatnonzero(e.cand == v[k + 1])
+                    if len(hit):
+                        self._set_row(k, e.rows, int(hit[-1]))
+                        break
+            else:
+                return k
+            if k + 1 == self.n:
+                return self.n
         gb = self.gb
         gear_old = int(self.pre.states[gb][k + 1]) if gb is not None else 0
-        rows = self._candidate_rows(k + 1, grid(0.0, float(v[k + 2]), self.candidates))
-        self._set_row(k + 1, rows, self.candidates - 1)
+        if twin is not None:
+            # kept: the first candidate the check judges where interval k + 1 falls short too
+            judge, judged = self._judge(k + 1)
+            x = judged[float(v[k + 2])] = judge(float(v[k + 2]))
+            self._set_values(k + 1, twin.row(x, float(self.dt[k + 1])))
+        else:
+            rows = self._candidate_rows(k + 1, grid(0.0, float(v[k + 2]), self.candidates))
+            self._set_row(k + 1, rows, self.candidates - 1)
         same_gear = gb is None or int(self.pre.states[gb][k + 1]) == gear_old
         return old_end if same_gear and k + 2 < old_end else k + 2
 
@@ -372,6 +526,10 @@ class ChainRun:
         return None
 
     def _feasible_hybrid(self, i, cand):
+        if self.tables is None:
+            self._make_tables()
+        if self.twin is not None and not self.strategy.machine_may_drive(self.drive.level_of(self.state[i])):
+            return self._walk(i, cand)
         return candidate_feasible(self.graph, self.path, self.mp, self.drive, self.lumped, self.strategy,
                                   self.state[i], self.v[i], cand, self.dt[i], self.grade[i],
                                   starter=self.starter, was_on=bool(self.engine_on[i - 1]) if i > 0 else True,

@@ -14,17 +14,19 @@ for every bus.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
+from hesbus_cli.components.driveline import FixedGear, FrictionClutch, Gearbox
 from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.graph.model_graph import ModelGraph, SourcePath
 from hesbus_cli.simulation.drives import ElectricDrive, HydraulicDrive
 from hesbus_cli.simulation.forward_check import highest_first
 from hesbus_cli.simulation.parallel_step import ParallelStepModel, TractionStep
-from hesbus_cli.simulation.quasi_static import SimulationResult, wheel_demand
+from hesbus_cli.simulation.quasi_static import SimulationResult, wheel_demand, wheel_demand_at
 from hesbus_cli.simulation.result import accumulator_trace, battery_trace
 from hesbus_cli.simulation.starts import (crank_energy, electric_crank_energy, fuel_crank_kg,
                                           gas_volume_after_draw, hydraulic_crank_energy)
@@ -175,6 +177,153 @@ class GearTables:
         gears = states[self.gb] if self.gb is not None else np.zeros(len(states[0]), np.intp)
         return ([r[gears] for r in self.ep_ratios], [r[gears] for r in self.mp_ratios], self.j_lumped[gears],
                 self.eta_m[gears])
+
+
+class CandidateRow:
+    """``precompute`` of one interval ending at one candidate speed, in plain floats: the
+    float twin of the arrays (``quasi_static.wheel_demand_at`` for Eq. 13's wheel torque,
+    the gear by the schedule from the gear before, its ratios, lumped inertia and
+    machine-path efficiency from the ``GearTables``, the engine's own full load carried
+    forward through each element's ratio and efficiency as ``driveline._forward`` does),
+    the very same operations in the same order, so that each row is, to the bit, the one
+    ``candidate_rows`` gives (tests/test_array_twins.py).
+
+    Why: where the machine may not drive (a battery at its floor on a long day) the
+    forward check weighs end speeds from the highest down and stops at the first the
+    engine path delivers; on arrays each of its passes cost some 60 numpy calls on a few
+    dozen elements, nearly all of it numpy's overhead per call, where one candidate in
+    plain floats costs a few microseconds (``chain.ChainRun._walk``).  Not for a strategy
+    that weighs candidates with a step model (its engine columns are arrays only), nor
+    for an engine path with elements other than clutches and gears (``usable``)."""
+
+    def __init__(self, graph, ep, mp, tables: "GearTables"):
+        self.graph = graph
+        self.ep = ep
+        eng = ep.source
+        self.max_torque = eng.max_torque
+        self.engine = eng
+        clutch = ep.clutch
+        self.launch = (clutch.launch_speed or eng.idle_speed) if clutch else eng.idle_speed
+        self.accessory_power = graph.chassis.accessory_power_w
+        self.j_engine = graph.shaft_inertia.get(ep.shafts[0], 0.0)
+        self.speed_limit = eng.speed_max * (1 + 1e-9)
+        self.gb = ep.gearbox_index
+        self.gearbox = ep.elements[self.gb] if self.gb is not None else None
+        self.ordered = self.gearbox is None or _ordered_schedule(self.gearbox.upshift_mps, self.gearbox.downshift_mps)
+        # each gear's numbers as plain floats (``float`` of a float64 is the same number)
+        self.ep_ratio = tables.ep_ratios[0].tolist()
+        self.mp_ratio = tables.mp_ratios[0].tolist()
+        self.j_lumped = tables.j_lumped.tolist()
+        self.eta_m = tables.eta_m.tolist()
+        gears = len(self.ep_ratio)
+        self.states_of = [[g if k == self.gb else 0 for k in range(len(ep.elements))] for g in range(gears)]
+        self.usable = all(isinstance(e, (FixedGear, Gearbox, FrictionClutch)) for e in ep.elements)
+        if not self.usable:
+            return
+        # (ratio, efficiency) of each element in each gear, torque carried forward (a clutch: 1, 1)
+        self.chain = [[(float(np.asarray(e.ratio_of(st)).reshape(-1)[0]),
+                        float(np.asarray(e.efficiency_of(st)).reshape(-1)[0])) if not isinstance(e, FrictionClutch)
+                       else None for e, st in zip(ep.elements, states)] for states in self.states_of]
+        # the engine path's torque multiplication of each gear (its forward torque per N·m, driving)
+        self.multiplication = [math.prod(r * e for r, e in (c for c in chain if c is not None)) for chain in self.chain]
+        ch = graph.chassis
+        self.road_rises = bool(getattr(ch.road_load, "rises_with_speed", lambda: False)())
+        # for ``falls``: the wheel torque's rise per end speed at dt = 1 s (m r and the shafts
+        # turning with the wheels, each gear's lumped ones), and the full load's steepest
+        # slope over every speed the engine may turn at (a range's own where that is not enough)
+        r = self.radius = graph.wheels.radius_m
+        k_acc = ch.rotating_mass_factor * ch.mass_kg if ch.rotating_mass_factor is not None else ch.mass_kg
+        j_wheel = 0.0 if ch.rotating_mass_factor is not None else graph.shaft_inertia.get(graph.wheel_shaft, 0.0)
+        self.demand_rise = [k_acc * r + (j_wheel + j) / r for j in self.j_lumped]
+        self.slope_all = eng.max_torque_slope(min(self.launch, eng.idle_speed), self.speed_limit)
+        # what ``falls`` rests on: the gears in order, the road load rising with the speed, every
+        # ratio and efficiency positive (the full load's torque multiplied, not turned)
+        self.certain = (self.usable and self.ordered and self.road_rises
+                        and all(r > 0 and e > 0 for chain in self.chain for c in chain if c is not None
+                                for r, e in [c]))
+
+    def judge_at(self, v0: float, dt: float, grade: float, gear_before: int):
+        """A function of the end speed v1 (and optionally its gear, where the caller knows
+        it) giving (gear, t_wheel, cap_e, vm, w_wheel, w_in), what the forward check
+        judges a candidate by; ``row`` gives the rest."""
+        wheel = wheel_demand_at(self.graph, v0, dt, grade)
+        next_gear = self.gearbox.next_gear if self.gearbox is not None else None
+        j_lumped, ep_ratio, chains = self.j_lumped, self.ep_ratio, self.chain
+        launch, acc, j_e, limit, max_torque = (self.launch, self.accessory_power, self.j_engine, self.speed_limit,
+                                               self.max_torque)
+
+        def judge(v1: float, gear=None) -> tuple:
+            vm, w_wheel, al_wheel, t_wheel = wheel(v1)
+            if gear is None:
+                gear = next_gear(gear_before, vm) if next_gear is not None else 0
+            t_wheel = t_wheel + j_lumped[gear] * al_wheel
+            ratio = ep_ratio[gear]
+            w_in = ratio * w_wheel
+            if w_in < launch:
+                w_e, al_e = launch, 0.0
+            else:
+                w_e, al_e = w_in, ratio * al_wheel
+            t = max_torque(w_e) - acc / w_e - j_e * al_e
+            if not t >= 0.0:
+                t = 0.0
+            for c in chains[gear]:          # driveline._forward, element by element
+                if c is not None:
+                    t = t * c[0] * c[1] if t >= 0 else t * c[0] / c[1]
+            cap_e = t if t >= 0.0 else 0.0
+            if not w_e <= limit:
+                cap_e = 0.0
+            return gear, t_wheel, cap_e, vm, w_wheel, w_in
+        return judge
+
+    def row(self, judged: tuple, dt: float) -> dict:
+        """The whole row (``precompute``'s keys, the states a list of ints) of a candidate
+        judged by ``judge_at``."""
+        gear, t_wheel, cap_e, vm, w_wheel, w_in = judged
+        r_m = self.mp_ratio[gear]
+        return {"vm": vm, "dt": dt, "t_wheel": t_wheel, "w_wheel": w_wheel, "cap_e": cap_e, "r_m": r_m,
+                "eta_m": self.eta_m[gear], "w_m": r_m * w_wheel, "w_in": w_in, "j_lumped": self.j_lumped[gear],
+                "states": list(self.states_of[gear])}
+
+    def falls(self, lo: tuple, hi: tuple, dt: float, spacing: float) -> bool:
+        """Whether, between two candidates judged (``lo`` below ``hi``, ``spacing`` apart at
+        least between neighbours), ``engine_path_possible``'s margin provably falls from each
+        candidate to the next, so that the candidates the engine path can carry are those
+        below one end speed and a search may skip the rest: one gear and one clutch state at both ends
+        (the schedule ordered, so the gear in between is theirs), the bus moving and driving,
+        and the wheel torque rising faster with the end speed (at least its acceleration's
+        m r / dt and the lumped shafts') than the engine path's full load can (the engine's
+        steepest full-load slope over the range, ``max_torque_slope``, the accessories'
+        torque falling with the speed, the crankshaft's inertia; a slipping clutch holds the
+        engine at its launch speed, the full load constant), by more than rounding can blur
+        over one spacing.  False where any of it is not known."""
+        if not self.certain or lo[0] != hi[0] or lo[3] <= 0.0 or lo[1] < 0.0:
+            return False
+        gear = lo[0]
+        slipping = lo[5] < self.launch
+        if slipping != (hi[5] < self.launch):
+            return False
+        blur = 1e-9 * (abs(hi[1]) + abs(hi[2]) + abs(lo[1]) + abs(lo[2]) + 1.0)
+        demand_slope = self.demand_rise[gear] / dt * (1 - 1e-9)
+        if slipping:
+            return demand_slope * spacing > blur           # the full load constant
+        w_lo = lo[5]
+        if w_lo <= 0.0:
+            return False
+        ratio, r = self.ep_ratio[gear], self.radius
+        per_v = ratio / (2.0 * r)                               # dω_e / dv1
+        w_hi = hi[5]
+        rest = (max(self.accessory_power / (w_lo * w_lo), self.accessory_power / (w_hi * w_hi)) * per_v
+                - self.j_engine * ratio / (dt * r))
+        for t_slope in (self.slope_all, None):
+            if t_slope is None:
+                t_slope = self.engine.max_torque_slope(w_lo, w_hi)
+            if t_slope is None:
+                return False
+            cap_slope = self.multiplication[gear] * max(t_slope * per_v + rest, 0.0)
+            fall = demand_slope - cap_slope * (1 + 1e-9)
+            if fall * spacing > blur:
+                return True
+        return False
 
 
 FREE_START = (0.0, 0.0, None, 0.0)      # a start that costs nothing (no inertia, no start fuel)
@@ -397,11 +546,11 @@ def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0, ta
     return rows
 
 
-def _possible(demand, cap):
+def engine_path_possible(demand, cap):
     """Which candidates the engine path alone can deliver at all: the wheel torque at most
     the full load (within ``decide_interval``'s tolerances and a margin for rounding),
-    judged on the whole arrays."""
-    return demand - TOL <= cap * (1 + 1e-9) + 2 * TOL + 1e-9 * np.abs(demand)
+    judged on the whole arrays, or on one candidate's floats (``chain.ChainRun._walk``)."""
+    return demand - TOL <= cap * (1 + 1e-9) + 2 * TOL + 1e-9 * abs(demand)
 
 
 def candidate_rows_blocks(graph, ep, mp, lumped, blocks, tables=None, model=None):
@@ -446,7 +595,7 @@ def candidate_feasible(graph, ep, mp, drive, lumped, strategy, state, v0, cand, 
         # engine's at most the engine path's full load (``decide_interval``'s test), so
         # a candidate whose wheel torque exceeds that (with a margin for rounding) is
         # not deliverable whatever the strategy's split, and is not decided.
-        possible = _possible(pre["t_wheel"], pre["cap_e"])
+        possible = engine_path_possible(pre["t_wheel"], pre["cap_e"])
 
     def feasible(j):
         vm, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (float(c[j]) for c in cols)

@@ -184,6 +184,33 @@ def wheel_demand(graph: ModelGraph, v0, v1, dt, grade, j_extra=0.0) -> dict:
             "al_wheel": al_wheel, "t_wheel": t_wheel}
 
 
+def wheel_demand_at(graph: ModelGraph, v0: float, dt: float, grade: float, j_extra=0.0):
+    """``wheel_demand`` of one interval (from ``v0`` over ``dt`` on ``grade``) in plain floats:
+    a function of the end speed v1 giving (vm, w_wheel, al_wheel, t_wheel), the very same
+    operations in the same order (its float twin, tests/test_array_twins.py), what
+    depends on the interval alone worked out once.  For a caller that weighs one end
+    speed at a time (the forward check of a parallel hybrid, ``hybrid.CandidateRow``),
+    where numpy's overhead per call on a handful of elements costs many times the sums."""
+    ch = graph.chassis
+    r = graph.wheels.radius_m
+    force, mass, g = ch.road_load.force, ch.mass_kg, ch.gravity_m_per_s2
+    cos_a = ch.cos_grade(grade)
+    f_grade = ch.grade_force(grade)
+    if ch.rotating_mass_factor is not None:
+        k_acc, j_wheel = ch.rotating_mass_factor * ch.mass_kg, 0.0     # f_acc = δ m a
+    else:
+        k_acc, j_wheel = ch.mass_kg, graph.shaft_inertia.get(graph.wheel_shaft, 0.0) + j_extra
+
+    def at(v1: float) -> tuple:
+        vm = 0.5 * (v0 + v1)
+        a = (v1 - v0) / dt
+        # standing still: no rolling resistance, the brake holds the bus (as ``wheel_demand``)
+        f = force(mass, g, vm, cos_a) + f_grade if vm > 0 else 0.0
+        al_wheel = a / r
+        return vm, vm / r, al_wheel, (f + k_acc * a) * r + j_wheel * al_wheel
+    return at
+
+
 @dataclass
 class SimulationResult(RunResult):
     """A run along chains of elements (the conventional bus; ``hybrid.HybridResult`` adds
