@@ -134,3 +134,15 @@ def test_float_rows_change_no_result(bus, cycle, repeats, monkeypatch):
     assert sorted(got) == sorted(want)
     for key in want:
         assert np.array_equal(got[key], want[key], equal_nan=True), key
+
+
+def test_lazy_grid_is_grid():
+    from hesbus_cli.simulation.forward_check import LazyGrid
+    rng = np.random.default_rng(4)
+    for _ in range(5000):
+        lo = float(rng.uniform(0, 30)) * (rng.random() < 0.9)
+        hi = lo if rng.random() < 0.05 else lo + float(rng.uniform(0, 1)) ** 4 * 30
+        m = int(rng.choice([2, 3, 48, 64]))
+        lazy, want = LazyGrid(lo, hi, m), grid(lo, hi, m)
+        assert [lazy[j] for j in range(m)] == want.tolist() and np.array_equal(np.asarray(lazy), want)
+        assert lazy[-1] == want[-1] and len(lazy) == m

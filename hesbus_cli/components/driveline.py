@@ -22,14 +22,10 @@ import numpy as np
 
 
 def _backward(t_out, ratio, eta):
-    if isinstance(t_out, float):        # plain floats stay plain floats: the same arithmetic
-        return t_out / (ratio * eta) if t_out >= 0 else t_out * eta / ratio
     return np.where(t_out >= 0, t_out / (ratio * eta), t_out * eta / ratio)
 
 
 def _forward(t_in, ratio, eta):
-    if isinstance(t_in, float):         # (the forward check's rows one at a time, ``hybrid.CandidateRow``)
-        return t_in * ratio * eta if t_in >= 0 else t_in * ratio / eta
     return np.where(t_in >= 0, t_in * ratio * eta, t_in * ratio / eta)
 
 

@@ -28,16 +28,25 @@ goes on in each window from the gear of the interval before it, so the
 windows give, bit for bit, what the whole cycle at once would.
 
 A correction costs the same wherever it falls (issue 10: a storage at its floor
-on a long day makes hundreds): the forward check's second pass evaluates the
-grids its third is likely to ask for in the same call (``_candidate_rows``), and
+on a long day makes hundreds).  Where the machine may not drive, which is that case,
+the forward check judges its candidates in plain floats (``_walk``:
+``hybrid.CandidateRow``, the float twin of the candidate rows, bit for bit), from the
+highest down; and where the margin between the wheel torque and the engine path's full
+load provably falls from one candidate to the next (``CandidateRow.falls``, as between
+the neighbours a refining pass spans: one gear, one clutch state), it judges only the
+two or three around where the margin crosses, the others being out of reach, so that
+a correction judges some seven candidates of 144 and decides three; the two rows the
+run takes after it are the twin's too (``_rows_after_correction``).  Elsewhere (the
+machine may drive, or a strategy weighs candidates with its step model, whose engine
+columns are arrays only) the check evaluates rows on arrays: its second pass evaluates
+the grids its third is likely to ask for in the same call (``_candidate_rows``), and
 with them the next interval's first grid from the end speeds the third will likely
-find (``_next_interval_blocks``: its first pass where it falls short too, as it does
-in the runs of corrections where the engine alone cannot follow the trace, and the
-row the run takes after the last of them), so that a correction makes one evaluation
-of candidate rows; the candidates the engine path cannot carry alone are not decided
+find (``_next_interval_blocks``), so that a correction makes one evaluation of
+candidate rows; the candidates the engine path cannot carry alone are not decided
 where the machine may not drive (``hybrid.candidate_feasible``), and the ratios and
-inertias of each gear are looked up (``hybrid.GearTables``); every row is the one the
-interval alone would give, so the results do not move (tests/test_correction_rows.py).
+inertias of each gear are looked up (``hybrid.GearTables``).  Every row is the one the
+interval alone would give and every answer the one judging all candidates would give,
+so the results do not move (tests/test_correction_rows.py, tests/test_array_twins.py).
 """
 
 from __future__ import annotations
@@ -47,7 +56,7 @@ import numpy as np
 from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.simulation.core import STANDSTILL
 from hesbus_cli.simulation.drives import ElectricDrive
-from hesbus_cli.simulation.forward_check import PASSES, grid
+from hesbus_cli.simulation.forward_check import PASSES, LazyGrid, grid
 from hesbus_cli.simulation.hybrid import (TOL, CandidateRow, ChainStarter, GearTables, HybridResult,
                                           candidate_feasible, candidate_rows, candidate_rows_blocks, decide_interval,
                                           decide_step, engine_path_possible, lumped_shafts, make_drive, precompute,
@@ -327,13 +336,13 @@ class ChainRun:
         judge, judged = self._judge(i)
         strategy, drive, starter, twin = self.strategy, self.drive, self.starter, self.twin
         dt = float(self.dt[i])
-        c = cand.tolist()
-        m = len(c)
+        m = len(cand)
 
         def at(j, gear=None):
-            got = judged.get(c[j])
+            v1 = cand[j]
+            got = judged.get(v1)
             if got is None:
-                got = judged[c[j]] = judge(c[j], gear)
+                got = judged[v1] = judge(v1, gear)
             return got
 
         def margin(x):
@@ -342,9 +351,11 @@ class ChainRun:
 
         out = [False] * m
         order = None
-        if m > 2:
-            lo_x, hi_x = at(0), at(m - 1)
-            if twin.falls(lo_x, hi_x, dt, 0.5 * (c[-1] - c[0]) / (m - 1)):
+        # a pass that refines the one before has both its ends judged already (the first
+        # pass, from standstill to the trace, spans gears: judged from the top)
+        lo_x, hi_x = judged.get(cand[0]), judged.get(cand[m - 1])
+        if m > 2 and lo_x is not None and hi_x is not None:
+            if twin.falls(lo_x, hi_x, dt, 0.5 * (cand[m - 1] - cand[0]) / (m - 1)):
                 # the possible candidates are 0 .. top
                 if engine_path_possible(hi_x[1], hi_x[2]):
                     top = m - 1
@@ -525,11 +536,17 @@ class ChainRun:
             state[i + 1] = st
         return None
 
+    def candidate_grid(self, lo, hi, m):
+        """The forward check's candidates: worked out as ``_walk`` asks for them (a hybrid's,
+        ``forward_check.LazyGrid``), or an array."""
+        return LazyGrid(lo, hi, m) if self.hybrid else grid(lo, hi, m)
+
     def _feasible_hybrid(self, i, cand):
         if self.tables is None:
             self._make_tables()
         if self.twin is not None and not self.strategy.machine_may_drive(self.drive.level_of(self.state[i])):
             return self._walk(i, cand)
+        cand = np.asarray(cand, float)
         return candidate_feasible(self.graph, self.path, self.mp, self.drive, self.lumped, self.strategy,
                                   self.state[i], self.v[i], cand, self.dt[i], self.grade[i],
                                   starter=self.starter, was_on=bool(self.engine_on[i - 1]) if i > 0 else True,

@@ -47,7 +47,9 @@ class PowertrainRun(Protocol):
         cannot be delivered, or None when the cycle is done."""
 
     def feasible_at(self, k: int, end_speeds: np.ndarray) -> list:
-        """Whether interval k could end at each of these speeds, from its state."""
+        """Whether interval k could end at each of these speeds, from its state (the
+        speeds an array, or what the run's optional ``candidate_grid(lo, hi, m)`` gives in
+        its place: ``forward_check.LazyGrid`` for a run that judges them one at a time)."""
 
     def cannot_follow(self, k: int) -> str:
         """The message where not even a coast-down can be delivered."""

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from hesbus_cli.errors import SimulationError
 from hesbus_cli.simulation.core import PowertrainRun
-from hesbus_cli.simulation.forward_check import highest_reachable_speed
+from hesbus_cli.simulation.forward_check import grid, highest_reachable_speed
 
 
 def simulate(run: PowertrainRun):
@@ -45,7 +45,8 @@ def simulate(run: PowertrainRun):
                                   f"{run.v[bad + 1] * 3.6:.2f} km/h was not deliverable when run")
         corrected += 1
         target = float(run.v[bad + 1])
-        best = highest_reachable_speed(lambda cand: run.feasible_at(bad, cand), target, run.candidates)
+        best = highest_reachable_speed(lambda cand: run.feasible_at(bad, cand), target, run.candidates,
+                                       make_grid=getattr(run, "candidate_grid", grid))
         if best is None:
             raise SimulationError(run.cannot_follow(bad))
         run.v[bad + 1] = best

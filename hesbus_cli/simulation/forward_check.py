@@ -31,13 +31,49 @@ def grid(lo: float, hi: float, m: int) -> np.ndarray:
     return y
 
 
-def highest_reachable_speed(feasible, v_target: float, candidates: int = 48, passes: int = PASSES):
+class LazyGrid:
+    """``grid(lo, hi, m)`` whose candidates are worked out as they are asked for
+    (``grid[j]``: j times the step plus lo, the last hi, the very numbers of ``grid``) and
+    as a whole array by ``np.asarray``: for a forward check that judges a few candidates
+    of a pass one at a time (``chain.ChainRun._walk``), where making the array costs more
+    than the candidates it looks at."""
+
+    __slots__ = ("lo", "hi", "m", "step", "delta")
+
+    def __init__(self, lo: float, hi: float, m: int):
+        self.lo, self.hi, self.m = float(lo), float(hi), m
+        self.delta = self.hi - self.lo
+        self.step = self.delta / (m - 1) if m > 1 else 0.0
+
+    def __len__(self) -> int:
+        return self.m
+
+    def __getitem__(self, j: int) -> float:
+        if j < 0:
+            j += self.m
+        if not 0 <= j < self.m:
+            raise IndexError(j)
+        if j == self.m - 1:
+            return self.hi
+        if self.step == 0:
+            return j / (self.m - 1) * self.delta + self.lo
+        return j * self.step + self.lo
+
+    def __array__(self, dtype=None, copy=None):
+        out = grid(self.lo, self.hi, self.m)
+        return out if dtype is None else out.astype(dtype)
+
+
+def highest_reachable_speed(feasible, v_target: float, candidates: int = 48, passes: int = PASSES,
+                            make_grid=grid):
     """Largest end speed in [0, v_target] for which ``feasible(speeds)`` (a
     boolean array, or list, for an array of candidate end speeds) holds, refined over a
-    few passes of evenly spaced candidates; None if even 0 is not feasible."""
+    few passes of evenly spaced candidates; None if even 0 is not feasible.
+    ``make_grid``: ``grid``, or ``LazyGrid`` for a ``feasible`` that takes its candidates
+    one at a time."""
     lo, hi, best = 0.0, float(v_target), None
     for _ in range(passes):
-        cand = grid(lo, hi, candidates)
+        cand = make_grid(lo, hi, candidates)
         ok = feasible(cand)
         if not isinstance(ok, list):
             ok = np.asarray(ok, dtype=bool).tolist()

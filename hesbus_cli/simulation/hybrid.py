@@ -285,17 +285,22 @@ class CandidateRow:
                 "states": list(self.states_of[gear])}
 
     def falls(self, lo: tuple, hi: tuple, dt: float, spacing: float) -> bool:
-        """Whether, between two candidates judged (``lo`` below ``hi``, ``spacing`` apart at
-        least between neighbours), ``engine_path_possible``'s margin provably falls from each
+        """Whether, between two candidates judged (``lo`` below ``hi``, neighbours at least
+        ``spacing`` apart), ``engine_path_possible``'s margin provably falls from each
         candidate to the next, so that the candidates the engine path can carry are those
-        below one end speed and a search may skip the rest: one gear and one clutch state at both ends
-        (the schedule ordered, so the gear in between is theirs), the bus moving and driving,
-        and the wheel torque rising faster with the end speed (at least its acceleration's
-        m r / dt and the lumped shafts') than the engine path's full load can (the engine's
-        steepest full-load slope over the range, ``max_torque_slope``, the accessories'
-        torque falling with the speed, the crankshaft's inertia; a slipping clutch holds the
-        engine at its launch speed, the full load constant), by more than rounding can blur
-        over one spacing.  False where any of it is not known."""
+        below one end speed and a search may skip the others.  It rests on: one gear and one
+        clutch state at both ends (the schedule ordered and the clutch's input speed rising
+        with the end speed, so theirs in between too); the bus moving and driving; the wheel
+        torque rising with the end speed by at least its acceleration's m r / dt and the
+        inertia of the shafts turning with the wheels (the road load rising with the speed),
+        faster than the engine path's full load can (the engine's steepest full-load slope,
+        ``max_torque_slope``, over every speed it may turn at or else over the range, the
+        accessories' torque falling with the speed and the crankshaft's inertia asking more
+        as the end speed rises, all multiplied by the gear's ratios and efficiencies; a
+        slipping clutch holds the engine at its launch speed, the full load constant); a
+        speed limit only takes the full load away.  The fall over one spacing must exceed a
+        billionth of the torques, far beyond what rounding can blur (a few ulps).  False
+        where any of it is not known."""
         if not self.certain or lo[0] != hi[0] or lo[3] <= 0.0 or lo[1] < 0.0:
             return False
         gear = lo[0]
