@@ -35,8 +35,9 @@ highest down; and where the margin between the wheel torque and the engine path'
 load provably falls from one candidate to the next (``CandidateRow.falls``, as between
 the neighbours a refining pass spans: one gear, one clutch state), it judges only the
 two or three around where the margin crosses, the others being out of reach, so that
-a correction judges some seven candidates of 144 and decides three; the two rows the
-run takes after it are the twin's too (``_rows_after_correction``).  Elsewhere (the
+a correction judges some six candidates of 144 and decides three; the two rows the
+run takes after it are the twin's too (``_rows_after_correction``), and the corrected
+interval's decision the check's own.  Elsewhere (the
 machine may drive, or a strategy weighs candidates with its step model, whose engine
 columns are arrays only) the check evaluates rows on arrays: its second pass evaluates
 the grids its third is likely to ask for in the same call (``_candidate_rows``), and
@@ -168,6 +169,7 @@ class ChainRun:
         self.tables = None              # hybrid.GearTables of the engine path, made at the first correction
         self.twin = None                # hybrid.CandidateRow on them (not for a strategy that weighs candidates)
         self.judged_key, self.judged, self.judge = None, {}, None      # ``_judge``
+        self.decided = None             # ((interval, end speed), ``decide_step``) of the check's last feasible one
 
     def _precompute(self, k, size):
         """The precompute of intervals k .. k + size - 1 (fewer at the end), the gears on
@@ -327,7 +329,9 @@ class ChainRun:
         neighbours of a pass the check refines), the possible ones are those below one end
         speed, found by drawing the margin straight between the candidates known on either
         side of it (two or three judged of 48); otherwise (the first pass, across gears) each
-        is judged from the top, and the first pass stops one or two below it.
+        is judged from the top, and the first pass stops one or two below it.  The last
+        candidate found feasible is kept with its decision, which the run takes for the
+        interval where it is the answer (``_run_hybrid``: not decided twice).
 
         Why: on a long day the battery at its floor makes hundreds of corrections in runs
         where the engine alone cannot follow the trace; judged on arrays each pass cost some
@@ -370,8 +374,10 @@ class ChainRun:
             if order is None and not engine_path_possible(dem, cap_e):
                 continue
             r_m = twin.mp_ratio[gear]
-            if decide_step(strategy, drive, starter, self.state[i], vm, dt, dem, ww, cap_e, r_m, twin.eta_m[gear],
-                           r_m * ww, w_in, bool(self.engine_on[i - 1]) if i > 0 else True)[4]:
+            res = decide_step(strategy, drive, starter, self.state[i], vm, dt, dem, ww, cap_e, r_m, twin.eta_m[gear],
+                              r_m * ww, w_in, bool(self.engine_on[i - 1]) if i > 0 else True)
+            if res[4]:
+                self.decided = ((i, cand[j]), res)      # the run takes it where this is the answer
                 out[j] = True
                 break
         return out
@@ -490,22 +496,31 @@ class ChainRun:
                 rec["start_energy"][j] = rec["start_power"][j] = rec["start_fuel"][j] = 0.0
         # the first interval is never a start: an engine running there runs already
         was_on = bool(engine_on[k - 1]) if k > 0 else None
+        # interval k as the forward check decided it at the end speed it found, from the same
+        # row, storage level and engine before (``_walk``): not decided twice
+        decided, self.decided = self.decided, None
+        if decided is not None and decided[0] != (k, float(self.v[k + 1])):
+            decided = None
         for i in range(k, self.n):
             if i == self.pre_end:
                 self._precompute(i, size)
                 size = min(2 * size, WINDOW)
             vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (c[i] for c in cols[:9])
             weigh = None if model is None else (model, i, cols[9][i], cols[10][i], cols[11][i], was_on)
-            # hybrid.decide_step inline (the forward check runs it as a function)
-            res = decide_interval(strategy, drive, st, vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m, weigh)
-            on = strategy.engine_runs(res[5], drive.level_of(st), acc_power, electric)
-            if on and was_on is False:
-                t_e, t_mw, t_m, t_b, ok, on, applied, start = start_step(strategy, drive, starter, res, st, vm_i,
-                                                                         dt_i, dem, ww, cap_e, r_m, eta_m, w_m,
-                                                                         w_in, weigh)
+            if decided is not None:
+                t_e, t_mw, t_m, t_b, ok, on, applied, start = decided[1]
+                decided = None
             else:
-                t_e, t_mw, t_m, t_b, ok, _, applied = res
-                start = None
+                # hybrid.decide_step inline (the forward check runs it as a function)
+                res = decide_interval(strategy, drive, st, vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m, weigh)
+                on = strategy.engine_runs(res[5], drive.level_of(st), acc_power, electric)
+                if on and was_on is False:
+                    t_e, t_mw, t_m, t_b, ok, on, applied, start = start_step(strategy, drive, starter, res, st, vm_i,
+                                                                             dt_i, dem, ww, cap_e, r_m, eta_m, w_m,
+                                                                             w_in, weigh)
+                else:
+                    t_e, t_mw, t_m, t_b, ok, _, applied = res
+                    start = None
             if not ok:
                 return i
             was_on = on

@@ -77,7 +77,9 @@ def highest_reachable_speed(feasible, v_target: float, candidates: int = 48, pas
         ok = feasible(cand)
         if not isinstance(ok, list):
             ok = np.asarray(ok, dtype=bool).tolist()
-        i = next((j for j in range(len(ok) - 1, -1, -1) if ok[j]), None)
+        # the highest feasible (a list's own search, from the top: a correction's passes
+        # answer anywhere in the grid)
+        i = len(ok) - 1 - ok[::-1].index(True) if True in ok else None
         if i is None:
             return best
         best = float(cand[i])
