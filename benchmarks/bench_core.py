@@ -123,6 +123,42 @@ and 1.53 s on the CCBC x16, x32 and x64: linear); HESV 13.8 s, 95.7 MB; BEV
 SimulationError after 222.9 km (its range from SOC 0.9, as it should); HEV balanced
 BalanceError after 45 runs, 120 s, 130 MB; HESV balanced 320 s, 144 MB.
 
+Fourth pass (branch hev-scaling, before = commit 0087fa3, after = the branch; CPU time
+(time.process_time) of the x1 and x16 runs alternating in one process, 5 short runs per
+long one, medians of 11 rounds (5 for the balanced run), before and after in alternating
+processes, 3 of each (2 balanced), on the 2 cores shared with another engineer's jobs):
+                     x1 before -> after     x16 before -> after      ratio before -> after
+  HEV single         11.9-13.9 -> 11.5-11.7 ms   314-337 -> 190-193 ms   24.3-27.2 -> 16.6 (251 corrections)
+  HEV balanced       116-135 -> 82-102 ms   1.61-1.85 -> 1.11-1.16 s     13.7-13.8 -> 11.3-13.4
+The scalar twin the third pass named is done: ``hybrid.CandidateRow`` is the float twin
+of the candidate rows (Eq. 13's wheel torque through ``quasi_static.wheel_demand_at``,
+the gear by the schedule, the ``GearTables``' ratios, the engine's full load carried
+forward through the elements' ratios and efficiencies), bit for bit the rows on arrays
+(tests/test_array_twins.py, 300 random intervals per bus, the paper's delta too).  Alone
+it did not reach the target: a correction's passes 2 and 3 fall anywhere in their grids,
+so judging from the top one at a time takes some 50 candidates (a few microseconds
+each), about what the one evaluation on arrays cost.  What does is that a refining pass
+need not judge the candidates a falling margin rules out: where the wheel torque provably
+rises with the end speed faster than the engine path's full load can
+(``CandidateRow.falls``: one gear and clutch state at both ends of the pass, the bus
+driving, the engine's steepest full-load slope from ``EngineModel.max_torque_slope``, the
+fall over one spacing a billionth of the torques, far above rounding), the candidates the
+engine path can carry are a prefix of the pass, and drawing the margin straight between
+the known neighbours finds its end judging two or three (``chain.ChainRun._walk``); the
+answer is the one judging every candidate would give (tests/test_correction_rows.py:
+the runs on arrays and in floats agree bit for bit, and the margin is a prefix wherever
+``falls`` says so).  A correction now judges 6.2 candidates of 144 and decides 3; the
+grid is worked out as it is asked for (``forward_check.LazyGrid``), the two rows the run
+takes after it are the twin's, and the corrected interval takes the check's own decision.
+Per correction (the x16 run less a run of the achieved speed as its trace, which corrects
+nothing: 0.17-0.19 s, 14.2-15.0 times the x1): about 0.1-0.2 ms (0.5-0.7 ms before; the
+machine's noise is of that order), so the ratio sits at 16.6 with this load and would
+move above 17 by some 0.03 ms more per correction: the floor is now the three decisions,
+the corrected interval run again and the two rows written (some 30 numpy element
+assignments), not the search.  The rows evaluated ahead on arrays
+(``_next_interval_blocks``) stay for a strategy that weighs candidates with its step
+model (the ECMS), whose engine columns the twin does not have.
+
 Start-up measured for issue 15 (whole process, medians of 21 runs, before = commit
 30a0174 and after measured in alternation; the machine shared with other engineers'
 test suites, so measured twice):

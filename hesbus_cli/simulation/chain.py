@@ -357,9 +357,10 @@ class ChainRun:
         order = None
         # a pass that refines the one before has both its ends judged already (the first
         # pass, from standstill to the trace, spans gears: judged from the top)
-        lo_x, hi_x = judged.get(cand[0]), judged.get(cand[m - 1])
+        v_lo, v_hi = cand[0], cand[m - 1]
+        lo_x, hi_x = judged.get(v_lo), judged.get(v_hi)
         if m > 2 and lo_x is not None and hi_x is not None:
-            if twin.falls(lo_x, hi_x, dt, 0.5 * (cand[m - 1] - cand[0]) / (m - 1)):
+            if twin.falls(lo_x, hi_x, dt, 0.5 * (v_hi - v_lo) / (m - 1)):
                 # the possible candidates are 0 .. top
                 if engine_path_possible(hi_x[1], hi_x[2]):
                     top = m - 1
@@ -416,13 +417,14 @@ class ChainRun:
         return lo
 
     def _set_values(self, i, row):
-        """Interval i's precompute set to one row of plain values (``hybrid.CandidateRow.row``)."""
+        """Interval i's precompute set to one row of plain values (``hybrid.CandidateRow.row``;
+        its length of interval is the interval's own already)."""
         pre = self.pre.data
         for key, val in row.items():
             if key == "states":
                 for dst, src in zip(pre[key], val):
                     dst[i] = src
-            else:
+            elif key != "dt":
                 pre[key][i] = val
         for col, key in zip(self.cols, self.columns):
             col[i] = row[key]

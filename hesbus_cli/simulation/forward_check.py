@@ -49,14 +49,15 @@ class LazyGrid:
         return self.m
 
     def __getitem__(self, j: int) -> float:
+        m = self.m
         if j < 0:
-            j += self.m
-        if not 0 <= j < self.m:
-            raise IndexError(j)
-        if j == self.m - 1:
+            j += m
+        if j == m - 1:
             return self.hi
+        if not 0 <= j < m:
+            raise IndexError(j)
         if self.step == 0:
-            return j / (self.m - 1) * self.delta + self.lo
+            return j / (m - 1) * self.delta + self.lo
         return j * self.step + self.lo
 
     def __array__(self, dtype=None, copy=None):
@@ -85,7 +86,7 @@ def highest_reachable_speed(feasible, v_target: float, candidates: int = 48, pas
         best = float(cand[i])
         if i == candidates - 1:
             return best
-        lo, hi = float(cand[i]), float(cand[i + 1])
+        lo, hi = best, float(cand[i + 1])
     return best
 
 
