@@ -28,16 +28,26 @@ goes on in each window from the gear of the interval before it, so the
 windows give, bit for bit, what the whole cycle at once would.
 
 A correction costs the same wherever it falls (issue 10: a storage at its floor
-on a long day makes hundreds): the forward check's second pass evaluates the
-grids its third is likely to ask for in the same call (``_candidate_rows``), and
+on a long day makes hundreds).  Where the machine may not drive, which is that case,
+the forward check judges its candidates in plain floats (``_walk``:
+``hybrid.CandidateRow``, the float twin of the candidate rows, bit for bit), from the
+highest down; and where the margin between the wheel torque and the engine path's full
+load provably falls from one candidate to the next (``CandidateRow.falls``, as between
+the neighbours a refining pass spans: one gear, one clutch state), it judges only the
+two or three around where the margin crosses, the others being out of reach, so that
+a correction judges some six candidates of 144 and decides three; the two rows the
+run takes after it are the twin's too (``_rows_after_correction``), and the corrected
+interval's decision the check's own.  Elsewhere (the
+machine may drive, or a strategy weighs candidates with its step model, whose engine
+columns are arrays only) the check evaluates rows on arrays: its second pass evaluates
+the grids its third is likely to ask for in the same call (``_candidate_rows``), and
 with them the next interval's first grid from the end speeds the third will likely
-find (``_next_interval_blocks``: its first pass where it falls short too, as it does
-in the runs of corrections where the engine alone cannot follow the trace, and the
-row the run takes after the last of them), so that a correction makes one evaluation
-of candidate rows; the candidates the engine path cannot carry alone are not decided
+find (``_next_interval_blocks``), so that a correction makes one evaluation of
+candidate rows; the candidates the engine path cannot carry alone are not decided
 where the machine may not drive (``hybrid.candidate_feasible``), and the ratios and
-inertias of each gear are looked up (``hybrid.GearTables``); every row is the one the
-interval alone would give, so the results do not move (tests/test_correction_rows.py).
+inertias of each gear are looked up (``hybrid.GearTables``).  Every row is the one the
+interval alone would give and every answer the one judging all candidates would give,
+so the results do not move (tests/test_correction_rows.py, tests/test_array_twins.py).
 """
 
 from __future__ import annotations
@@ -47,10 +57,11 @@ import numpy as np
 from hesbus_cli.components.electric import ElectricMachine
 from hesbus_cli.simulation.core import STANDSTILL
 from hesbus_cli.simulation.drives import ElectricDrive
-from hesbus_cli.simulation.forward_check import PASSES, grid
-from hesbus_cli.simulation.hybrid import (ChainStarter, GearTables, HybridResult, candidate_feasible, candidate_rows,
-                                          candidate_rows_blocks, decide_interval, lumped_shafts, make_drive,
-                                          precompute, start_step)
+from hesbus_cli.simulation.forward_check import PASSES, LazyGrid, grid
+from hesbus_cli.simulation.hybrid import (TOL, CandidateRow, ChainStarter, GearTables, HybridResult,
+                                          candidate_feasible, candidate_rows, candidate_rows_blocks, decide_interval,
+                                          decide_step, engine_path_possible, lumped_shafts, make_drive, precompute,
+                                          start_step)
 from hesbus_cli.simulation.parallel_step import ParallelStepModel
 from hesbus_cli.simulation.quasi_static import Intervals, SimulationResult, evaluate
 
@@ -65,6 +76,10 @@ AHEAD_BELOW, AHEAD_ABOVE = 1.5, 2.5     # ... within these last-pass spacings be
 
 
 class ChainRun:
+    # a parallel hybrid's forward check in plain floats where it can (``_walk``); False: on
+    # arrays throughout (the tests compare the two)
+    FLOAT_ROWS = True
+
     def __init__(self, graph, cycle, *, strategy=None, initial_level=None):
         self.graph = graph
         self.cycle = cycle
@@ -152,6 +167,9 @@ class ChainRun:
         self.columns = self.COLUMNS + (self.ENGINE_COLUMNS if self.model is not None else ())
         self.cols = [[0.0] * self.n for _ in self.columns]
         self.tables = None              # hybrid.GearTables of the engine path, made at the first correction
+        self.twin = None                # hybrid.CandidateRow on them (not for a strategy that weighs candidates)
+        self.judged_key, self.judged, self.judge = None, {}, None      # ``_judge``
+        self.decided = None             # ((interval, end speed), ``decide_step``) of the check's last feasible one
 
     def _precompute(self, k, size):
         """The precompute of intervals k .. k + size - 1 (fewer at the end), the gears on
@@ -208,8 +226,7 @@ class ChainRun:
             grids += more
             if more and depth + 1 == PASSES and i + 1 < self.n:
                 ahead = self._next_interval_blocks(i, gear_before, more, pred, first, last, m)
-        if self.tables is None:
-            self.tables = GearTables(self.graph, self.path, self.mp, self.lumped)
+        self._make_tables()
         if len(grids) == 1:
             rows_all = candidate_rows(self.graph, self.path, self.mp, self.lumped, self.v[i], grids[0], self.dt[i],
                                       self.grade[i], gear_before, self.tables, model=self.model)
@@ -273,6 +290,145 @@ class ChainRun:
         target = grid(0.0, float(self.v[i + 2]), self.candidates)
         return [(x, target, self.dt[i + 1], self.grade[i + 1], int(gear)) for x, gear in zip(ends, gears)]
 
+    def _make_tables(self):
+        """The engine path's ``GearTables`` and, where the forward check can judge candidates
+        in plain floats, their ``CandidateRow`` (once, at the first correction)."""
+        if self.tables is None:
+            self.tables = GearTables(self.graph, self.path, self.mp, self.lumped)
+            if self.model is None and self.FLOAT_ROWS:
+                twin = CandidateRow(self.graph, self.path, self.mp, self.tables)
+                self.twin = twin if twin.usable else None
+
+    def _gear_before(self, i) -> int:
+        gb = self.gb
+        return int(self.pre.data["states"][gb][i - 1]) if gb is not None and i > 0 else 0
+
+    def _judge(self, i):
+        """``hybrid.CandidateRow.judge_at`` of interval i from its current start speed and the
+        gear before it, and the candidates judged there so far (the check's passes share
+        their ends, and the run its answer: ``_rows_after_correction``)."""
+        v0, gear_before = float(self.v[i]), self._gear_before(i)
+        key = (i, v0, gear_before)
+        if self.judged_key != key:
+            self.judged_key = key
+            self.judged = {}
+            self.judge = self.twin.judge_at(v0, float(self.dt[i]), float(self.grade[i]), gear_before)
+        return self.judge, self.judged
+
+    def _walk(self, i, cand) -> list:
+        """``_feasible_hybrid`` where the machine may not drive, in plain floats
+        (``hybrid.CandidateRow``, the float twin of the candidate rows), the answer
+        ``candidate_feasible``'s element by element: candidates whose wheel torque the
+        engine path's full load cannot carry (``hybrid.engine_path_possible``) are passed
+        over and the others decided from the highest down, up to the first the strategy
+        delivers.
+
+        Which candidates are possible is found without judging each: where the margin
+        provably falls from one candidate to the next (``CandidateRow.falls``: one gear and
+        clutch state, the wheel torque rising faster than the full load can, as between the
+        neighbours of a pass the check refines), the possible ones are those below one end
+        speed, found by drawing the margin straight between the candidates known on either
+        side of it (two or three judged of 48); otherwise (the first pass, across gears) each
+        is judged from the top, and the first pass stops one or two below it.  The last
+        candidate found feasible is kept with its decision, which the run takes for the
+        interval where it is the answer (``_run_hybrid``: not decided twice).
+
+        Why: on a long day the battery at its floor makes hundreds of corrections in runs
+        where the engine alone cannot follow the trace; judged on arrays each pass cost some
+        60 numpy calls on a few dozen elements (about 0.45 ms per correction with the
+        bookkeeping of rows evaluated ahead: issue 10)."""
+        judge, judged = self._judge(i)
+        strategy, drive, starter, twin = self.strategy, self.drive, self.starter, self.twin
+        dt = float(self.dt[i])
+        m = len(cand)
+
+        def at(j, gear=None):
+            v1 = cand[j]
+            got = judged.get(v1)
+            if got is None:
+                got = judged[v1] = judge(v1, gear)
+            return got
+
+        def margin(x):
+            dem, cap = x[1], x[2]
+            return (cap * (1 + 1e-9) + 2 * TOL + 1e-9 * abs(dem)) - (dem - TOL)
+
+        out = [False] * m
+        order = None
+        # a pass that refines the one before has both its ends judged already (the first
+        # pass, from standstill to the trace, spans gears: judged from the top)
+        v_lo, v_hi = cand[0], cand[m - 1]
+        lo_x, hi_x = judged.get(v_lo), judged.get(v_hi)
+        if m > 2 and lo_x is not None and hi_x is not None:
+            if twin.falls(lo_x, hi_x, dt, 0.5 * (v_hi - v_lo) / (m - 1)):
+                # the possible candidates are 0 .. top
+                if engine_path_possible(hi_x[1], hi_x[2]):
+                    top = m - 1
+                elif not engine_path_possible(lo_x[1], lo_x[2]):
+                    return out
+                else:
+                    top = self._last_possible(at, margin, lo_x, hi_x, m, lo_x[0])
+                order = range(top, -1, -1)
+        for j in (order if order is not None else range(m - 1, -1, -1)):
+            x = at(j)
+            gear, dem, cap_e, vm, ww, w_in = x
+            if order is None and not engine_path_possible(dem, cap_e):
+                continue
+            r_m = twin.mp_ratio[gear]
+            res = decide_step(strategy, drive, starter, self.state[i], vm, dt, dem, ww, cap_e, r_m, twin.eta_m[gear],
+                              r_m * ww, w_in, bool(self.engine_on[i - 1]) if i > 0 else True)
+            if res[4]:
+                self.decided = ((i, cand[j]), res)      # the run takes it where this is the answer
+                out[j] = True
+                break
+        return out
+
+    @staticmethod
+    def _last_possible(at, margin, lo_x, hi_x, m, gear) -> int:
+        """The last possible candidate where they are a prefix, candidate 0 possible and
+        m - 1 not: the margin drawn straight between the nearest known on either side,
+        each guess and its neighbour judged (a bisection after three guesses)."""
+        lo, hi, h_lo, h_hi = 0, m - 1, margin(lo_x), margin(hi_x)
+        guesses = 0
+        while hi - lo > 1:
+            if guesses < 3 and h_lo > h_hi:
+                q = lo + int((hi - lo) * h_lo / (h_lo - h_hi))
+            else:
+                q = (lo + hi) // 2
+            q = min(max(q, lo + 1), hi - 1)
+            guesses += 1
+            x = at(q, gear)
+            if engine_path_possible(x[1], x[2]):
+                lo, h_lo = q, margin(x)
+                if q + 1 < hi:
+                    y = at(q + 1, gear)
+                    if engine_path_possible(y[1], y[2]):
+                        lo, h_lo = q + 1, margin(y)
+                    else:
+                        hi, h_hi = q + 1, margin(y)
+            else:
+                hi, h_hi = q, margin(x)
+                if q - 1 > lo:
+                    y = at(q - 1, gear)
+                    if engine_path_possible(y[1], y[2]):
+                        lo, h_lo = q - 1, margin(y)
+                    else:
+                        hi, h_hi = q - 1, margin(y)
+        return lo
+
+    def _set_values(self, i, row):
+        """Interval i's precompute set to one row of plain values (``hybrid.CandidateRow.row``;
+        its length of interval is the interval's own already)."""
+        pre = self.pre.data
+        for key, val in row.items():
+            if key == "states":
+                for dst, src in zip(pre[key], val):
+                    dst[i] = src
+            elif key != "dt":
+                pre[key][i] = val
+        for col, key in zip(self.cols, self.columns):
+            col[i] = row[key]
+
     def _set_row(self, i, rows, j):
         """Interval i's precompute set to row j of candidate rows."""
         pre = self.pre.data
@@ -292,20 +448,37 @@ class ChainRun:
         precompute is still to be made: the earlier one stays good from k + 2 on where
         interval k + 1 keeps its gear (the gears after it follow from it)."""
         v = self.v
-        for e in reversed(self.rows_cache):
-            if e.key[0] == k and e.key[1] == float(v[k]):
-                hit = np.flatnonzero(e.cand == v[k + 1])
-                if len(hit):
-                    self._set_row(k, e.rows, int(hit[-1]))
-                    break
+        self._make_tables()
+        twin = self.twin
+        if twin is not None:
+            # both rows in plain floats (``hybrid.CandidateRow``), the numbers the arrays give;
+            # interval k's as the check judged it
+            judge, judged = self._judge(k)
+            x = judged.get(float(v[k + 1]))
+            self._set_values(k, twin.row(x if x is not None else judge(float(v[k + 1])), float(self.dt[k])))
+            if k + 1 == self.n:
+                return self.n
         else:
-            return k
-        if k + 1 == self.n:
-            return self.n
+            for e in reversed(self.rows_cache):
+                if e.key[0] == k and e.key[1] == float(v[k]):
+                    hit = np.flatnonzero(e.cand == v[k + 1])
+                    if len(hit):
+                        self._set_row(k, e.rows, int(hit[-1]))
+                        break
+            else:
+                return k
+            if k + 1 == self.n:
+                return self.n
         gb = self.gb
         gear_old = int(self.pre.states[gb][k + 1]) if gb is not None else 0
-        rows = self._candidate_rows(k + 1, grid(0.0, float(v[k + 2]), self.candidates))
-        self._set_row(k + 1, rows, self.candidates - 1)
+        if twin is not None:
+            # kept: the first candidate the check judges where interval k + 1 falls short too
+            judge, judged = self._judge(k + 1)
+            x = judged[float(v[k + 2])] = judge(float(v[k + 2]))
+            self._set_values(k + 1, twin.row(x, float(self.dt[k + 1])))
+        else:
+            rows = self._candidate_rows(k + 1, grid(0.0, float(v[k + 2]), self.candidates))
+            self._set_row(k + 1, rows, self.candidates - 1)
         same_gear = gb is None or int(self.pre.states[gb][k + 1]) == gear_old
         return old_end if same_gear and k + 2 < old_end else k + 2
 
@@ -325,22 +498,31 @@ class ChainRun:
                 rec["start_energy"][j] = rec["start_power"][j] = rec["start_fuel"][j] = 0.0
         # the first interval is never a start: an engine running there runs already
         was_on = bool(engine_on[k - 1]) if k > 0 else None
+        # interval k as the forward check decided it at the end speed it found, from the same
+        # row, storage level and engine before (``_walk``): not decided twice
+        decided, self.decided = self.decided, None
+        if decided is not None and decided[0] != (k, float(self.v[k + 1])):
+            decided = None
         for i in range(k, self.n):
             if i == self.pre_end:
                 self._precompute(i, size)
                 size = min(2 * size, WINDOW)
             vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (c[i] for c in cols[:9])
             weigh = None if model is None else (model, i, cols[9][i], cols[10][i], cols[11][i], was_on)
-            # hybrid.decide_step inline (the forward check runs it as a function)
-            res = decide_interval(strategy, drive, st, vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m, weigh)
-            on = strategy.engine_runs(res[5], drive.level_of(st), acc_power, electric)
-            if on and was_on is False:
-                t_e, t_mw, t_m, t_b, ok, on, applied, start = start_step(strategy, drive, starter, res, st, vm_i,
-                                                                         dt_i, dem, ww, cap_e, r_m, eta_m, w_m,
-                                                                         w_in, weigh)
+            if decided is not None:
+                t_e, t_mw, t_m, t_b, ok, on, applied, start = decided[1]
+                decided = None
             else:
-                t_e, t_mw, t_m, t_b, ok, _, applied = res
-                start = None
+                # hybrid.decide_step inline (the forward check runs it as a function)
+                res = decide_interval(strategy, drive, st, vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m, weigh)
+                on = strategy.engine_runs(res[5], drive.level_of(st), acc_power, electric)
+                if on and was_on is False:
+                    t_e, t_mw, t_m, t_b, ok, on, applied, start = start_step(strategy, drive, starter, res, st, vm_i,
+                                                                             dt_i, dem, ww, cap_e, r_m, eta_m, w_m,
+                                                                             w_in, weigh)
+                else:
+                    t_e, t_mw, t_m, t_b, ok, _, applied = res
+                    start = None
             if not ok:
                 return i
             was_on = on
@@ -371,7 +553,17 @@ class ChainRun:
             state[i + 1] = st
         return None
 
+    def candidate_grid(self, lo, hi, m):
+        """The forward check's candidates: worked out as ``_walk`` asks for them (a hybrid's,
+        ``forward_check.LazyGrid``), or an array."""
+        return LazyGrid(lo, hi, m) if self.hybrid else grid(lo, hi, m)
+
     def _feasible_hybrid(self, i, cand):
+        if self.tables is None:
+            self._make_tables()
+        if self.twin is not None and not self.strategy.machine_may_drive(self.drive.level_of(self.state[i])):
+            return self._walk(i, cand)
+        cand = np.asarray(cand, float)
         return candidate_feasible(self.graph, self.path, self.mp, self.drive, self.lumped, self.strategy,
                                   self.state[i], self.v[i], cand, self.dt[i], self.grade[i],
                                   starter=self.starter, was_on=bool(self.engine_on[i - 1]) if i > 0 else True,
