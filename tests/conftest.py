@@ -66,6 +66,33 @@ def fuel_difference(fwd: dict, back: dict) -> float:
     return fwd["equivalent_fuel_l_per_100km"] / back["equivalent_fuel_l_per_100km"] - 1.0
 
 
+def run_arrays(result) -> dict:
+    """Every per-step array of a run (speeds, the steps' record, the machine's, the storage level)."""
+    import numpy as np
+    out = {"achieved_speed": result.achieved_speed}
+    for key, value in result.steps.data.items():
+        for j, a in enumerate(value if isinstance(value, list) else [value]):
+            out[f"{key}[{j}]"] = np.asarray(a)
+    for key, value in (getattr(result, "machine", None) or {}).items():
+        out[f"machine.{key}"] = np.asarray(value)
+    if result.storages:
+        out["level"] = result.level
+    return out
+
+
+def assert_same_run(expected, got, corrections_above: int = 10):
+    """Two runs the same bit for bit (their corrections, modes and every array), where the
+    forward check corrected more than ``corrections_above`` times."""
+    import numpy as np
+    assert expected.corrected_steps > corrections_above
+    assert got.corrected_steps == expected.corrected_steps
+    assert got.modes == expected.modes
+    want, have = run_arrays(expected), run_arrays(got)
+    assert sorted(have) == sorted(want)
+    for key in want:
+        assert np.array_equal(have[key], want[key], equal_nan=True), key
+
+
 def run_cli(*args, cwd=None, timeout=120):
     """Run the installed command line as a user would."""
     return subprocess.run([sys.executable, "-m", "hesbus_cli", *map(str, args)],

@@ -16,13 +16,21 @@ from hesbus_cli.simulation.forward_check import grid
 from hesbus_cli.simulation.hybrid import (CandidateRow, GearTables, candidate_rows, candidate_rows_blocks,
                                           lumped_shafts)
 
+from conftest import assert_same_run
 
-def test_grid_is_linspace():
-    rng = np.random.default_rng(3)
-    for _ in range(20000):
+
+def _speed_ranges(seed: int, n: int):
+    """n random (lowest, highest end speed, candidates) of a forward check's pass: some
+    from standstill, some empty, spans from tiny to 30 m/s."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
         lo = float(rng.uniform(0, 30)) * (rng.random() < 0.9)
         hi = lo if rng.random() < 0.05 else lo + float(rng.uniform(0, 1)) ** 4 * 30
-        m = int(rng.choice([2, 3, 48, 64]))
+        yield lo, hi, int(rng.choice([2, 3, 48, 64]))
+
+
+def test_grid_is_linspace():
+    for lo, hi, m in _speed_ranges(3, 20000):
         assert np.array_equal(grid(lo, hi, m), np.linspace(lo, hi, m))
 
 
@@ -66,16 +74,6 @@ def _repeated(cycle: Cycle, n: int) -> Cycle:
                  speed_mps=joined(cycle.speed_mps), grade=joined(cycle.grade), source=cycle.source)
 
 
-def _arrays(result):
-    out = {"achieved_speed": result.achieved_speed, "level": result.level}
-    for key, value in result.steps.data.items():
-        for j, a in enumerate(value if isinstance(value, list) else [value]):
-            out[f"{key}[{j}]"] = np.asarray(a)
-    for key, value in result.machine.items():
-        out[f"machine.{key}"] = np.asarray(value)
-    return out
-
-
 @pytest.mark.parametrize("bus, cycle, repeats", [("hev", "ccbc", 4), ("hev", "nyc_truck", 1),
                                                  ("hhv", "nyc_truck", 1)])
 def test_rows_evaluated_ahead_change_no_result(bus, cycle, repeats, monkeypatch):
@@ -96,13 +94,7 @@ def test_rows_evaluated_ahead_change_no_result(bus, cycle, repeats, monkeypatch)
         assert evaluated and max(evaluated) > 3
     monkeypatch.setattr(chain.ChainRun, "_next_grids", lambda self, *a: ([], None))
     plain = run(graph, c, balance=False)
-    assert default.corrected_steps > 10
-    assert plain.corrected_steps == default.corrected_steps
-    assert plain.modes == default.modes
-    want, got = _arrays(plain), _arrays(default)
-    assert sorted(got) == sorted(want)
-    for key in want:
-        assert np.array_equal(got[key], want[key], equal_nan=True), key
+    assert_same_run(default, plain)
 
 
 @pytest.mark.parametrize("bus, cycle, repeats", [("hev", "ccbc", 4), ("hev", "orange_county_bus", 2),
@@ -128,21 +120,12 @@ def test_float_rows_change_no_result(bus, cycle, repeats, monkeypatch):
     monkeypatch.setattr(chain.ChainRun, "FLOAT_ROWS", False)
     arrays = run(graph, c, balance=False)
     assert judged and any(skipped)
-    assert floats.corrected_steps == arrays.corrected_steps > 10
-    assert floats.modes == arrays.modes
-    want, got = _arrays(arrays), _arrays(floats)
-    assert sorted(got) == sorted(want)
-    for key in want:
-        assert np.array_equal(got[key], want[key], equal_nan=True), key
+    assert_same_run(arrays, floats)
 
 
 def test_lazy_grid_is_grid():
     from hesbus_cli.simulation.forward_check import LazyGrid
-    rng = np.random.default_rng(4)
-    for _ in range(5000):
-        lo = float(rng.uniform(0, 30)) * (rng.random() < 0.9)
-        hi = lo if rng.random() < 0.05 else lo + float(rng.uniform(0, 1)) ** 4 * 30
-        m = int(rng.choice([2, 3, 48, 64]))
+    for lo, hi, m in _speed_ranges(4, 5000):
         lazy, want = LazyGrid(lo, hi, m), grid(lo, hi, m)
         assert [lazy[j] for j in range(m)] == want.tolist() and np.array_equal(np.asarray(lazy), want)
         assert lazy[-1] == want[-1] and len(lazy) == m

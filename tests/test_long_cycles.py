@@ -11,6 +11,8 @@ from hesbus_cli.io.cycle_files import Cycle, load_cycle
 from hesbus_cli.loader.vehicle_files import load_vehicle
 from hesbus_cli.simulation import chain, run
 
+from conftest import assert_same_run
+
 BUSES = ("tv", "hev", "hhv", "hesv")
 
 
@@ -51,18 +53,6 @@ def test_ccbc_three_times_is_three_ccbc(bus):
     assert three.fuel_kg > 2 * one.fuel_kg
 
 
-def _arrays(result):
-    out = {"achieved_speed": result.achieved_speed}
-    for key, value in result.steps.data.items():
-        for j, a in enumerate(value if isinstance(value, list) else [value]):
-            out[f"{key}[{j}]"] = np.asarray(a)
-    for key, value in (getattr(result, "machine", None) or {}).items():
-        out[f"machine.{key}"] = np.asarray(value)
-    if result.storages:
-        out["level"] = result.level
-    return out
-
-
 @pytest.mark.parametrize("bus", ("tv", "hev", "hhv"))
 def test_windows_change_no_result(bus, monkeypatch):
     """Tiny windows (the gears carried from window to window, the precompute
@@ -74,13 +64,7 @@ def test_windows_change_no_result(bus, monkeypatch):
     monkeypatch.setattr(chain, "WINDOW", 5)
     monkeypatch.setattr(chain, "FIRST_WINDOW", 2)
     small = run(graph, cycle, balance=False)
-    assert default.corrected_steps > 10
-    assert small.corrected_steps == default.corrected_steps
-    assert small.modes == default.modes
-    want, got = _arrays(default), _arrays(small)
-    assert sorted(got) == sorted(want)
-    for key in want:
-        assert np.array_equal(got[key], want[key], equal_nan=True), key
+    assert_same_run(default, small)
 
 
 def test_the_cyclic_search_keeps_only_its_closest_run():
