@@ -315,14 +315,10 @@ class ErrorIntegral:
         of the trace (``speed_mps``) and held from there to the next standstill: the integral
         of the storage's level where the bus stands, where no kinetic energy is yet to come
         back and the level is the one a cycle ending at a stop is judged by."""
-        j = self._enter(i)
-        value = 0.0 if j < 0 else self.value[j] + self.error[j] * (self.t[i] - self.t[j])
-        self.value[i] = value
-        if self.v is not None and self.v[i] <= 0.0:
-            self.error[i] = error
-        else:
-            self.error[i] = self.error[j] if j >= 0 else 0.0
-        return value
+        if self.v is None or self.v[i] > 0.0:
+            j = self._enter(i)          # entering i again in ``at`` finds the same interval before it
+            error = self.error[j] if j >= 0 else 0.0
+        return self.at(i, error)
 
     def return_ratio(self, i: int, energy: float, speed: float, stop_return, prior: float) -> float:
         """What the run's brakings before interval i returned over what R(v) (``stop_return``)
