@@ -397,23 +397,17 @@ class ChainRun:
                 q = (lo + hi) // 2
             q = min(max(q, lo + 1), hi - 1)
             guesses += 1
-            x = at(q, gear)
-            if engine_path_possible(x[1], x[2]):
-                lo, h_lo = q, margin(x)
-                if q + 1 < hi:
-                    y = at(q + 1, gear)
-                    if engine_path_possible(y[1], y[2]):
-                        lo, h_lo = q + 1, margin(y)
-                    else:
-                        hi, h_hi = q + 1, margin(y)
-            else:
-                hi, h_hi = q, margin(x)
-                if q - 1 > lo:
-                    y = at(q - 1, gear)
-                    if engine_path_possible(y[1], y[2]):
-                        lo, h_lo = q - 1, margin(y)
-                    else:
-                        hi, h_hi = q - 1, margin(y)
+            # the guess, then its neighbour on the side the crossing lies
+            for j in (q, None):
+                if j is None:
+                    j = q + 1 if lo == q else q - 1
+                    if not lo < j < hi:
+                        break
+                x = at(j, gear)
+                if engine_path_possible(x[1], x[2]):
+                    lo, h_lo = j, margin(x)
+                else:
+                    hi, h_hi = j, margin(x)
         return lo
 
     def _set_values(self, i, row):
@@ -456,8 +450,6 @@ class ChainRun:
             judge, judged = self._judge(k)
             x = judged.get(float(v[k + 1]))
             self._set_values(k, twin.row(x if x is not None else judge(float(v[k + 1])), float(self.dt[k])))
-            if k + 1 == self.n:
-                return self.n
         else:
             for e in reversed(self.rows_cache):
                 if e.key[0] == k and e.key[1] == float(v[k]):
@@ -467,8 +459,8 @@ class ChainRun:
                         break
             else:
                 return k
-            if k + 1 == self.n:
-                return self.n
+        if k + 1 == self.n:
+            return self.n
         gb = self.gb
         gear_old = int(self.pre.states[gb][k + 1]) if gb is not None else 0
         if twin is not None:
