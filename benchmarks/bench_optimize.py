@@ -72,6 +72,12 @@ run's own brakings (the HEV's ``learned_return_prior_kwh`` for two storages, pri
 battery's throughput rose from 0.94 / 1.03 kWh out / in to 1.07 / 1.17; a prior of 0.3 kWh, the
 CCBC 19.346 and its accumulator 10 bar off.
 
+HESV ECMS with each battery integral held within +-30 s (``battery_integral_limit_s``, anti-windup;
+against 3c29856): the WVU interstate's ~500 s above 85 km/h hold the SOC at its floor and wound the
+integrals up to 265 s (time) and 114 s (standstill), so the battery was overcharged afterwards and
+ended +0.1148 (31.509 L/100 km); held, it ends +0.0015, +0.17 bar (31.193).  The largest integrals of
+the 12 cycles held before were 25 s (the CCBC x4) and 15 s: their runs are unchanged to the bit, so
+13 of 17 held (the UDDS -0.148 -> -0.151, still not; at 60 s the WVU interstate ends -0.0055).
 The HESV's rule for the parallel hybrids' ECMS (``ecms``; branch parallel-ecms-starts, against
 c2791ad), measured and not taken.  Their ECMS does start the engine more often than the DP on
 the CCBC (HEV 35 starts, 19 on-periods under 10 s ended while the bus still drove, against the

@@ -31,6 +31,7 @@ strategy:
   battery_feedback_gain: 30          # s_b rises 0.3 when the SOC is 1 % of its 0.35..0.85 window (0.005) below target
   battery_integral_gain_per_s: 0.1   # and 0.001 more for every second it stays 1 % of its window below
   battery_standstill_integral_gain_per_s: 0.2   # and 0.002 more per second while the SOC at the last standstill was 1 % of its window below
+  battery_integral_limit_s: 30       # anti-windup: the integrals add at most 3 and 6 to s_b (the bundled cycles the bus can drive reach 25 s, the CCBC x4; the WVU interstate's 500 s at the SOC floor 265 s, overcharging the battery by 0.11 after)
   target_soc: 0.6                    # the battery's initial SOC
   accumulator_equivalence_factor: 2.0   # s_a0 ~ 1 / (engine ~40 % x P/M round trip ~0.8 x 0.96 storage)
   accumulator_feedback_gain: 2       # the gas energy is small (~0.1 kWh between p1 and p_h): a gentle feedback

@@ -144,6 +144,38 @@ def test_the_standstill_integral_takes_the_error_only_where_the_bus_stands():
     assert blind.at_standstill(1, 0.0) == 0.0
 
 
+def test_the_integrals_are_held_within_their_limit_and_unwind_at_once():
+    """Anti-windup: the integral never leaves +-limit, and an error of the other sign brings
+    it back from the limit at once (not from where an unbounded integral would stand)."""
+    from hesbus_cli.strategies.ecms import ErrorIntegral
+    t = list(range(0, 12))
+    mem, free = ErrorIntegral(t, limit=3.0), ErrorIntegral(t)
+    errors = [1.0] * 6 + [-1.0] * 6
+    held = [mem.at(i, e) for i, e in enumerate(errors)]
+    unbounded = [free.at(i, e) for i, e in enumerate(errors)]
+    assert held == pytest.approx([0, 1, 2, 3, 3, 3, 3, 2, 1, 0, -1, -2])
+    assert unbounded == pytest.approx([0, 1, 2, 3, 4, 5, 6, 5, 4, 3, 2, 1])
+    # the forward check going back finds the held value
+    assert mem.at(5, 1.0) == pytest.approx(3.0)
+    # and the standstill integral is held the same way
+    still = ErrorIntegral(t, [0.0] * 12, limit=2.0)
+    assert [still.at_standstill(i, 1.0) for i in range(5)] == pytest.approx([0, 1, 2, 2, 2])
+
+
+def test_a_long_stretch_the_bus_cannot_drive_on_the_engine_does_not_overcharge_the_battery_after():
+    """The WVU interstate: about 500 s above 85 km/h, where every control draws the battery
+    (``test_above_parallel_mode_2s_top_speed_...``), take the SOC to its floor.  With the
+    integrals unbounded they wound up to 265 s and the battery ended 0.115 above its start
+    (31.51 L/100 km); held within the bundled 30 s it ends within 0.005 (measured +0.0015,
+    31.19 L/100 km), the accumulator within 2 bar."""
+    import json
+    out = run_cli("simulate", "hesv", "--cycle", "wvu_interstate", "--strategy", "ecms", "--json")
+    assert out.returncode == 0, out.stderr
+    e = json.loads(out.stdout)
+    assert abs(e["soc_final"] - e["soc_initial"]) <= 0.005
+    assert abs(e["pressure_final_bar"] - e["pressure_initial_bar"]) <= 2.0
+
+
 @pytest.mark.parametrize("cycle, runs_at_most", [("cbd_bus_sae_j1376", 15), ("manhattan_bus", 13)])
 def test_ecms_holds_the_battery_where_the_bus_stops_and_goes(cycle, runs_at_most):
     """The stop-and-go cycles on which the SOC at every stop sat 0.005-0.01 above the target

@@ -277,8 +277,9 @@ class ErrorIntegral:
 
     RATIO_RANGE = (0.3, 3.0)     # the learned ratio of what stops return to R(v) stays within these
 
-    def __init__(self, time_s, speed_mps=None):
+    def __init__(self, time_s, speed_mps=None, limit: float | None = None):
         self.t = np.asarray(time_s, dtype=float).tolist()
+        self.limit = limit          # anti-windup: the integral is held within ± this (None: unbounded)
         n = len(self.t)
         self.v = None if speed_mps is None else np.asarray(speed_mps, dtype=float).tolist()
         self.value = [0.0] * n      # the integral at the start of interval i
@@ -307,6 +308,8 @@ class ErrorIntegral:
         ``error`` as the error from i on."""
         j = self._enter(i)
         value = 0.0 if j < 0 else self.value[j] + self.error[j] * (self.t[i] - self.t[j])
+        if self.limit is not None:
+            value = max(-self.limit, min(self.limit, value))
         self.value[i], self.error[i] = value, error
         return value
 

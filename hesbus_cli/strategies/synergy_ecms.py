@@ -77,7 +77,14 @@ class SynergyEcmsSpec(SynergyWindowsSpec):
     battery_feedback_gain: NonNegative = Field(
         description="k_b: how much s_b rises per unit of SOC error, the error as a share of the window "
                     "machine_off_below_soc .. regeneration_off_above_soc")
-    battery_integral_gain_per_s: NonNegative = 0.0
+    battery_integral_gain_per_s: NonNegative = Field(
+        default=0.0, description="k_b,i: how much s_b rises per second per unit of the SOC error (the error as a "
+                                 "share of the window)")
+    battery_integral_limit_s: Optional[Positive] = Field(
+        default=None, description="anti-windup: each integral of the SOC error (k_b,i's and k_b,st's) is held "
+                                  "within plus or minus this [s]; where the bus cannot help draining the battery "
+                                  "(a long stretch above what it can drive on the engine alone) an unbounded "
+                                  "integral winds up and overcharges the battery long after; omitted: unbounded")
     battery_standstill_integral_gain_per_s: NonNegative = Field(
         default=0.0, description="k_b,st: how much s_b rises per second per unit of the SOC error where the bus "
                                  "stands (taken at each launch from a standstill, held to the next one; the "
@@ -122,6 +129,7 @@ class SynergyEcms(SynergyRuleBased):
     battery_feedback_gain: float = 0.0
     battery_integral_gain: float = 0.0      # 1/s
     battery_standstill_integral_gain: float = 0.0   # 1/s
+    battery_integral_limit: float | None = None     # s: each battery integral held within ± this
     target_soc: float = 0.6
     accumulator_equivalence_factor: float = 2.0
     accumulator_feedback_gain: float = 0.0
@@ -166,6 +174,7 @@ class SynergyEcms(SynergyRuleBased):
                    battery_feedback_gain=spec.battery_feedback_gain,
                    battery_integral_gain=spec.battery_integral_gain_per_s,
                    battery_standstill_integral_gain=spec.battery_standstill_integral_gain_per_s,
+                   battery_integral_limit=spec.battery_integral_limit_s,
                    target_soc=target_soc,
                    accumulator_equivalence_factor=spec.accumulator_equivalence_factor,
                    accumulator_feedback_gain=spec.accumulator_feedback_gain,
@@ -185,8 +194,10 @@ class SynergyEcms(SynergyRuleBased):
     def prepare(self, cycle, initial_levels: dict | None = None) -> "SynergyEcms":
         """The step model, and a fresh integral of each feedback's error over this run."""
         model = self.model if self.model is not None else PlanetaryStepModel(self.graph, self)
-        return replace(self, model=model, integrals=(ErrorIntegral(cycle.time_s), ErrorIntegral(cycle.time_s),
-                                                     ErrorIntegral(cycle.time_s, cycle.speed_mps)),
+        return replace(self, model=model, integrals=(ErrorIntegral(cycle.time_s, limit=self.battery_integral_limit),
+                                                     ErrorIntegral(cycle.time_s),
+                                                     ErrorIntegral(cycle.time_s, cycle.speed_mps,
+                                                                   limit=self.battery_integral_limit)),
                        starts=StartLedger(cycle.time_s))
 
     # ------------------------------------------------------------------ what the runs ask
