@@ -18,6 +18,7 @@ strategy:
     regeneration_low_speed: regeneration_2
     regeneration_high_speed: regeneration_1
     parking_charge: parking_accumulator
+    parking_battery_charge: parking_battery_clutch_3   # Section 2.5: standing, the engine may charge the battery (a control of the sweep)
   regeneration_1_above_kmh: 50       # as the rule-based strategy
   regeneration_min_speed_kmh: 5      # Section 5.3: friction brake alone below 5 km/h
   pump_motor_off_below_bar: 150      # p1, as the rule-based strategy

@@ -19,6 +19,7 @@ strategy:
     regeneration_low_speed: regeneration_2
     regeneration_high_speed: regeneration_1
     parking_charge: parking_accumulator
+    parking_battery_charge: parking_battery_clutch_3   # Section 2.5: the engine charges the battery standing
   regeneration_1_above_kmh: 50       # as the rule-based strategy: regeneration 2 (M/G x2.51) below
   regeneration_min_speed_kmh: 5      # Section 5.3: friction brake alone below 5 km/h
   pump_motor_off_below_bar: 150      # p1, as the rule-based strategy (25 bar above the precharge)
@@ -33,6 +34,7 @@ strategy:
   battery_standstill_integral_gain_per_s: 0.2   # and 0.002 more per second while the SOC at the last standstill was 1 % of its window below
   battery_integral_limit_s: 30       # anti-windup: the integrals add at most 3 and 6 to s_b (the bundled cycles the bus can drive reach 25 s, the CCBC x4; the WVU interstate's 500 s at the SOC floor 265 s, overcharging the battery by 0.11 after)
   target_soc: 0.6                    # the battery's initial SOC
+  parking_battery_charge_below_soc: 0.57   # Section 2.5: standing, the engine charges the battery below 0.57 (0.03 under the target, 6 % of the window) up to the target; where the deficit is smaller the split recharges it more cheaply while driving
   accumulator_equivalence_factor: 2.0   # s_a0 ~ 1 / (engine ~40 % x P/M round trip ~0.8 x 0.96 storage)
   accumulator_feedback_gain: 2       # the gas energy is small (~0.1 kWh between p1 and p_h): a gentle feedback
   accumulator_integral_gain_per_s: 0

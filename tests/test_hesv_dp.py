@@ -204,8 +204,9 @@ def test_dp_is_never_above_a_simulated_strategy(hesv_optimum):
     best = doc["fuel_l_per_100km"]
     assert doc["rule_based_fuel_l_per_100km"] >= best and doc["rule_based_gap_pct"] > 0
     assert doc["ecms_fuel_l_per_100km"] >= best and doc["ecms_gap_pct"] > 0
-    # issue 12's target, the ECMS within 3 % of the optimum: 2.36 % (19.108 against 18.667 L/100 km;
-    # 3.03 % before a stop within the start cost's horizon paid the rest of its start)
+    # issue 12's target, the ECMS within 3 % of the optimum: 2.14 % (19.038 against 18.639 L/100 km,
+    # the optimum free to charge the battery standing; 18.667 before; 3.03 % before a stop within
+    # the start cost's horizon paid the rest of its start)
     assert doc["ecms_gap_pct"] <= 3.0
     assert doc["runtime_s"] <= 60.0
 

@@ -224,9 +224,9 @@ def test_ecms_sustains_both_storages_on_the_ccbc_and_saves_fuel():
     assert abs(e["energy_audit_error"]) < 1e-6
     # a stop within the horizon pays the rest of its start: 31 starts, 19.038 L/100 km (19.108
     # with 34 before the standstill integral, 43 and 19.232 with the rest forgiven; the DP's
-    # optimum 18.667 with 17): within 3 % of the optimum
+    # optimum 18.667 with 17, 18.639 since it may charge the battery standing): within 3 % of it
     assert e["engine_starts"] <= 34
-    assert e["equivalent_fuel_l_per_100km"] < 18.667 * 1.03
+    assert e["equivalent_fuel_l_per_100km"] < 18.639 * 1.03
 
 
 def test_ecms_from_the_command_line_and_bad_files(tmp_path):
@@ -280,3 +280,61 @@ def test_above_parallel_mode_2s_top_speed_every_traction_control_draws_the_batte
     # at nearly full power, had stored 0.45 kWh more than they drew
     assert 25.0 < least_draw_kw[86.0] < least_draw_kw[88.5] < least_draw_kw[95.0]
     assert least_draw_kw[88.5] * 190 / 3600 > 0.3 * 5.0
+
+
+def test_a_standing_battery_charge_is_what_the_step_model_says(hesv_ecms):
+    """Section 2.5's battery charge where the bus stands (the UDDS, whose stretch above 85 km/h
+    leaves the SOC at 0.36): each standing interval in which the engine charges the battery
+    does what ``PlanetaryStepModel.parking_battery`` says of its engine torque (one definition
+    of the physics), the M/G generating, within the engine's full load; the charge begins only
+    below ``parking_battery_charge_below_soc`` and never takes the SOC past the target by more
+    than one interval's charge."""
+    from hesbus_cli.io.cycle_files import load_cycle
+
+    r = run(hesv_ecms, load_cycle("udds_hdv"))
+    st = r.strategy
+    m = st.model if st.model is not None else PlanetaryStepModel(hesv_ecms, st)
+    park = st.modes["parking_battery_charge"]
+    k_all = [k for k, mode in enumerate(r.modes) if mode == park]
+    assert len(k_all) >= 30
+    dt = np.diff(r.time_s)
+    for k in k_all:
+        assert r.achieved_speed[k] == 0.0 and r.achieved_speed[k + 1] == 0.0
+        was_on = bool(r.rec["engine_on"][k - 1])
+        out = m.parking_battery(st, r.rec["t_e"][k], r.soc[k], r.gas_volume[k], dt[k], was_on, r.rec["w_e"][k - 1])
+        assert bool(out["ok"]) and r.rec["t_mg"][k] * r.rec["w_mg"][k] < 0 < r.rec["t_e"][k]   # the M/G generates
+        assert r.rec["fuel_rate"][k] == pytest.approx(float(out["fuel_rate"]), rel=1e-9), k
+        assert r.soc[k + 1] == pytest.approx(float(out["soc"]), abs=1e-12), k
+        assert r.gas_volume[k + 1] == r.gas_volume[k]
+        if r.modes[k - 1] != park:
+            assert r.soc[k] < st.parking_battery_charge_below
+    assert max(r.soc[k + 1] for k in k_all) <= st.target_soc + 0.004
+
+
+def test_a_standing_battery_charge_holds_the_udds():
+    """Before it the UDDS ended 0.15 below its start (the 110 s above 85 km/h come late and the
+    250 s after give back 0.14 of the 0.29); with it the battery ends within 0.005 (measured
+    -0.0037; 33.47 -> 33.14 L/100 km), the accumulator in cyclic steady state, the audit closed."""
+    import json
+    out = run_cli("simulate", "hesv", "--cycle", "udds_hdv", "--strategy", "ecms", "--json")
+    assert out.returncode == 0, out.stderr
+    e = json.loads(out.stdout)
+    assert abs(e["soc_final"] - e["soc_initial"]) <= 0.005
+    assert abs(e["pressure_final_bar"] - e["pressure_initial_bar"]) <= 2.0
+    assert e["mode_time_s"]["parking_battery_clutch_3"] > 30
+    assert abs(e["energy_audit_error"]) < 1e-6
+
+
+def test_the_rules_refuse_a_standing_battery_charge(tmp_path):
+    """The rule-based strategy has no rule for how hard to charge: naming the mode is refused
+    at load (exit 2, the file and the field), and Table 1's row as printed cannot be used."""
+    from hesbus_cli import bundled
+    text = (bundled.folder("vehicles") / "hesv.yaml").read_text()
+    old = "    parking_charge: parking_accumulator\n"
+    assert old in text
+    for mode, says in (("parking_battery_clutch_3", "synergy_ecms"), ("parking_battery", "cannot be used")):
+        bad = tmp_path / "hesv_bad.yaml"
+        bad.write_text(text.replace(old, old + f"    parking_battery_charge: {mode}\n", 1))
+        p = run_cli("simulate", str(bad), "--cycle", "ccbc")
+        assert p.returncode == 2 and "hesv_bad.yaml" in p.stderr and "parking_battery_charge" in p.stderr, p.stderr
+        assert says in p.stderr and "Traceback" not in p.stderr

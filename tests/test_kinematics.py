@@ -29,7 +29,7 @@ def test_parallel_mode_1_ratios_from_the_graph(hesv_modes):
 @pytest.mark.parametrize("mode,dof,feasible", [
     ("parallel_1_electric", 1, True), ("parallel_1", 1, True), ("parallel_2", 1, True),
     ("power_split", 2, True), ("regeneration_1", 1, True), ("regeneration_2", 1, True),
-    ("parking_accumulator", 1, True), ("parking_battery", 2, False),
+    ("parking_accumulator", 1, True), ("parking_battery", 2, False), ("parking_battery_clutch_3", 1, True),
 ])
 def test_table1_modes(hesv_modes, mode, dof, feasible):
     assert hesv_modes[mode].dof == dof
@@ -39,6 +39,16 @@ def test_table1_modes(hesv_modes, mode, dof, feasible):
 def test_parking_row_without_reaction_is_found(hesv_modes):
     problems = " ".join(hesv_modes["parking_battery"].problems)
     assert "engine cannot carry torque" in problems and "nothing reacts it" in problems
+
+
+def test_the_second_parking_row_with_clutch_3_engaged_lets_the_engine_drive_the_mg(hesv_modes):
+    """MODEL.md: with Clutch 3 engaged too, ring 2 held reacts the engine's torque; the brake
+    open, the engine and the M/G keep parallel mode 1's relation without the wheels."""
+    r, p1 = hesv_modes["parking_battery_clutch_3"], hesv_modes["parallel_1"]
+    assert r.dof == 1 and r.feasible and not r.problems
+    assert r.ratios["engine"] == pytest.approx(1.0)
+    assert r.ratios["motor_generator"] == pytest.approx(p1.ratios["motor_generator"] / p1.ratios["engine"])
+    assert r.ratios["motor_generator"] == pytest.approx(-2.51 / 2.35, rel=1e-3)
 
 
 def test_parallel_mode_2_is_direct(hesv_modes):
@@ -99,7 +109,7 @@ def test_check_cli_json(cli):
     d = json.loads(r.stdout)
     assert d["vehicle"] == "hesv"
     names = [m["name"] for m in d["modes"]]
-    assert len(names) == 8
+    assert len(names) == 9          # Table 1's eight rows, and its second parking row with Clutch 3 engaged
     for m in d["modes"]:
         assert {"name", "dof", "ratios", "feasible", "problems"} <= set(m)
     assert cli("check", "hesv", "--strict").returncode == 1

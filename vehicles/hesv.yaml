@@ -156,6 +156,9 @@ modes:                                 # Table 1, one entry per row
   regeneration_2:      {table1_row: 6, engaged: [clutch_3, brake], sources_on: [motor_generator, pump_motor]}
   parking_accumulator: {table1_row: 7, engaged: [clutch_1, clutch_3], sources_on: [engine, pump_motor], drives_wheels: false}
   parking_battery:     {table1_row: 8, engaged: [clutch_1], sources_on: [engine, motor_generator], drives_wheels: false}
+  # Table 1's second parking row with Clutch 3 engaged as well (MODEL.md: as printed, Clutch 3 and the
+  # brake both open, nothing reacts the engine's torque; ``hesbus check`` says so of the row above)
+  parking_battery_clutch_3: {table1_row: 8, engaged: [clutch_1, clutch_3], sources_on: [engine, motor_generator], drives_wheels: false}
 
 strategy:
   type: synergy_rule_based             # Section 5.3

@@ -353,6 +353,7 @@ class PlanetaryRun:
         r_elec_e = reports[st.modes["electric_with_engine"]]
         r_direct = reports[st.modes["direct"]]
         r_park = reports.get(st.modes.get("parking_charge"))
+        r_park_battery = reports.get(st.modes.get("parking_battery_charge"))
         eta_mg = gear_of["mg"].efficiency if "mg" in gear_of else 1.0
         eta_pm = gear_of["pm"].efficiency if "pm" in gear_of else 1.0
         ool_p, ool_w, ool_t = optimal_operating_line(eng)
@@ -439,6 +440,22 @@ class PlanetaryRun:
                     contrib["pump_motor_park"] = (w_pm, -t_e_member * park_mesh / abs(ratio_pm) if ratio_pm else 0.0)
                     out.update(w_e=w_e, t_e=t_e_member, engine_on=1.0,
                                mesh_loss=t_e_member * w_e * (1.0 - park_mesh))
+                elif r_park_battery is not None:
+                    # Section 2.5: the engine may charge the battery through the M/G where the bus
+                    # stands; a strategy that weighs it says at what engine torque (None: not now)
+                    t_e_member = st.parking_battery_torque(
+                        k, s_soc, s_vgas, dt, (k == 0 or bool(rec["engine_on"][k - 1]),
+                                               rec["w_e"][k - 1] if k > 0 else 0.0,
+                                               mode_of[k - 1] if k > 0 else MODE_NONE))
+                    if t_e_member is not None:
+                        mode = r_park_battery.name
+                        w_e = st.parking_engine_speed
+                        park_mesh = r_park_battery.mesh_efficiency.get(names["engine"], 1.0)
+                        # the M/G's member takes the engine's power less the meshes' loss
+                        contrib["motor_generator_park"] = (
+                            r_park_battery.ratios[names["motor_generator"]] * w_e, -t_e_member * w_e * park_mesh)
+                        out.update(w_e=w_e, t_e=t_e_member, engine_on=1.0,
+                                   mesh_loss=t_e_member * w_e * (1.0 - park_mesh))
             else:
                 t_d = t_w / (i_fd * eta_fd) if t_w >= 0 else t_w * eta_fd / i_fd
                 if t_d > 0:
@@ -522,6 +539,8 @@ class PlanetaryRun:
                 w_mg_shaft = w_sun
             else:
                 w_mg_shaft = 0.0
+            if "motor_generator_park" in contrib:
+                w_mg_shaft, p_mg_member = contrib["motor_generator_park"]
             if "engine" in contrib:
                 rep = r_elec_e if mode == r_elec_e.name else r_direct
                 ratio = rep.ratios[names["engine"]]

@@ -102,7 +102,8 @@ class PlanetaryStepModel:
         self.reports = {role: analyse_mode(graph, modes[strategy.modes[role]], ref) for role in ROLES}
         # the modes the rules brake and stand in (``coast``)
         self.coast_reports = {role: analyse_mode(graph, modes[strategy.modes[role]], ref)
-                              for role in ("regeneration_low_speed", "regeneration_high_speed", "parking_charge")
+                              for role in ("regeneration_low_speed", "regeneration_high_speed", "parking_charge",
+                                           "parking_battery_charge")
                               if strategy.modes.get(role) is not None}
         self.ele = ElectricDrive(mg, battery, graph.chassis.accessory_power_w)
         self.hyd = HydraulicDrive(pm, acc, strategy.p_h)
@@ -395,6 +396,56 @@ class PlanetaryStepModel:
             soc_new = np.broadcast_to(ele.apply_array(0.0, 0.0, soc, dt, extra)[0], shape)
         return {"fuel_rate": fuel, "soc": soc_new, "gas_volume": v_new, "engine_on": on, "starting": starting,
                 "engine_speed": w_e}
+
+
+    def parking_battery_cap(self, st, soc: float, dt: float) -> float:
+        """The largest engine torque [N·m] of the standing battery charge (Section 2.5: the
+        engine drives the M/G, the mode ``parking_battery_charge``) at the strategy's parking
+        speed: what the M/G may return to the battery there (``ElectricDrive.regen_cap``),
+        carried back through its gear pair and the meshes, within the engine's full load less
+        the accessories' torque; 0 where the strategy names no such mode."""
+        rep = self.coast_reports.get("parking_battery_charge")
+        if rep is None:
+            return 0.0
+        w_park = st.parking_engine_speed
+        ratio = rep.ratios.get(self.mg.name, 0.0)
+        mesh = rep.mesh_efficiency.get(self.eng.name, 1.0)
+        cap = self.ele.regen_cap(abs(ratio) * w_park, soc, dt) * abs(ratio) / (self.eta_mg * mesh)
+        return max(0.0, min(cap, float(self.eng.max_torque(w_park)) - self.p_acc / w_park))
+
+    def parking_battery(self, st, engine_torque, soc, v_gas, dt: float, engine_was_on=True,
+                        engine_speed_before: float = 0.0) -> dict:
+        """Standing, the engine at the strategy's parking speed driving the M/G at each
+        candidate engine torque [N·m] (the accessories' torque besides), as the run's step does
+        it (``planetary.PlanetaryRun``; a start cranked by the M/G from the battery where the
+        engine was stopped).  ``engine_torque``, ``soc`` and ``v_gas`` broadcast against each
+        other; returns arrays of their shape: ``fuel_rate`` [kg/s], ``soc`` and ``gas_volume``
+        after (the accumulator untouched), ``ok`` (the M/G and the battery can take it, the
+        engine can give it), ``engine_on``, ``starting``, ``crank_power_w``, ``engine_speed``."""
+        eng = self.eng
+        rep = self.coast_reports["parking_battery_charge"]
+        w_park = st.parking_engine_speed
+        ratio = rep.ratios[self.mg.name]
+        mesh = rep.mesh_efficiency.get(eng.name, 1.0)
+        t_e = np.asarray(engine_torque, dtype=float)
+        shape = np.broadcast_shapes(t_e.shape, np.shape(soc), np.shape(v_gas), np.shape(engine_was_on))
+        w_mg = abs(ratio * w_park)
+        # the engine's power less the meshes' loss reaches the M/G's member; its gear pair loses
+        # its share of the rest (generating: member power times the pair's efficiency)
+        p_shaft = _machine_power_array(-t_e * w_park * mesh, self.eta_mg)
+        t_mg = p_shaft / w_mg
+        starting = np.broadcast_to(~np.asarray(engine_was_on, dtype=bool), shape)
+        crank = np.where(starting, electric_crank_energy(
+            self.mg, w_park, crank_energy(self.j_crank, w_park, engine_speed_before), dt) / dt, 0.0)
+        soc_new, _, ok_b = self.ele.apply_array(w_mg, t_mg, soc, dt, crank)
+        t_total = t_e + self.p_acc / w_park
+        fuel = eng.fuel_rate(np.full(shape, w_park), np.broadcast_to(t_total, shape)) \
+            + np.where(starting, self.start_fuel / dt, 0.0)
+        ok = ok_b & (t_e >= 0.0) & (t_total <= float(eng.max_torque(w_park)) * (1 + 1e-9) + 1e-6)
+        return {"fuel_rate": np.broadcast_to(fuel, shape), "soc": np.broadcast_to(soc_new, shape),
+                "gas_volume": np.broadcast_to(v_gas, shape), "ok": np.broadcast_to(ok, shape),
+                "engine_on": np.ones(shape, dtype=bool), "starting": starting,
+                "crank_power_w": np.broadcast_to(crank, shape), "engine_speed": np.full(shape, w_park)}
 
 
 def _machine_power_array(member_power, eta):

@@ -313,6 +313,24 @@ class ErrorIntegral:
         self.value[i], self.error[i] = value, error
         return value
 
+    def peek(self, i: int) -> float:
+        """The integral at the start of interval i from the intervals recorded before it,
+        recording nothing (a standing interval's decision: the integrals are kept by traction
+        interval)."""
+        j = min(self.last, i - 1)
+        while j >= 0 and not self.seen[j]:
+            j -= 1
+        value = 0.0 if j < 0 else self.value[j] + self.error[j] * (self.t[i] - self.t[j])
+        if self.limit is not None:
+            value = max(-self.limit, min(self.limit, value))
+        return value
+
+    def reset(self, i: int):
+        """The integral set to 0 at the start of interval i, the error 0 from there (the storage
+        brought to its target by other means: what the integral remembered is paid)."""
+        self._enter(i)
+        self.value[i], self.error[i] = 0.0, 0.0
+
     def at_standstill(self, i: int, error: float) -> float:
         """As ``at``, but the error is taken only where interval i starts from a standstill
         of the trace (``speed_mps``) and held from there to the next standstill: the integral

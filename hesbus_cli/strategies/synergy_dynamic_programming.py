@@ -235,6 +235,29 @@ class SynergyDynamicProgramming(SynergyRuleBased):
         return c.at(int(np.argmin(cost)))
 
 
+    def parking_battery_torque(self, k: int, soc: float, v_gas: float, dt: float, before: tuple):
+        """Standing (the accumulator's parking charge not wanted): the Bellman choice between the
+        engine stopped (or as the rules leave it) and charging the battery at each candidate
+        torque (``standing_charge``): fuel now plus the cost-to-go after."""
+        m, plan = self.model, self.plan
+        standing = (0.0, 0.0, 0.0, 0.0, 0.0)
+        charge = standing_charge(m, self, standing, dt, np.array([soc]), np.array([v_gas]))
+        if charge is None:
+            return None
+        was_on, w_before, _ = before
+        torques, free = charge[0][0, 0], bool(charge[1][0, 0, 0])
+        if not free or torques[-1] <= 0.0:
+            return None
+        out = m.parking_battery(self, torques, soc, v_gas, dt, was_on, w_before)
+        val = np.where(out["ok"], out["fuel_rate"] * dt + plan.cost_to_go(k + 1, out["soc"], out["gas_volume"], 1),
+                       np.inf)
+        rest = m.coast(self, standing, np.array(soc), np.array(v_gas), dt, was_on, w_before)
+        stay = float(rest["fuel_rate"] * dt + plan.cost_to_go(k + 1, rest["soc"], rest["gas_volume"],
+                                                              np.where(rest["engine_on"], 1, 0)))
+        j = int(np.argmin(val))
+        return float(torques[j]) if val[j] < min(stay, 0.5 * BIG) else None
+
+
 # ---------------------------------------------------------------------------- the sweep's parts
 def interval_candidates(m: PlanetaryStepModel, st, dem, dt: float, socs, gas_volumes) -> Controls:
     """One set of candidate controls of a traction interval for every state of the grid:
@@ -292,6 +315,23 @@ def interval_candidates(m: PlanetaryStepModel, st, dem, dt: float, socs, gas_vol
     if len(speeds) and t_road + m.j_role[SPLIT] * al_d <= split_max:
         parts.append(controls("power_split", engine_speed=speeds))
     return Controls.join(parts)
+
+
+def standing_charge(m: PlanetaryStepModel, st, dem, dt: float, socs, gas_volumes):
+    """The standing battery charge's candidates of an interval (Section 2.5; the strategy's
+    ``parking_battery_charge`` mode) for every grid state: (engine torques, SOC nodes × 1 ×
+    ``torque_candidates`` up to what the M/G and the battery take at each SOC; where it may
+    charge, SOC nodes × gas nodes × 1: below the strategy's highest SOC and where the
+    accumulator's parking charge is not wanted, which the run does first); None where the bus
+    does not stand or the strategy names no such mode."""
+    if dem[0] > 0 or "parking_battery_charge" not in m.coast_reports:
+        return None
+    n = st.torque_candidates
+    caps = np.array([m.parking_battery_cap(st, float(x), dt) for x in np.atleast_1d(socs)])
+    torques = caps[:, None, None] * (np.arange(1, n + 1) / n)[None, None, :]
+    free = (socs[:, None, None] < st.soc_full) \
+        & ~np.array([st.parking_charge_wanted(float(p)) for p in m.acc.pressure(gas_volumes)])[None, :, None]
+    return torques, free
 
 
 def split_speeds(m: PlanetaryStepModel, st) -> np.ndarray:
@@ -508,6 +548,8 @@ def backward_sweep(st: SynergyDynamicProgramming, cycle, soc0: float, p0: float,
         run_speed[state] = [max(r_e * m.drive_shaft(d)[0], idle) if d[0] > 0 else st.parking_engine_speed
                             for d in dem]
     most = 0
+    charges = {}         # the standing battery charge's candidates, by interval length
+    standing = {}        # and its step, by (interval length, engine running before, its speed)
 
     ewe = ROLES.index("electric_with_engine")
 
@@ -567,12 +609,29 @@ def backward_sweep(st: SynergyDynamicProgramming, cycle, soc0: float, p0: float,
                     cur[3 + j] = np.minimum(best, BIG)
         else:
             w_before = w_off[i - 1] if i > 0 else 0.0
+            charge = None
+            if d[0] <= 0:
+                if dt not in charges:
+                    charges[dt] = standing_charge(m, st, d, dt, socs, vs)
+                charge = charges[dt]
             for was in (1, 0):
                 out = m.coast(st, d, S2, V2, dt, bool(was), w_before)
                 e_next = np.where(out["engine_on"], 1, 0)
                 cur[was] = np.minimum(out["fuel_rate"] * dt + bilinear(nxt, socs, vs, out["soc"], out["gas_volume"],
                                                                          e_next), BIG)
-                if not out["engine_on"].any():
+                if charge is not None:
+                    # or the engine charges the battery standing (running after it: state 1); the
+                    # same step wherever the bus stands as long and the engine turned as fast
+                    key = (dt, was, w_before)
+                    if key not in standing:
+                        torques, free = charge
+                        c_out = m.parking_battery(st, torques, S3, V3, dt, bool(was), w_before)
+                        standing[key] = (c_out["fuel_rate"] * dt, c_out["soc"], c_out["gas_volume"],
+                                         c_out["ok"] & free)
+                    fuel_c, soc_c, gas_c, ok_c = standing[key]
+                    val = np.where(ok_c, fuel_c + bilinear(nxt, socs, vs, soc_c, gas_c, 1), BIG).min(axis=-1)
+                    cur[was] = np.minimum(cur[was], val)
+                if not out["engine_on"].any() and charge is None:
                     cur[0] = cur[1]
                     break
             cur[2:] = cur[1]

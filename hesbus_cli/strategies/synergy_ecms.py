@@ -91,6 +91,11 @@ class SynergyEcmsSpec(SynergyWindowsSpec):
                                  "error as a share of the window): the level a cycle ending at a stop ends at")
     target_soc: Optional[Soc] = Field(default=None, description="the SOC the feedback holds; omitted: the "
                                                                  "battery's initial SOC")
+    parking_battery_charge_below_soc: Optional[Soc] = Field(
+        default=None, description="standing, the engine charges the battery through the mode "
+                                  "modes.parking_battery_charge where the SOC is below this (Section 2.5, as "
+                                  "parking_charge_below_bar for the accumulator), on up to the target SOC while "
+                                  "the bus stands, at the engine torque the ECMS weighs least; omitted: never")
     accumulator_equivalence_factor: Positive = Field(
         description="s_a0: fuel energy per unit of gas energy at the target (about 1 / (engine x P/M "
                     "path efficiency))")
@@ -117,6 +122,13 @@ class SynergyEcmsSpec(SynergyWindowsSpec):
 ROLE_FALLBACK = ("electric_with_engine", "direct", "power_split")
 
 
+class _NoMode:
+    name = None
+
+
+_NO_MODE = _NoMode()
+
+
 @dataclass(frozen=True)
 class SynergyEcms(SynergyRuleBased):
     """The rule-based strategy's braking and standing, its traction weighed (ECMS).  The
@@ -131,6 +143,7 @@ class SynergyEcms(SynergyRuleBased):
     battery_standstill_integral_gain: float = 0.0   # 1/s
     battery_integral_limit: float | None = None     # s: each battery integral held within ± this
     target_soc: float = 0.6
+    parking_battery_charge_below: float = 0.0       # SOC
     accumulator_equivalence_factor: float = 2.0
     accumulator_feedback_gain: float = 0.0
     accumulator_integral_gain: float = 0.0  # 1/s
@@ -176,6 +189,7 @@ class SynergyEcms(SynergyRuleBased):
                    battery_standstill_integral_gain=spec.battery_standstill_integral_gain_per_s,
                    battery_integral_limit=spec.battery_integral_limit_s,
                    target_soc=target_soc,
+                   parking_battery_charge_below=spec.parking_battery_charge_below_soc or 0.0,
                    accumulator_equivalence_factor=spec.accumulator_equivalence_factor,
                    accumulator_feedback_gain=spec.accumulator_feedback_gain,
                    accumulator_integral_gain=spec.accumulator_integral_gain_per_s,
@@ -206,10 +220,13 @@ class SynergyEcms(SynergyRuleBased):
         parallel mode 2, then the split (the rules' sources in their order)."""
         return ROLE_FALLBACK, band_state
 
-    def equivalence(self, soc: float, v_gas: float, speed: float = 0.0, i: int | None = None) -> tuple[float, float]:
+    def equivalence(self, soc: float, v_gas: float, speed: float = 0.0, i: int | None = None,
+                    record: bool = True) -> tuple[float, float]:
         """(s_b, s_a) with this SOC and gas volume at this speed [m/s] at the start of interval i
         (never below 0).  What a stop from this speed returns (``stop_return_share`` of the
-        kinetic energy, the accumulator first up to p_h from its target) counts as stored."""
+        kinetic energy, the accumulator first up to p_h from its target) counts as stored.
+        ``record``: interval i is a traction interval, whose errors the integrals take (a
+        standing interval's decision only reads them)."""
         m = self.model
         b, acc = m.battery, m.acc
         e_lo, e_hi = acc.stored_energy(acc.gas_volume(self.p1)), acc.stored_energy(acc.gas_volume(self.p_h))
@@ -221,7 +238,11 @@ class SynergyEcms(SynergyRuleBased):
         e_a = (e_target - acc.stored_energy(v_gas) - coming_a) / (e_hi - e_lo)
         s_b = self.battery_equivalence_factor + self.battery_feedback_gain * e_b
         s_a = self.accumulator_equivalence_factor + self.accumulator_feedback_gain * e_a
-        if self.integrals and i is not None:
+        if self.integrals and i is not None and not record:
+            s_b += self.battery_integral_gain * self.integrals[0].peek(i) \
+                + self.battery_standstill_integral_gain * self.integrals[2].peek(i)
+            s_a += self.accumulator_integral_gain * self.integrals[1].peek(i)
+        elif self.integrals and i is not None:
             if self.battery_integral_gain > 0:
                 s_b += self.battery_integral_gain * self.integrals[0].at(i, e_b)
             if self.battery_standstill_integral_gain > 0:
@@ -441,6 +462,47 @@ class SynergyEcms(SynergyRuleBased):
         if self.starts is not None:
             self.starts.record(k, bool(out["engine_on"][j]), bool(out["starting"][j]), float(start_w[j]) * dt)
         return c.at(j)
+
+
+    def parking_battery_torque(self, k: int, soc: float, v_gas: float, dt: float, before: tuple):
+        """Standing (Section 2.5's battery charge), begun below ``parking_battery_charge_below_soc``
+        and kept up to the target SOC: the engine torque of least fuel power + s_b ·
+        battery power among ``torque_candidates`` up to what the M/G and the battery take (a
+        start's cost spread over the horizon, as in traction), against the engine stopped and
+        the battery carrying the accessories; None where stopped costs least, at or above the
+        target SOC, where no charge is under way and the SOC is not below the threshold, or where
+        the strategy names no such mode.  ``before``: (the engine ran, its speed, the mode) in the
+        interval before.  While it charges, the integrals of the SOC error are held at 0."""
+        m = self.model
+        was_on, w_before, mode_before = before
+        charging = mode_before == m.coast_reports.get("parking_battery_charge", _NO_MODE).name
+        if "parking_battery_charge" not in m.coast_reports or soc >= self.target_soc \
+                or not (charging or soc < self.parking_battery_charge_below):
+            return None
+        cap = m.parking_battery_cap(self, soc, dt)
+        if cap <= 0.0:
+            return None
+        n = self.torque_candidates
+        torques = np.array([cap * (j + 1) / n for j in range(n)])
+        out = m.parking_battery(self, torques, soc, v_gas, dt, was_on, w_before)
+        s_b, _ = self.equivalence(soc, v_gas, 0.0, k, record=False)
+        e_b = m.battery.energy_j
+        cost = out["fuel_rate"] * m.lhv + s_b * e_b * (soc - out["soc"]) / dt
+        if not was_on:
+            # a start's cranking energy and fuel, weighed as spread over the horizon
+            start_w = s_b * out["crank_power_w"] + m.start_fuel / dt * m.lhv
+            cost = cost - start_w * (1.0 - dt / self.start_cost_horizon)
+        cost = np.where(out["ok"], cost, np.inf)
+        j = int(np.argmin(cost))
+        soc_stopped = float(m.ele.apply_array(0.0, 0.0, soc, dt, m.p_acc)[0])
+        if not cost[j] < s_b * e_b * (soc - soc_stopped) / dt:
+            return None
+        if self.integrals:
+            # the deficit the integrals remember is being paid directly: kept, it would carry the
+            # charging on past the target once the bus drives again
+            self.integrals[0].reset(k)
+            self.integrals[2].reset(k)
+        return float(torques[j])
 
 
 def _losses_not_negative(machine) -> bool:

@@ -48,6 +48,11 @@ class SynergyModes(Spec):
     regeneration_low_speed: str
     regeneration_high_speed: str
     parking_charge: Optional[str] = None
+    parking_battery_charge: Optional[str] = Field(
+        default=None, description="standing, the engine charges the battery through the M/G (Section 2.5); a "
+                                  "mode running the engine and the M/G that does not drive the wheels. Only a "
+                                  "strategy that weighs candidates (synergy_ecms, synergy_dynamic_programming) "
+                                  "decides when and how hard")
 
 
 class SynergyStrategySpec(Spec):
@@ -144,6 +149,10 @@ class SynergyRuleBased:
     def build(cls, spec: SynergyStrategySpec, graph, doc) -> "SynergyRuleBased":
         """The strategy from its file section, each mode role checked against the graph's kinematics."""
         declared = check_modes(spec, graph, doc, "synergy_rule_based")
+        if spec.modes.parking_battery_charge is not None:
+            raise doc.error(["strategy", "modes", "parking_battery_charge"], "the rules give no battery charge "
+                            "where the bus stands (Section 2.5 says when it may, not how hard); a strategy "
+                            "that weighs it does: synergy_ecms or synergy_dynamic_programming")
         check_balance_thresholds(spec.balance, ("electric_below_kmh", "parallel_2_above_kmh"),
                                  "a synergy strategy", doc)
         return from_spec(spec, set(declared))
@@ -210,6 +219,13 @@ class SynergyRuleBased:
         """Standing: the engine charges the accumulator below the parking threshold."""
         return self.parking_charge_below is not None and pressure < self.parking_charge_below
 
+    def parking_battery_torque(self, k: int, soc: float, v_gas: float, dt: float, before: tuple):
+        """Standing (the accumulator's parking charge not wanted): the engine torque [N·m] at
+        which the engine charges the battery through the M/G in interval k, or None.  The
+        rules never do (``parking_battery_charge`` is for a strategy that weighs it).  ``before``:
+        (the engine ran, its speed, the mode) in the interval before."""
+        return None
+
     def traction_band(self, speed: float, current: str | None) -> str:
         """'electric', 'power_split' or 'direct' with hysteresis around v1 and v2."""
         h = self.hysteresis
@@ -253,7 +269,8 @@ def check_modes(spec, graph, doc, who: str) -> dict:
                  "direct": ({"Engine"}, set(), True),
                  "regeneration_low_speed": (set(), {"Engine"}, True),
                  "regeneration_high_speed": (set(), {"Engine"}, True),
-                 "parking_charge": ({"Engine", "PumpMotor"}, set(), False)}[role]
+                 "parking_charge": ({"Engine", "PumpMotor"}, set(), False),
+                 "parking_battery_charge": ({"Engine", "ElectricMachine"}, set(), False)}[role]
         must, must_not, drives = needs
         if mode.drives_wheels != drives:
             raise doc.error(["strategy", "modes", role], f"mode {name!r} "
