@@ -163,3 +163,24 @@ def test_full_load_slope_bounds():
                 continue
             slopes = np.diff(t_all[inside]) / np.diff(w_all[inside])
             assert slopes.max() <= bound + 1e-9 * abs(bound) + 1e-9, (model.name, a, b)
+
+
+def test_crank_energy_twins(hesv):
+    """``starts.crank_energy_array`` and ``electric_crank_energy_array`` (the HESV's step model
+    cranks every candidate speed at once) give the scalar functions' numbers to the bit, from
+    rest and from a dragged engine's speed, with the crank torque within and beyond the M/G's
+    envelope (short intervals)."""
+    from hesbus_cli.simulation.starts import crank_energy_array, electric_crank_energy_array
+    eng = hesv.engine_component()
+    mg = next(c for c in hesv.components.values() if c.__class__.__name__ == "ElectricMachine")
+    j = hesv.shaft_inertia.get(eng.shaft, 0.0)
+    rng = np.random.default_rng(12)
+    w = np.concatenate([[0.0, eng.idle_speed, eng.speed_max], rng.uniform(0.0, eng.speed_max, 200)])
+    for w_before in (0.0, 80.0):
+        for dt in (1.0, 0.05, 0.004):
+            e = crank_energy_array(j, w, w_before)
+            got = electric_crank_energy_array(mg, w, e, dt)
+            for k, x in enumerate(w.tolist()):
+                e_k = crank_energy(j, x, w_before)
+                assert e[k] == e_k
+                assert got[k] == electric_crank_energy(mg, x, e_k, dt), (x, w_before, dt)

@@ -37,7 +37,8 @@ import numpy as np
 from hesbus_cli.graph.kinematics import analyse_mode
 from hesbus_cli.simulation.drives import ElectricDrive, HydraulicDrive
 from hesbus_cli.simulation.planetary import engine_clutch_slip_torque, mode_inertias, planetary_parts
-from hesbus_cli.simulation.starts import crank_energy, electric_crank_energy
+from hesbus_cli.simulation.starts import (crank_energy, crank_energy_array, electric_crank_energy,
+                                          electric_crank_energy_array)
 
 TOL = 1e-6
 ROLES = ("electric", "electric_with_engine", "direct", "power_split")
@@ -259,9 +260,8 @@ class PlanetaryStepModel:
         starting = on & (not engine_was_on)
         crank = np.zeros(len(c))
         if starting.any():
-            for w in np.unique(w_e[starting]).tolist():
-                e_mech = crank_energy(self.j_crank, w, engine_speed_before)
-                crank[starting & (w_e == w)] = electric_crank_energy(self.mg, w, e_mech, dt) / dt
+            e_mech = crank_energy_array(self.j_crank, w_e, engine_speed_before)
+            crank = np.where(starting, electric_crank_energy_array(self.mg, w_e, e_mech, dt) / dt, 0.0)
         t_acc = np.where(on & (w_e > 0), self.p_acc / np.where(w_e > 0, w_e, 1.0), 0.0)
         extra = np.where(on, 0.0, self.p_acc) + crank
         soc_new, _, ok_b = self.ele.apply_array(np.abs(w_mg), t_mg, soc, dt, extra)

@@ -41,6 +41,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 
 def crank_energy(j: float, w: float, w_before: float = 0.0) -> float:
     """Shaft energy [J] to bring inertia j from w_before to w [rad/s]."""
@@ -65,6 +67,25 @@ def electric_crank_energy(machine, w: float, e_mech: float, dt: float) -> float:
     if t <= 0.0:
         return e_mech
     return e_mech * machine.electric_power(w, t) / (t * w)
+
+
+def electric_crank_energy_array(machine, w, e_mech, dt: float):
+    """``electric_crank_energy`` on arrays of crank speeds and shaft energies (an optimiser's
+    candidates), element by element its numbers: the same operations in the same order."""
+    w = np.asarray(w, dtype=float)
+    e = np.asarray(e_mech, dtype=float)
+    t = np.where((w > 0) & (dt > 0), e / (np.where(w > 0, w, 1.0) * dt), 0.0)     # ``_crank_torque``
+    env = machine.max_torque_array(w)
+    t = np.where(env > 0, np.minimum(t, env), t)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        drawn = e * machine.electric_power_array(w, t) / (t * w)
+    return np.where(e <= 0.0, 0.0, np.where(t <= 0.0, e, drawn))
+
+
+def crank_energy_array(j: float, w, w_before: float = 0.0):
+    """``crank_energy`` on an array of speeds."""
+    w = np.asarray(w, dtype=float)
+    return np.where(w > w_before, 0.5 * j * (w * w - w_before * w_before), 0.0)
 
 
 def hydraulic_crank_energy(pm, acc, v_gas: float, w: float, e_mech: float, dt: float) -> float | None:
