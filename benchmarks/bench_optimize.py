@@ -78,6 +78,18 @@ integrals up to 265 s (time) and 114 s (standstill), so the battery was overchar
 ended +0.1148 (31.509 L/100 km); held, it ends +0.0015, +0.17 bar (31.193).  The largest integrals of
 the 12 cycles held before were 25 s (the CCBC x4) and 15 s: their runs are unchanged to the bit, so
 13 of 17 held (the UDDS -0.148 -> -0.151, still not; at 60 s the WVU interstate ends -0.0055).
+HESV: the engine charging the battery where the bus stands (Section 2.5's second parking row, with
+Clutch 3 engaged as MODEL.md reads it; ``PlanetaryStepModel.parking_battery``), a control of the ECMS
+(below ``parking_battery_charge_below_soc`` 0.57, up to the target, its integrals held at 0 meanwhile)
+and of the DP (against 066340c).  Sustaining rows of this file: the UDDS -0.151 -> -0.0037 SOC (its
+last stops charge 0.358 -> 0.417 and 0.507 -> 0.602; 33.472 -> 33.143 L/100 km), the other 16 runs
+bit-identical: 14 of 17 held (not: the commuter -0.228, was -0.273; the New York bus -0.0064; the
+arterial's accumulator, whose end pressure jumps from 310.5 to 288.8 bar between starts of 302 and
+303 bar, no cyclic state, and -0.006 SOC at every start).  Tried and not taken: charging wherever
+the SOC is below the target (the New York bus held but +1.2 % fuel in 1-2 s charges, WVU suburban
++0.0097 from the integrals carrying the charge on; holding the integrals at 0 meanwhile, +0.0059).
+The DP's CCBC optimum 18.667 -> 18.639 (replay 18.624), sweep 12 -> 13 s; Manhattan 28.88 -> 28.847,
+Orange County 27.11 -> 27.100 (``--fuel --buses hesv``); the ECMS's gap 1.99 -> 2.14 %.
 The HESV's rule for the parallel hybrids' ECMS (``ecms``; branch parallel-ecms-starts, against
 c2791ad), measured and not taken.  Their ECMS does start the engine more often than the DP on
 the CCBC (HEV 35 starts, 19 on-periods under 10 s ended while the bus still drove, against the
