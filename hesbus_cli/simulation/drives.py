@@ -324,6 +324,92 @@ class HydraulicDrive:
                       (t >= 0) | ((-t <= t_pump * (1 + 1e-9) + 1e-9) & (q < 0) & (v > self.v_fill_min * (1 + 1e-12))))
         return v_new, t_done, ok
 
+    def limits_of_interval(self, terms: tuple, v_gas: float) -> tuple:
+        """``limits_from`` of one interval in plain floats: its unit's speed terms
+        (``PumpMotor.speed_terms_array`` of its speed, each a float) and one gas volume
+        give (pressure, the two port pressures, the largest motoring torque, the largest
+        pumping torque as ``apply_array`` bounds it and as ``torque_range_array`` does),
+        the very numbers the arrays give (``torque_limits_array``'s operations in its order,
+        numpy's minimum and maximum by ``_np_min`` and ``_np_max``)."""
+        acc, pm = self.acc, self.pm
+        d, _, c_f, _, _, _, _ = pm._array_constants()
+        _, rating, loss_w, fast_ok = terms
+        p = acc.precharge_pressure * (acc.gas_volume_max / float(v_gas)) ** acc.polytropic_index
+        p_res = pm.reservoir_pressure
+
+        def limits(dp):
+            if not (fast_ok and dp > 0):
+                return 0.0, 0.0
+            loss = loss_w + c_f * dp
+            return _np_min(_np_max(0.0, d * dp - loss), rating), _np_min(d * dp + loss, rating)
+        dp_m, dp_p = p * self.sqrt_eta - p_res, p * (1.0 / self.sqrt_eta) - p_res
+        t_mot, _ = limits(dp_m)
+        _, t_pump = limits(dp_p)
+        dp_r = p / self.sqrt_eta - p_res
+        t_pump_range = t_pump if dp_r == dp_p else limits(dp_r)[1]
+        return p, dp_m, dp_p, t_mot, t_pump, t_pump_range
+
+    def apply_interval_from(self, w: float, t, v_gas: float, dt: float, corrections: int, limits: tuple):
+        """``apply_from`` of one interval (its speed w and dt floats, ``limits`` its
+        ``limits_of_interval``) for candidate torques t (one row): element by element the
+        same numbers with about a third fewer array operations, the per-interval terms as
+        floats, and each candidate's branch (motoring where t > 0, else pumping) one formula
+        whose coefficients are gathered per candidate: the pumping branch's
+        ``(-t - f) / (d dp + h)`` is ``(t + f) / (-d dp - h)`` and its flow ``Q_L - x d w`` is
+        ``Q_L + x (-d) w``, negation being exact; a gas volume within its limits moves as
+        one clip.  Returns (gas volume after, torque done, feasible) as ``apply_from``."""
+        acc, pm = self.acc, self.pm
+        n, v_max = acc.polytropic_index, acc.gas_volume_max
+        p0v0 = acc.precharge_pressure * v_max
+        v = float(v_gas)
+        p, dp_m, dp_p, t_mot, t_pump = limits[:5]
+        sq, inv, p_res = self.sqrt_eta, 1.0 / self.sqrt_eta, pm.reservoir_pressure
+        d, c_v, c_f, c_h, c_s, c_b, c_st = pm._array_constants()
+        w = abs(float(w))
+        motoring = t > 0
+        e0 = (p * v - p0v0) / (n - 1)
+        hyd, cvw = c_h * w * w, c_v * w
+        fixed_m, fixed_p = cvw + c_f * dp_m, cvw + c_f * dp_p
+        den = d * dp_m - hyd
+        # each candidate's branch: (pumping, motoring) of the predictor's torque term, its
+        # divisor, x's floor, port pressure and leakage's root term, then ±d and the port factor
+        fixed, divisor, floor, dp, root, d_signed, factor = np.array(
+            [(fixed_p, fixed_m), (-(d * dp_p + hyd), den if den != 0 else math.inf), (0.0, -math.inf),
+             (dp_p, dp_m), (c_st * math.sqrt(max(dp_p, 0.0)), c_st * math.sqrt(max(dp_m, 0.0))),
+             (-d, d), (inv, sq)])[:, motoring.view(np.int8)]
+        x = np.maximum(floor, (t + fixed) / divisor)
+        q = (c_s + x * c_b * w) * dp + root + x * d_signed * w
+        off_t = t == 0.0
+        q = np.where(off_t | (dp <= 0) if dp_m <= 0 or dp_p <= 0 else off_t, 0.0, q)
+        v_fill = self.v_fill_min
+        clip = v_fill <= v <= v_max
+        v_new = None
+        for k in range(1 + corrections):
+            if k > 0:
+                # at the mean pressures, the interval's speed terms kept
+                dp = p * factor - p_res
+                fixed = cvw + c_f * dp
+                den = d_signed * dp - hyd
+                x = np.maximum(floor, (t + fixed) / np.where(den != 0, den, np.inf))
+                q_loss = (c_s + x * c_b * w) * dp + c_st * np.sqrt(np.maximum(dp, 0.0))
+                q = np.where(off_t | (dp <= 0), 0.0, q_loss + x * d_signed * w)
+            v_asked = v + q * dt
+            # within its limits the gas moves to the asked volume, clipped to them (``_gas_after``)
+            v_new = np.minimum(v_max, np.maximum(v_fill, v_asked)) if clip else self._gas_after(v, v_asked)
+            if k == corrections:
+                break
+            p = self._mean_pressure(v, v_new, e0, p)
+        t_done = self._torque_done(t, q, (v_new - v) / dt)
+        c_mot, c_pump = t_mot * (1 + 1e-9) + 1e-9, t_pump * (1 + 1e-9) + 1e-9
+        if not c_mot > 0:
+            ok = np.where(motoring, t <= c_mot, (t >= 0) | ((-t <= c_pump) & (q < 0) & (v > v_fill * (1 + 1e-12))))
+        elif v > v_fill * (1 + 1e-12):
+            # t <= c_mot holds where t <= 0; t >= 0 where t > 0; -t <= c_pump is t >= -c_pump
+            ok = (t <= c_mot) & ((t >= 0) | ((t >= -c_pump) & (q < 0)))
+        else:
+            ok = (t <= c_mot) & (t >= 0)
+        return v_new, t_done, ok
+
     def energy_array(self, v_gas):
         """Energy stored in the gas [J] at these gas volumes."""
         return self.acc.stored_energy_array(v_gas)
@@ -335,3 +421,13 @@ class HydraulicDrive:
         t_mot, _ = self.pm.torque_limits_array(w, p * self.sqrt_eta - self.pm.reservoir_pressure)
         _, t_pump = self.pm.torque_limits_array(w, p / self.sqrt_eta - self.pm.reservoir_pressure)
         return -t_pump, t_mot
+
+
+def _np_max(a: float, b: float) -> float:
+    """``np.maximum`` of two floats (a NaN in either is the result), where ``max`` would drop one."""
+    return a if a >= b or a != a else b
+
+
+def _np_min(a: float, b: float) -> float:
+    """``np.minimum`` of two floats (a NaN in either is the result)."""
+    return a if a <= b or a != a else b

@@ -152,6 +152,13 @@ class ParallelStepModel:
         col["fuel_curve"] = self.engine.fuel_curve(col["bounds"][2])
         if self.drive.kind != "soc":
             col["terms"] = self.drive.pm.speed_terms_array(col["w"])
+            # each interval's inputs, engine bounds and unit's speed terms as floats
+            # (``traction_interval_from``)
+            keys = ("dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_e", "te0", "te_slope")
+            inputs = zip(*(col[k][:, 0].tolist() for k in keys))
+            bounds = zip(*(np.broadcast_to(b, col["w_e"].shape)[:, 0].tolist() for b in col["bounds"]))
+            terms = zip(*(np.asarray(x).tolist() for x in col["terms"]))
+            col["interval"] = [(*x, b, t) for x, b, t in zip(inputs, bounds, terms)]
         return col
 
     def traction_from(self, v_gas: float, rows: dict, a: int, b: int, corrections: int = 2):
@@ -174,6 +181,23 @@ class ParallelStepModel:
         curve, block = rows["fuel_curve"], slice(a, b)
         fuel, ok_e, t_mw, t_e, _ = self._engine_side(t_done, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds,
                                                      lambda t: curve(t, block))
+        return t_m, fuel, state_new, ok_s & ok_e, t_mw, t_e
+
+    def traction_interval_from(self, v_gas: float, rows: dict, r: int, corrections: int = 2):
+        """``traction_from`` of the one interval r of ``trace_rows`` (its candidates one row,
+        each array one-dimensional), element by element the same numbers with fewer array
+        operations: the interval's terms as floats (``HydraulicDrive.limits_of_interval``,
+        ``apply_interval_from``), where an optimiser evaluates one interval from each gas
+        volume the run reaches."""
+        drive = self.drive
+        dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope, bounds, terms = rows["interval"][r]
+        limits = drive.limits_of_interval(terms, v_gas)
+        t_mot, lo = limits[3], -limits[5]
+        t_m = np.concatenate([lo + (t_mot - lo) * rows["u"], rows["fixed"][r]])
+        state_new, t_done, ok_s = drive.apply_interval_from(w_m, t_m, v_gas, dt, corrections, limits)
+        curve = rows["fuel_curve"]
+        fuel, ok_e, t_mw, t_e, _ = self._engine_side(t_done, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds,
+                                                     lambda t: curve(t, r))
         return t_m, fuel, state_new, ok_s & ok_e, t_mw, t_e
 
     def crank_power_w(self, w_e, dt):

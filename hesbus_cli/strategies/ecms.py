@@ -217,8 +217,11 @@ class Ecms(StorageLevels):
         tab = self.table
         r = tab.row(i, demand, step.w_m, dt) if tab is not None else -1
         battery = isinstance(tab, EcmsTable)
-        s = self.equivalence(model.drive.battery.energy_j * state if battery
-                             else float(model.stored_energy(state)), speed, i)
+        if battery:
+            s = self.equivalence(model.drive.battery.energy_j * state, speed, i)
+        else:
+            s = self.equivalence(float(tab.stored_energy(state, model) if tab is not None
+                                       else model.stored_energy(state)), speed, i)
         if r >= 0 and battery:
             t_m, t_e, t_mw = tab.t_m[r], tab.t_e[r], tab.t_mw[r]
             on = step.was_on
@@ -361,11 +364,13 @@ class _TraceRows:
 
 class AccumulatorTable(_TraceRows):
     """An accumulator's traction intervals of a cycle's trace, what of them does not
-    depend on its state, and the latest block of rows evaluated from one gas volume
-    (``ParallelStepModel.traction_from``, element by element what the step-by-step
-    candidates give): a run's interval takes its row of the block where the gas volume
-    is the block's (the engine alone or at a standstill moves no gas), else a new block
-    is evaluated from the interval's, up to ``BLOCK`` rows and not past the trace's next
+    depend on its state, and the rows last evaluated from one gas volume (element by
+    element what the step-by-step candidates give): a run's interval takes its row where
+    the gas volume is the one it was evaluated from (the engine alone or at a standstill
+    moves no gas).  A gas volume met for the first time has its interval evaluated alone
+    (``ParallelStepModel.traction_interval_from``: most steps move the gas, so the next
+    interval meets another); one met again past it has a block of the rows to come
+    evaluated (``traction_from``), up to ``BLOCK`` rows and not past the trace's next
     braking (regeneration moves the gas)."""
 
     BLOCK = 16                  # rows of a block (at most: it ends where the trace brakes next)
@@ -378,21 +383,44 @@ class AccumulatorTable(_TraceRows):
         nxt = np.searchsorted(braking, rows, side="right")
         after = np.where(nxt < len(braking), braking[np.minimum(nxt, len(braking) - 1)], len(pre["t_wheel"]))
         self.cut = np.searchsorted(rows, after, side="right").tolist()
-        self.block = None           # (gas volume, first row, end row, arrays)
+        self.block = None           # (gas volume, first row, end row, arrays: rows x candidates)
+        self.single = None          # (gas volume, row, its arrays): an interval evaluated alone
+        self.energy_of = (None, None)   # (gas volume, its stored energy: ``stored_energy``'s 0-d array)
+
+    def stored_energy(self, state: float, model):
+        """``model.stored_energy(state)``, kept for the gas volume last asked (the split
+        and its row ask it of the same one)."""
+        if self.energy_of[0] != state:
+            self.energy_of = (state, model.stored_energy(state))
+        return self.energy_of[1]
 
     def at(self, r: int, state: float, model):
         """Row r's (candidates, fuel power W, gas volume after, its stored energy, storage
         power W, feasible, the machine's wheel torque, the engine's wheel share) from gas
         volume ``state``."""
         b = self.block
-        if b is None or b[0] != state or not (b[1] <= r < b[2]):
+        if b is not None and b[0] == state and b[1] <= r < b[2]:
+            k = r - b[1]
+            return tuple(a[k] for a in b[3])
+        one = self.single
+        if one is not None and one[0] == state:
+            if one[1] == r:
+                return one[2]
+            # the gas volume met again: the rows to come from it at once
             end = min(self.cut[r], r + self.BLOCK)
             t_m, fuel, new, ok, t_mw, t_e = model.traction_from(state, self.rows, r, end, corrections=CORRECTIONS)
-            e_new = model.stored_energy(new)
-            p_storage = (model.stored_energy(state) - e_new) / self.rows["dt"][r:end]
-            b = self.block = (state, r, end, (t_m, fuel * model.lhv, new, e_new, p_storage, ok, t_mw, t_e))
-        k = r - b[1]
-        return tuple(a[k] for a in b[3])
+            self.block = (state, r, end, self._costs(state, model, self.rows["dt"][r:end], t_m, fuel, new, ok, t_mw,
+                                                     t_e))
+            return tuple(a[0] for a in self.block[3])
+        row = self._costs(state, model, self.rows["interval"][r][0],
+                          *model.traction_interval_from(state, self.rows, r, corrections=CORRECTIONS))
+        self.single = (state, r, row)
+        return row
+
+    def _costs(self, state, model, dt, t_m, fuel, new, ok, t_mw, t_e) -> tuple:
+        e_new = model.stored_energy(new)
+        p_storage = (self.stored_energy(state, model) - e_new) / dt
+        return t_m, fuel * model.lhv, new, e_new, p_storage, ok, t_mw, t_e
 
 
 class EcmsTable(_TraceRows):
