@@ -103,6 +103,15 @@ class PumpMotor:
         rating = np.minimum(self.max_torque, self.max_power / np.maximum(w, 1e-9))
         return w, rating, (c_v + c_h * w) * w, w <= self.max_speed * (1 + 1e-9)
 
+    def speed_terms(self, w: float) -> tuple:
+        """``speed_terms_array`` of one speed in plain floats, the same numbers (numpy's
+        minimum: the rating where it is not above the power's torque)."""
+        _, c_v, _, c_h, _, _, _ = self._array_constants()
+        w = abs(w)
+        at_power = self.max_power / (w if w >= 1e-9 else 1e-9)
+        rating = self.max_torque if self.max_torque <= at_power else at_power
+        return w, rating, (c_v + c_h * w) * w, w <= self.max_speed * (1 + 1e-9)
+
     def torque_limits_array(self, w, dp, terms=None):
         """``torque_limits`` on arrays (w and dp broadcast); ``terms``: ``speed_terms_array(w)``."""
         d, _, c_f, _, _, _, _ = self._array_constants()
@@ -130,6 +139,15 @@ class PumpMotor:
         q = np.where(motoring, dw + q_loss, q_loss - dw)
         off = (t == 0.0) | (dp <= 0)
         return np.where(off, 0.0, x), np.where(off, 0.0, q)
+
+    def motoring_flow_array(self, w: float, t, dp):
+        """``operate_array``'s flow Q where the unit motors (t > 0 at dp > 0), for a caller
+        that uses no other (the same operations on those elements; elsewhere not its value)."""
+        d, c_v, c_f, c_h, c_s, c_b, c_st = self._array_constants()
+        w = abs(w)
+        den = d * dp - c_h * w * w
+        x = (t + (c_v * w + c_f * dp)) / np.where(den != 0, den, np.inf)
+        return x * d * w + ((c_s + x * c_b * w) * dp + c_st * np.sqrt(np.maximum(dp, 0.0)))
 
     def torque_for_flow(self, w: float, q: float, dp: float) -> float:
         """Shaft torque at which the unit passes flow q (> 0 out of the

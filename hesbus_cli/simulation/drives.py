@@ -352,63 +352,91 @@ class HydraulicDrive:
     def apply_interval_from(self, w: float, t, v_gas: float, dt: float, corrections: int, limits: tuple):
         """``apply_from`` of one interval (its speed w and dt floats, ``limits`` its
         ``limits_of_interval``) for candidate torques t (one row): element by element the
-        same numbers with about a third fewer array operations, the per-interval terms as
-        floats, and each candidate's branch (motoring where t > 0, else pumping) one formula
-        whose coefficients are gathered per candidate: the pumping branch's
-        ``(-t - f) / (d dp + h)`` is ``(t + f) / (-d dp - h)`` and its flow ``Q_L - x d w`` is
-        ``Q_L + x (-d) w``, negation being exact; a gas volume within its limits moves as
-        one clip.  Returns (gas volume after, torque done, feasible) as ``apply_from``."""
+        same numbers with fewer and cheaper array operations.  Each candidate's branch
+        (motoring where t > 0, else pumping) is one formula whose coefficients are gathered
+        per candidate, with the interval's terms (numpy operates faster on two arrays than on
+        an array and a float): the pumping branch's ``(-t - f) / (d dp + h)`` is
+        ``(t + f) / (-d dp - h)`` and its flow ``Q_L - x d w`` is ``Q_L + x (-d) w``, negation
+        being exact.  A gas volume within its limits moves as one clip, and where every
+        candidate's stays strictly within them its torque is done (``_torque_done``'s test:
+        the flow the step's volumes give differs from the asked one by at most a few
+        roundings of v_max / dt, far below 1e-12 while v_max / dt < 1e3).  Returns (gas
+        volume after, torque done, feasible) as ``apply_from``."""
         acc, pm = self.acc, self.pm
         n, v_max = acc.polytropic_index, acc.gas_volume_max
         p0v0 = acc.precharge_pressure * v_max
         v = float(v_gas)
         p, dp_m, dp_p, t_mot, t_pump = limits[:5]
-        sq, inv, p_res = self.sqrt_eta, 1.0 / self.sqrt_eta, pm.reservoir_pressure
+        sq, inv = self.sqrt_eta, 1.0 / self.sqrt_eta
         d, c_v, c_f, c_h, c_s, c_b, c_st = pm._array_constants()
         w = abs(float(w))
-        motoring = t > 0
+        motoring = t > 0.0
         e0 = (p * v - p0v0) / (n - 1)
         hyd, cvw = c_h * w * w, c_v * w
         fixed_m, fixed_p = cvw + c_f * dp_m, cvw + c_f * dp_p
         den = d * dp_m - hyd
-        # each candidate's branch: (pumping, motoring) of the predictor's torque term, its
-        # divisor, x's floor, port pressure and leakage's root term, then ±d and the port factor
-        fixed, divisor, floor, dp, root, d_signed, factor = np.array(
-            [(fixed_p, fixed_m), (-(d * dp_p + hyd), den if den != 0 else math.inf), (0.0, -math.inf),
-             (dp_p, dp_m), (c_st * math.sqrt(max(dp_p, 0.0)), c_st * math.sqrt(max(dp_m, 0.0))),
-             (-d, d), (inv, sq)])[:, motoring.view(np.int8)]
+        c_mot, c_pump = t_mot * (1 + 1e-9) + 1e-9, t_pump * (1 + 1e-9) + 1e-9
+        # arrays of the candidates' length: the constants, then per candidate (pumping, motoring)
+        # the predictor's torque term, its divisor, x's floor, port pressure and leakage's root
+        # term, ±d, the port factor, and the interval's terms (those names with a trailing _)
+        zero, inf, one, k_s, k_b, k_f, k_st, p_res, v_top, v_fill_, p_pre, pv_pre, n_less, moved_min = \
+            self._candidate_constants(len(t))
+        fixed, divisor, floor, dp, root, d_signed, factor, w_, cvw_, hyd_, v_, dt_, e0_, p_, c_mot_, c_pump_ = np.array(
+            [fixed_p, fixed_m, -(d * dp_p + hyd), den if den != 0 else math.inf, 0.0, -math.inf, dp_p, dp_m,
+             c_st * math.sqrt(max(dp_p, 0.0)), c_st * math.sqrt(max(dp_m, 0.0)), -d, d, inv, sq, w, w, cvw, cvw,
+             hyd, hyd, v, v, dt, dt, e0, e0, p, p, c_mot, c_mot, -c_pump, -c_pump]).reshape(16, 2)[:, motoring.view(np.int8)]
         x = np.maximum(floor, (t + fixed) / divisor)
-        q = (c_s + x * c_b * w) * dp + root + x * d_signed * w
-        off_t = t == 0.0
-        q = np.where(off_t | (dp <= 0) if dp_m <= 0 or dp_p <= 0 else off_t, 0.0, q)
+        q = (k_s + x * k_b * w_) * dp + root + x * d_signed * w_
+        off_t = t == zero
+        q = np.where(off_t | (dp <= zero) if dp_m <= 0 or dp_p <= 0 else off_t, zero, q)
         v_fill = self.v_fill_min
-        clip = v_fill <= v <= v_max
-        v_new = None
+        within = v_fill <= v <= v_max
+        p = p_
         for k in range(1 + corrections):
             if k > 0:
                 # at the mean pressures, the interval's speed terms kept
                 dp = p * factor - p_res
-                fixed = cvw + c_f * dp
-                den = d_signed * dp - hyd
-                x = np.maximum(floor, (t + fixed) / np.where(den != 0, den, np.inf))
-                q_loss = (c_s + x * c_b * w) * dp + c_st * np.sqrt(np.maximum(dp, 0.0))
-                q = np.where(off_t | (dp <= 0), 0.0, q_loss + x * d_signed * w)
-            v_asked = v + q * dt
-            # within its limits the gas moves to the asked volume, clipped to them (``_gas_after``)
-            v_new = np.minimum(v_max, np.maximum(v_fill, v_asked)) if clip else self._gas_after(v, v_asked)
+                fixed = cvw_ + k_f * dp
+                den = d_signed * dp - hyd_
+                x = np.maximum(floor, (t + fixed) / np.where(den != zero, den, inf))
+                q_loss = (k_s + x * k_b * w_) * dp + k_st * np.sqrt(np.maximum(dp, zero))
+                q = np.where(off_t | (dp <= zero), zero, q_loss + x * d_signed * w_)
+            v_asked = v_ + q * dt_
             if k == corrections:
                 break
-            p = self._mean_pressure(v, v_new, e0, p)
-        t_done = self._torque_done(t, q, (v_new - v) / dt)
-        c_mot, c_pump = t_mot * (1 + 1e-9) + 1e-9, t_pump * (1 + 1e-9) + 1e-9
+            # within its limits the gas moves to the asked volume, clipped to them (``_gas_after``)
+            v_new = np.minimum(v_top, np.maximum(v_fill_, v_asked)) if within else self._gas_after(v, v_asked)
+            # ``_mean_pressure``
+            dv = v_new - v_
+            moved = np.abs(dv) >= moved_min
+            p_new = p_pre * (v_top / v_new) ** n
+            p = np.where(moved, (e0_ - (p_new * v_new - pv_pre) / n_less) / np.where(moved, dv, one), p)
+        if (within and v_max < 1e3 * dt and v_asked[v_asked.argmin()] > v_fill
+                and v_asked[v_asked.argmax()] < v_max):
+            v_new, t_done = v_asked, t
+        else:
+            v_new = np.minimum(v_top, np.maximum(v_fill_, v_asked)) if within else self._gas_after(v, v_asked)
+            t_done = self._torque_done(t, q, (v_new - v_) / dt_)
         if not c_mot > 0:
             ok = np.where(motoring, t <= c_mot, (t >= 0) | ((-t <= c_pump) & (q < 0) & (v > v_fill * (1 + 1e-12))))
         elif v > v_fill * (1 + 1e-12):
             # t <= c_mot holds where t <= 0; t >= 0 where t > 0; -t <= c_pump is t >= -c_pump
-            ok = (t <= c_mot) & ((t >= 0) | ((t >= -c_pump) & (q < 0)))
+            ok = (t <= c_mot_) & ((t >= zero) | ((t >= c_pump_) & (q < zero)))
         else:
-            ok = (t <= c_mot) & (t >= 0)
+            ok = (t <= c_mot_) & (t >= zero)
         return v_new, t_done, ok
+
+    def _candidate_constants(self, m: int) -> np.ndarray:
+        """The constants ``apply_interval_from`` operates with, each an array of m candidates."""
+        c = self.__dict__.get("_constants")
+        if c is None or c.shape[1] != m:
+            acc, pm = self.acc, self.pm
+            _, _, c_f, _, c_s, c_b, c_st = pm._array_constants()
+            values = (0.0, math.inf, 1.0, c_s, c_b, c_f, c_st, pm.reservoir_pressure, acc.gas_volume_max,
+                      self.v_fill_min, acc.precharge_pressure, acc.precharge_pressure * acc.gas_volume_max,
+                      acc.polytropic_index - 1, 1e-15)
+            c = self.__dict__["_constants"] = np.repeat(np.array(values)[:, None], m, axis=1)
+        return c
 
     def energy_array(self, v_gas):
         """Energy stored in the gas [J] at these gas volumes."""

@@ -414,14 +414,16 @@ def decide_interval(strategy, drive, state, vm, dt, demand, w_wheel, cap_e, r_m,
     level = drive.level_of(state)
     if demand > 0:
         machine_ok = strategy.machine_may_drive(level)
-        cap_m = drive.traction_cap(w_m, state, dt) * r_m * eta_m if machine_ok else 0.0
         if weigh is None:
+            cap_m = drive.traction_cap(w_m, state, dt) * r_m * eta_m if machine_ok else 0.0
             t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, cap_m, machine_ok)
         else:
             model, i, w_e, te0, slope, was_on = weigh
             step = TractionStep(model, i, state, dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope,
                                 was_on is not False)
-            t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, cap_m, machine_ok, step)
+            # the machine's cap as the step's, worked out where the strategy asks for it
+            # (``TractionStep.machine_cap``: a weighing strategy's fallback only)
+            t_e, t_mw = strategy.split_traction(vm, demand, w_wheel, cap_e, None, machine_ok, step)
             if t_e <= TOL:
                 # the machine alone (the candidate's engine share is round-off): the engine stays off
                 t_e, t_mw = 0.0, t_mw + t_e

@@ -61,7 +61,8 @@ class ParallelStepModel:
     # ------------------------------------------------------------------ candidates
     def wheel_torque(self, t_m, r_m, eta_m):
         """The machine's torque at the wheels for shaft torque t_m."""
-        return np.where(t_m > 0, t_m * r_m * eta_m, t_m * r_m / eta_m)
+        at_ratio = t_m * r_m
+        return np.where(t_m > 0, at_ratio * eta_m, at_ratio / eta_m)
 
     def engine_fuel_rate(self, w_e, te0, slope, t_share, bounds=None, curve=None):
         """Fuel [kg/s] of the running engine giving ``t_share`` at the wheels; ``bounds``:
@@ -240,10 +241,12 @@ class ParallelStepModel:
         acc, pm = drive.acc, drive.pm
         p = acc.pressure_array(state)
         dp = p * drive.sqrt_eta - pm.reservoir_pressure
-        t_mot, _ = pm.torque_limits_array(w_e, dp)
+        t_mot, _ = pm.torque_limits_array(w_e, dp, pm.speed_terms(float(w_e)))
         t = np.minimum(e_mech / (w_e * dt) if w_e > 0 and dt > 0 else 0.0, t_mot)
-        _, q = pm.operate_array(w_e, t, dp)
-        can = (t_mot > 0) & (dp > 0) & (t > 0) & (q > 0)
+        # it cranks where the unit motors and moves fluid out: t > 0 (so t_mot > 0, so dp > 0),
+        # where ``operate_array``'s flow is the motoring one
+        q = pm.motoring_flow_array(w_e, t, dp)
+        can = (t > 0) & (q > 0)
         e_gas = np.where(can, e_mech * q * p / np.where(can, t * w_e, 1.0), 0.0)
         n = acc.polytropic_index
         p0v0 = acc.precharge_pressure * acc.gas_volume_max
@@ -288,6 +291,12 @@ class TractionStep:
         self.was_on = was_on
         self.cap_e = cap_e
         self.r_m, self.eta_m, self.w_m, self.w_e, self.te0, self.slope = r_m, eta_m, w_m, w_e, te0, slope
+
+    def machine_cap(self, machine_ok: bool) -> float:
+        """The machine's largest wheel torque this step, where it may drive
+        (``HydraulicDrive.traction_cap`` or ``ElectricDrive.traction_cap``), else 0."""
+        return self.model.drive.traction_cap(self.w_m, self.state, self.dt) * self.r_m * self.eta_m if machine_ok \
+            else 0.0
 
     def candidates(self, n: int) -> np.ndarray:
         """``candidate_torques`` between the machine's limits at this speed and storage state."""

@@ -211,7 +211,8 @@ class Ecms(StorageLevels):
     def split_traction(self, speed, demand, wheel_speed, engine_cap, machine_cap, machine_ok, step=None):
         """(engine share, machine share) of a positive wheel torque demand: the cheapest
         candidate by fuel power + s · storage power (``step``: ``parallel_step.TractionStep``),
-        where the engine was stopped a start's cost spread over ``start_cost_horizon_s``."""
+        where the engine was stopped a start's cost spread over ``start_cost_horizon_s``;
+        ``machine_cap`` None: the step's, where no candidate is feasible."""
         model, state, dt, i = step.model, step.state, step.dt, step.i
         level = model.drive.level_of(state)
         tab = self.table
@@ -263,7 +264,8 @@ class Ecms(StorageLevels):
             ok = ok & (t_m <= 0)
         if not self.regeneration_allowed(speed, level):
             ok = ok & (t_m >= 0)
-        return cheapest(cost, ok, t_e, t_mw, demand, engine_cap, machine_cap)
+        return cheapest(cost, ok, t_e, t_mw, demand, engine_cap,
+                        machine_cap if machine_cap is not None else lambda: step.machine_cap(machine_ok))
 
 
 def _fmt(level, kind):

@@ -64,15 +64,16 @@ def check_level_kind(spec, keys, kind: str, doc):
                             f"{'soc' if kind == 'soc' else 'pressure_bar'}")
 
 
-def cheapest(cost, ok, t_e, t_mw, demand: float, engine_cap: float, machine_cap: float) -> tuple:
+def cheapest(cost, ok, t_e, t_mw, demand: float, engine_cap: float, machine_cap) -> tuple:
     """(engine share, machine share) of the feasible candidate of least cost; where none is
     feasible, the engine as far as it can and the machine the rest (the run's forward
-    check then lowers the speed if even that falls short)."""
+    check then lowers the speed if even that falls short).  ``machine_cap``: the machine's
+    largest wheel torque, or a function giving it (asked only where nothing is feasible)."""
     cost = np.where(ok, cost, np.inf)
     j = cost.argmin()                   # the method: a per-step hot path
     if not math.isfinite(cost[j]):
         te = min(demand, engine_cap)
-        return te, min(demand - te, machine_cap)
+        return te, min(demand - te, machine_cap() if callable(machine_cap) else machine_cap)
     return float(t_e[j]), float(t_mw[j])
 
 
