@@ -163,3 +163,53 @@ def test_full_load_slope_bounds():
                 continue
             slopes = np.diff(t_all[inside]) / np.diff(w_all[inside])
             assert slopes.max() <= bound + 1e-9 * abs(bound) + 1e-9, (model.name, a, b)
+
+
+def _bits(a) -> bytes:
+    return np.ascontiguousarray(a).tobytes()
+
+
+def test_accumulator_interval_twins_are_its_rows_bit_for_bit(ccbc):
+    """``ParallelStepModel.traction_interval_from`` (one interval of the ECMS's table, its
+    terms as floats, ``HydraulicDrive.limits_of_interval`` and ``apply_interval_from``) gives,
+    to the bit (signed zeros too), the row ``traction_from`` gives that interval: every
+    traction interval of the CCBC from the accumulator full, empty, at its fill limit, a
+    hair inside them and at random pressures, with 0, 1 and 2 mean-pressure corrections."""
+    from hesbus_cli.loader.strategy_files import with_strategy
+    from hesbus_cli.loader.vehicle_files import load_vehicle
+    from hesbus_cli.simulation.hybrid import trace_intervals
+
+    graph = with_strategy(load_vehicle("hhv"), "ecms")
+    strategy = graph.strategy.prepare(ccbc)
+    rows = strategy.table.rows
+    model, _ = trace_intervals(graph, ccbc, strategy)
+    drive, acc = model.drive, model.drive.acc
+    rng = np.random.default_rng(11)
+    edges = [acc.gas_volume_max, acc.gas_volume_min, drive.v_fill_min, acc.gas_volume_max * (1 - 1e-13),
+             drive.v_fill_min * (1 + 1e-13)]
+    for r in range(0, len(rows["interval"]), 2):
+        for v in edges + [acc.gas_volume(p) for p in rng.uniform(100e5, 340e5, 2)]:
+            terms = rows["interval"][r][10]
+            assert drive.limits_of_interval(terms, v) == tuple(
+                float(np.asarray(x).reshape(-1)[0]) if np.ndim(x) else float(x)
+                for x in drive.limits_from(rows["w"][r:r + 1], v, tuple(x[r:r + 1] for x in rows["terms"])))
+            for corrections in (0, 1, 2):
+                want = model.traction_from(v, rows, r, r + 1, corrections=corrections)
+                got = model.traction_interval_from(v, rows, r, corrections=corrections)
+                for a, b in zip(want, got):
+                    assert a.dtype == b.dtype and _bits(a[0]) == _bits(b), (r, v, corrections)
+
+
+def test_pump_motor_float_and_motoring_twins(hhv):
+    """``PumpMotor.speed_terms`` (floats) is ``speed_terms_array``; ``motoring_flow_array`` is
+    ``operate_array``'s flow wherever the unit motors."""
+    pm = _drive(hhv).pm
+    rng = np.random.default_rng(4)
+    for w in [0.0, 1e-10, pm.max_speed, pm.max_speed * 1.01] + rng.uniform(0, pm.max_speed, 50).tolist():
+        assert pm.speed_terms(w) == tuple(float(x) for x in pm.speed_terms_array(w))
+        dp = rng.uniform(-10e5, 330e5, 40)
+        t = rng.uniform(-50.0, 700.0, 40)
+        t[:3] = 0.0
+        _, q = pm.operate_array(w, t, dp)
+        motors = (t > 0) & (dp > 0)
+        assert _bits(pm.motoring_flow_array(w, t, dp)[motors]) == _bits(q[motors])
