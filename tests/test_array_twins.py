@@ -201,15 +201,18 @@ def test_accumulator_interval_twins_are_its_rows_bit_for_bit(ccbc):
 
 
 def test_pump_motor_float_and_motoring_twins(hhv):
-    """``PumpMotor.speed_terms`` (floats) is ``speed_terms_array``; ``motoring_flow_array`` is
-    ``operate_array``'s flow wherever the unit motors."""
+    """``PumpMotor.speed_terms`` (floats) is ``speed_terms_array``; ``motoring_at_most`` is
+    ``torque_limits_array``'s motoring torque within the one asked, and ``operate_array``'s
+    flow at it wherever the unit motors."""
     pm = _drive(hhv).pm
     rng = np.random.default_rng(4)
     for w in [0.0, 1e-10, pm.max_speed, pm.max_speed * 1.01] + rng.uniform(0, pm.max_speed, 50).tolist():
         assert pm.speed_terms(w) == tuple(float(x) for x in pm.speed_terms_array(w))
         dp = rng.uniform(-10e5, 330e5, 40)
-        t = rng.uniform(-50.0, 700.0, 40)
-        t[:3] = 0.0
-        _, q = pm.operate_array(w, t, dp)
-        motors = (t > 0) & (dp > 0)
-        assert _bits(pm.motoring_flow_array(w, t, dp)[motors]) == _bits(q[motors])
+        for asked in (0.0, float(rng.uniform(1.0, 700.0))):
+            t_mot, _ = pm.torque_limits_array(w, dp)
+            t_want = np.minimum(asked, t_mot)
+            _, q = pm.operate_array(w, t_want, dp)
+            t, q_got = pm.motoring_at_most(w, dp, asked)
+            motors = t_want > 0
+            assert _bits(t) == _bits(t_want) and _bits(q_got[motors]) == _bits(q[motors])

@@ -140,14 +140,20 @@ class PumpMotor:
         off = (t == 0.0) | (dp <= 0)
         return np.where(off, 0.0, x), np.where(off, 0.0, q)
 
-    def motoring_flow_array(self, w: float, t, dp):
-        """``operate_array``'s flow Q where the unit motors (t > 0 at dp > 0), for a caller
-        that uses no other (the same operations on those elements; elsewhere not its value)."""
+    def motoring_at_most(self, w: float, dp, t_asked: float) -> tuple:
+        """The motoring torque t = min(t_asked, the largest at port pressures dp) at one speed w
+        (``torque_limits_array``'s first, ``np.minimum``) and ``operate_array``'s flow at it
+        where t > 0 (elsewhere not its value): the same operations on those elements, those the
+        two share (d dp, Cf d dp) once, for a caller that asks one torque (an engine's crank)."""
         d, c_v, c_f, c_h, c_s, c_b, c_st = self._array_constants()
-        w = abs(w)
-        den = d * dp - c_h * w * w
-        x = (t + (c_v * w + c_f * dp)) / np.where(den != 0, den, np.inf)
-        return x * d * w + ((c_s + x * c_b * w) * dp + c_st * np.sqrt(np.maximum(dp, 0.0)))
+        w, rating, loss_w, fast_ok = self.speed_terms(w)
+        d_dp, f_dp = d * dp, c_f * dp
+        t_mot = (np.where(dp > 0.0, np.minimum(np.maximum(0.0, d_dp - (loss_w + f_dp)), rating), 0.0) if fast_ok
+                 else np.zeros(np.shape(dp)))
+        t = np.minimum(t_asked, t_mot)
+        den = d_dp - c_h * w * w
+        x = (t + (c_v * w + f_dp)) / np.where(den != 0, den, np.inf)
+        return t, x * d * w + ((c_s + x * c_b * w) * dp + c_st * np.sqrt(np.maximum(dp, 0.0)))
 
     def torque_for_flow(self, w: float, q: float, dp: float) -> float:
         """Shaft torque at which the unit passes flow q (> 0 out of the

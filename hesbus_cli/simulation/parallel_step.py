@@ -241,12 +241,10 @@ class ParallelStepModel:
         acc, pm = drive.acc, drive.pm
         p = acc.pressure_array(state)
         dp = p * drive.sqrt_eta - pm.reservoir_pressure
-        t_mot, _ = pm.torque_limits_array(w_e, dp, pm.speed_terms(float(w_e)))
-        t = np.minimum(e_mech / (w_e * dt) if w_e > 0 and dt > 0 else 0.0, t_mot)
-        # it cranks where the unit motors and moves fluid out: t > 0 (so t_mot > 0, so dp > 0),
-        # where ``operate_array``'s flow is the motoring one
-        q = pm.motoring_flow_array(w_e, t, dp)
-        can = (t > 0) & (q > 0)
+        # it cranks where the unit motors and moves fluid out: t > 0 (so its largest motoring
+        # torque > 0, so dp > 0), where ``operate_array``'s flow is the motoring one
+        t, q = pm.motoring_at_most(float(w_e), dp, e_mech / (w_e * dt) if w_e > 0 and dt > 0 else 0.0)
+        can = (t > 0.0) & (q > 0.0)
         e_gas = np.where(can, e_mech * q * p / np.where(can, t * w_e, 1.0), 0.0)
         n = acc.polytropic_index
         p0v0 = acc.precharge_pressure * acc.gas_volume_max

@@ -261,9 +261,9 @@ class Ecms(StorageLevels):
                            + start_fuel * model.lhv) / self.start_cost_horizon
                 cost = cost + np.where(t_e > 1e-6, start_w, 0.0)
         if not machine_ok:
-            ok = ok & (t_m <= 0)
+            ok = ok & (t_m <= 0.0)
         if not self.regeneration_allowed(speed, level):
-            ok = ok & (t_m >= 0)
+            ok = ok & (t_m >= 0.0)
         return cheapest(cost, ok, t_e, t_mw, demand, engine_cap,
                         machine_cap if machine_cap is not None else lambda: step.machine_cap(machine_ok))
 
