@@ -332,3 +332,27 @@ def test_optimize_takes_set_like_every_command():
     assert bad.returncode == 2 and "mass_kg" in bad.stderr and "Traceback" not in bad.stderr
     wrong = run_cli("optimize", "hev", "--cycle", "ccbc", "--set", "chassis.mass_kg=heavy")
     assert wrong.returncode == 2 and "chassis.mass_kg" in wrong.stderr
+
+
+@pytest.mark.parametrize("cycle", ["ccbc", "nyc_truck"])
+def test_hhv_ecms_leaves_out_only_start_costs_that_cannot_decide(cycle, hhv, monkeypatch):
+    """Where the engine was stopped, the ECMS works out an accumulator's start costs only
+    where they could change its choice (``ecms._start_cannot_decide``): the runs are, to the
+    bit, those that work them out at every such step."""
+    from conftest import run_arrays
+    from hesbus_cli.strategies import ecms
+
+    graph = with_strategy(hhv, "ecms")
+    cyc = load_cycle(cycle)
+    left_out = []
+    judge = ecms._start_cannot_decide
+    monkeypatch.setattr(ecms, "_start_cannot_decide", lambda *a: left_out.append(judge(*a)) or left_out[-1])
+    fast = run(graph, cyc, balance=False)
+    monkeypatch.setattr(ecms, "_start_cannot_decide", lambda *a: False)
+    full = run(graph, cyc, balance=False)
+    assert any(left_out) and not all(left_out)
+    assert fast.modes == full.modes
+    want, have = run_arrays(full), run_arrays(fast)
+    assert sorted(have) == sorted(want)
+    for key in want:
+        assert want[key].tobytes() == have[key].tobytes(), key

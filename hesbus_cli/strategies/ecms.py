@@ -215,6 +215,7 @@ class Ecms(StorageLevels):
         ``machine_cap`` None: the step's, where no candidate is feasible."""
         model, state, dt, i = step.model, step.state, step.dt, step.i
         level = model.drive.level_of(state)
+        judged = False              # whether ok holds the strategy's limits on the machine already
         tab = self.table
         r = tab.row(i, demand, step.w_m, dt) if tab is not None else -1
         battery = isinstance(tab, EcmsTable)
@@ -247,25 +248,58 @@ class Ecms(StorageLevels):
                 p_storage = (model.stored_energy(state) - e_new) / dt
             cost = fuel_w + s * p_storage
             if not step.was_on:
+                start_new = None
                 if model.drive.kind == "soc":
                     # feasible and what it costs with the start (the crank's power on the battery's)
                     _, start_new, ok, _, _, _, start_fuel = step.evaluate(t_m, starting=True)
                 else:
-                    # the gas cranks after the machine's step (``traction(starting=True)``), or fuel
-                    start_new = model.state_after_start(step.w_e, dt, plain_new)
-                    start_fuel = model.declared_start_fuel + np.where(start_new != plain_new,
-                                                                      0.0, model.crank_fuel_kg(step.w_e))
-                # an engine that was stopped must start to run: its cost (the stored energy at s,
-                # the fuel as fuel) spread over how long it then runs
-                start_w = (s * (e_new - model.stored_energy(start_new))
-                           + start_fuel * model.lhv) / self.start_cost_horizon
-                cost = cost + np.where(t_e > 1e-6, start_w, 0.0)
+                    # an accumulator's candidates are as feasible with the start as without
+                    ok, judged = self._allowed(ok, t_m, machine_ok, speed, level), True
+                    if not _start_cannot_decide(cost, ok, t_e):
+                        # the gas cranks after the machine's step (``traction(starting=True)``), or fuel
+                        start_new = model.state_after_start(step.w_e, dt, plain_new)
+                        start_fuel = model.declared_start_fuel + np.where(start_new != plain_new,
+                                                                          0.0, model.crank_fuel_kg(step.w_e))
+                if start_new is not None:
+                    # an engine that was stopped must start to run: its cost (the stored energy at s,
+                    # the fuel as fuel) spread over how long it then runs
+                    start_w = (s * (e_new - model.stored_energy(start_new))
+                               + start_fuel * model.lhv) / self.start_cost_horizon
+                    cost = cost + np.where(t_e > 1e-6, start_w, 0.0)
+        if not judged:
+            ok = self._allowed(ok, t_m, machine_ok, speed, level)
+        return cheapest(cost, ok, t_e, t_mw, demand, engine_cap,
+                        machine_cap if machine_cap is not None else lambda: step.machine_cap(machine_ok))
+
+
+    def _allowed(self, ok, t_m, machine_ok: bool, speed: float, level: float):
+        """``ok`` where the machine may drive (``machine_ok``) and regenerate (at this speed
+        and storage level) as the strategy allows."""
         if not machine_ok:
             ok = ok & (t_m <= 0.0)
         if not self.regeneration_allowed(speed, level):
             ok = ok & (t_m >= 0.0)
-        return cheapest(cost, ok, t_e, t_mw, demand, engine_cap,
-                        machine_cap if machine_cap is not None else lambda: step.machine_cap(machine_ok))
+        return ok
+
+
+START_MARGIN_W = 1e-3   # a start's cost of an accumulator's candidate is above -this (roundings only)
+
+
+def _start_cannot_decide(cost, ok, t_e) -> bool:
+    """Whether the costs of a start (an accumulator's candidates, ``split_traction``) cannot
+    change the cheapest candidate, so that they need not be worked out: the cheapest feasible
+    one before them leaves the engine stopped (t_e <= 1e-6, where no start is paid) and every
+    feasible one that runs it costs more by over ``START_MARGIN_W``, or none is feasible.  A
+    start costs at least that little less: the gas it draws is energy the storage loses (at
+    s >= 0, exactly 0 where it cannot crank: the gas volume is the one without a start) and
+    its fuel is >= 0, so only roundings of the stored energy (~1e-8 J) could make it negative."""
+    c = np.where(ok, cost, np.inf)
+    j = c.argmin()
+    if not np.isfinite(c[j]):
+        return True
+    if t_e[j] > 1e-6:
+        return False
+    return bool(np.where(t_e > 1e-6, c, np.inf).min() > c[j] + START_MARGIN_W)
 
 
 def _fmt(level, kind):
