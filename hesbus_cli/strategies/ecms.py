@@ -36,8 +36,11 @@ energy of stops before the first): the reference is learned from the cycle as it
 is driven, the same parameters for every cycle.  The candidates are evaluated as
 arrays by the run's own step model (``simulation.parallel_step``), tabulated by
 ``prepare`` on the cycle's trace: a battery's all at once (``EcmsTable``), an
-accumulator's state-free part once and its candidates in blocks of intervals from
-one gas volume (``AccumulatorTable``), the numbers the step-by-step evaluation gives.
+accumulator's state-free part once and its candidates from each gas volume the run
+reaches, one interval alone or, where the volume comes again, a block of the intervals
+to come (``AccumulatorTable``), the numbers the step-by-step evaluation gives.  Where the
+engine was stopped, an accumulator's start costs are worked out only where they could
+change the choice (``_start_cannot_decide``).
 
 Braking is as in the rule-based strategy: the machine regenerates as much as it
 and its storage take, where that returns energy (above
@@ -174,8 +177,8 @@ class Ecms(StorageLevels):
         """A fresh memory of the feedback (``ErrorIntegral``) over this cycle's run and the
         cycle's trace intervals tabulated: for a battery every interval's candidates at
         once (a battery's outcome of a torque does not depend on its SOC), for an
-        accumulator what does not depend on its state, its candidates then evaluated in
-        blocks of intervals from one gas volume (``AccumulatorTable``).  Each step weighs
+        accumulator what does not depend on its state, its candidates then evaluated from
+        each gas volume the run reaches (``AccumulatorTable``).  Each step weighs
         its row, where the forward check has not changed the interval."""
         integral = ErrorIntegral(cycle.time_s, cycle.speed_mps)
         if self.graph is None:
