@@ -97,6 +97,28 @@ the old code, medians of 9: 2.93 / 2.96 / 3.20 / 3.22 / 4.01 -> 2.74 / 2.27 / 2.
 target of 3 is not met (each of the ~280 traction intervals of the CCBC whose gas
 volume differs from the one before is evaluated anew, about 0.1-0.2 ms of numpy calls
 each), and the HEV's only just.
+
+HHV ECMS sped up on branch hhv-ecms-speed against 3c29856, every result the same bit for
+bit (the ECMS runs of the HEV and the HHV on the 16 bundled cycles, single pass and default,
+every array and the summary; the DP runs of both on the CCBC and the Manhattan cycle).
+Measured with the old and the new code in alternating processes, process time, medians of 9
+runs each, the 2 cores shared with other sessions: CCBC ECMS / rule-based single pass
+6.69 / 6.96 / 6.24 -> 4.38 / 4.44 / 4.30 (ECMS 90 -> 57 ms, rule-based 13 ms), default run
+(the accumulator's cyclic steady state) 6.38 / 6.01 / 5.91 -> 4.25 / 4.18 / 4.20 (168-200 ->
+113-115 ms); HEV unchanged (single pass 2.39 / 2.49 / 2.58 -> 2.46 / 2.38 / 2.23).  What it
+took: a gas volume met for the first time has its one interval evaluated alone
+(``ParallelStepModel.traction_interval_from``: the interval's terms as floats, each
+candidate's motoring or pumping branch one formula on gathered arrays, about 100 array
+operations instead of 150 and 0.06 ms instead of 0.13), a block of rows only where the same
+volume comes again (54 of the 328 evaluations); a start's costs worked out only where they
+could change the choice (95 of the 174 steps after a stopped engine); the crank's flow with
+one motoring torque; the machine's cap only where no candidate is feasible.  The target of 3
+is still not met.  Where the ECMS's ~4.3 rule-based runs go (each part's calls answered from a
+memo, rule-based = 1): the chain itself (loop, drives, forward check, ``prepare``) 1.1, the
+274 one-interval evaluations 1.4-1.7, the 54 blocks 0.6-0.7, the 79 start evaluations 0.2-0.4,
+the per-step weighing (equivalence factor, costs, the cheapest) 0.6-0.8: nearly all of it
+numpy's overhead per call (~0.5 us) on arrays of 27 candidates; only fewer evaluations or
+compiled code would take it below 3.
 """
 
 from __future__ import annotations
