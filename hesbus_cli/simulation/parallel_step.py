@@ -61,7 +61,8 @@ class ParallelStepModel:
     # ------------------------------------------------------------------ candidates
     def wheel_torque(self, t_m, r_m, eta_m):
         """The machine's torque at the wheels for shaft torque t_m."""
-        return np.where(t_m > 0, t_m * r_m * eta_m, t_m * r_m / eta_m)
+        at_ratio = t_m * r_m
+        return np.where(t_m > 0, at_ratio * eta_m, at_ratio / eta_m)
 
     def engine_fuel_rate(self, w_e, te0, slope, t_share, bounds=None, curve=None):
         """Fuel [kg/s] of the running engine giving ``t_share`` at the wheels; ``bounds``:
@@ -152,6 +153,13 @@ class ParallelStepModel:
         col["fuel_curve"] = self.engine.fuel_curve(col["bounds"][2])
         if self.drive.kind != "soc":
             col["terms"] = self.drive.pm.speed_terms_array(col["w"])
+            # each interval's inputs, engine bounds and unit's speed terms as floats
+            # (``traction_interval_from``)
+            keys = ("dt", "t_wheel", "cap_e", "r_m", "eta_m", "w_m", "w_e", "te0", "te_slope")
+            inputs = zip(*(col[k][:, 0].tolist() for k in keys))
+            bounds = zip(*(np.broadcast_to(b, col["w_e"].shape)[:, 0].tolist() for b in col["bounds"]))
+            terms = zip(*(np.asarray(x).tolist() for x in col["terms"]))
+            col["interval"] = [(*x, b, t) for x, b, t in zip(inputs, bounds, terms)]
         return col
 
     def traction_from(self, v_gas: float, rows: dict, a: int, b: int, corrections: int = 2):
@@ -174,6 +182,23 @@ class ParallelStepModel:
         curve, block = rows["fuel_curve"], slice(a, b)
         fuel, ok_e, t_mw, t_e, _ = self._engine_side(t_done, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds,
                                                      lambda t: curve(t, block))
+        return t_m, fuel, state_new, ok_s & ok_e, t_mw, t_e
+
+    def traction_interval_from(self, v_gas: float, rows: dict, r: int, corrections: int = 2):
+        """``traction_from`` of the one interval r of ``trace_rows`` (its candidates one row,
+        each array one-dimensional), element by element the same numbers with fewer array
+        operations: the interval's terms as floats (``HydraulicDrive.limits_of_interval``,
+        ``apply_interval_from``), where an optimiser evaluates one interval from each gas
+        volume the run reaches."""
+        drive = self.drive
+        dt, demand, cap_e, r_m, eta_m, w_m, w_e, te0, slope, bounds, terms = rows["interval"][r]
+        limits = drive.limits_of_interval(terms, v_gas)
+        t_mot, lo = limits[3], -limits[5]
+        t_m = np.concatenate([lo + (t_mot - lo) * rows["u"], rows["fixed"][r]])
+        state_new, t_done, ok_s = drive.apply_interval_from(w_m, t_m, v_gas, dt, corrections, limits)
+        curve = rows["fuel_curve"]
+        fuel, ok_e, t_mw, t_e, _ = self._engine_side(t_done, demand, cap_e, r_m, eta_m, w_e, te0, slope, bounds,
+                                                     lambda t: curve(t, r))
         return t_m, fuel, state_new, ok_s & ok_e, t_mw, t_e
 
     def crank_power_w(self, w_e, dt):
@@ -216,10 +241,10 @@ class ParallelStepModel:
         acc, pm = drive.acc, drive.pm
         p = acc.pressure_array(state)
         dp = p * drive.sqrt_eta - pm.reservoir_pressure
-        t_mot, _ = pm.torque_limits_array(w_e, dp)
-        t = np.minimum(e_mech / (w_e * dt) if w_e > 0 and dt > 0 else 0.0, t_mot)
-        _, q = pm.operate_array(w_e, t, dp)
-        can = (t_mot > 0) & (dp > 0) & (t > 0) & (q > 0)
+        # it cranks where the unit motors and moves fluid out: t > 0 (so its largest motoring
+        # torque > 0, so dp > 0), where ``operate_array``'s flow is the motoring one
+        t, q = pm.motoring_at_most(float(w_e), dp, e_mech / (w_e * dt) if w_e > 0 and dt > 0 else 0.0)
+        can = (t > 0.0) & (q > 0.0)
         e_gas = np.where(can, e_mech * q * p / np.where(can, t * w_e, 1.0), 0.0)
         n = acc.polytropic_index
         p0v0 = acc.precharge_pressure * acc.gas_volume_max
@@ -264,6 +289,12 @@ class TractionStep:
         self.was_on = was_on
         self.cap_e = cap_e
         self.r_m, self.eta_m, self.w_m, self.w_e, self.te0, self.slope = r_m, eta_m, w_m, w_e, te0, slope
+
+    def machine_cap(self, machine_ok: bool) -> float:
+        """The machine's largest wheel torque this step, where it may drive
+        (``HydraulicDrive.traction_cap`` or ``ElectricDrive.traction_cap``), else 0."""
+        return self.model.drive.traction_cap(self.w_m, self.state, self.dt) * self.r_m * self.eta_m if machine_ok \
+            else 0.0
 
     def candidates(self, n: int) -> np.ndarray:
         """``candidate_torques`` between the machine's limits at this speed and storage state."""

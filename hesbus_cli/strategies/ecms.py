@@ -36,8 +36,11 @@ energy of stops before the first): the reference is learned from the cycle as it
 is driven, the same parameters for every cycle.  The candidates are evaluated as
 arrays by the run's own step model (``simulation.parallel_step``), tabulated by
 ``prepare`` on the cycle's trace: a battery's all at once (``EcmsTable``), an
-accumulator's state-free part once and its candidates in blocks of intervals from
-one gas volume (``AccumulatorTable``), the numbers the step-by-step evaluation gives.
+accumulator's state-free part once and its candidates from each gas volume the run
+reaches, one interval alone or, where the volume comes again, a block of the intervals
+to come (``AccumulatorTable``), the numbers the step-by-step evaluation gives.  Where the
+engine was stopped, an accumulator's start costs are worked out only where they could
+change the choice (``_start_cannot_decide``).
 
 Braking is as in the rule-based strategy: the machine regenerates as much as it
 and its storage take, where that returns energy (above
@@ -174,8 +177,8 @@ class Ecms(StorageLevels):
         """A fresh memory of the feedback (``ErrorIntegral``) over this cycle's run and the
         cycle's trace intervals tabulated: for a battery every interval's candidates at
         once (a battery's outcome of a torque does not depend on its SOC), for an
-        accumulator what does not depend on its state, its candidates then evaluated in
-        blocks of intervals from one gas volume (``AccumulatorTable``).  Each step weighs
+        accumulator what does not depend on its state, its candidates then evaluated from
+        each gas volume the run reaches (``AccumulatorTable``).  Each step weighs
         its row, where the forward check has not changed the interval."""
         integral = ErrorIntegral(cycle.time_s, cycle.speed_mps)
         if self.graph is None:
@@ -211,14 +214,19 @@ class Ecms(StorageLevels):
     def split_traction(self, speed, demand, wheel_speed, engine_cap, machine_cap, machine_ok, step=None):
         """(engine share, machine share) of a positive wheel torque demand: the cheapest
         candidate by fuel power + s · storage power (``step``: ``parallel_step.TractionStep``),
-        where the engine was stopped a start's cost spread over ``start_cost_horizon_s``."""
+        where the engine was stopped a start's cost spread over ``start_cost_horizon_s``;
+        ``machine_cap`` None: the step's, where no candidate is feasible."""
         model, state, dt, i = step.model, step.state, step.dt, step.i
         level = model.drive.level_of(state)
+        judged = False              # whether ok holds the strategy's limits on the machine already
         tab = self.table
         r = tab.row(i, demand, step.w_m, dt) if tab is not None else -1
         battery = isinstance(tab, EcmsTable)
-        s = self.equivalence(model.drive.battery.energy_j * state if battery
-                             else float(model.stored_energy(state)), speed, i)
+        if battery:
+            s = self.equivalence(model.drive.battery.energy_j * state, speed, i)
+        else:
+            s = self.equivalence(float(tab.stored_energy(state, model) if tab is not None
+                                       else model.stored_energy(state)), speed, i)
         if r >= 0 and battery:
             t_m, t_e, t_mw = tab.t_m[r], tab.t_e[r], tab.t_mw[r]
             on = step.was_on
@@ -243,24 +251,58 @@ class Ecms(StorageLevels):
                 p_storage = (model.stored_energy(state) - e_new) / dt
             cost = fuel_w + s * p_storage
             if not step.was_on:
+                start_new = None
                 if model.drive.kind == "soc":
                     # feasible and what it costs with the start (the crank's power on the battery's)
                     _, start_new, ok, _, _, _, start_fuel = step.evaluate(t_m, starting=True)
                 else:
-                    # the gas cranks after the machine's step (``traction(starting=True)``), or fuel
-                    start_new = model.state_after_start(step.w_e, dt, plain_new)
-                    start_fuel = model.declared_start_fuel + np.where(start_new != plain_new,
-                                                                      0.0, model.crank_fuel_kg(step.w_e))
-                # an engine that was stopped must start to run: its cost (the stored energy at s,
-                # the fuel as fuel) spread over how long it then runs
-                start_w = (s * (e_new - model.stored_energy(start_new))
-                           + start_fuel * model.lhv) / self.start_cost_horizon
-                cost = cost + np.where(t_e > 1e-6, start_w, 0.0)
+                    # an accumulator's candidates are as feasible with the start as without
+                    ok, judged = self._allowed(ok, t_m, machine_ok, speed, level), True
+                    if not _start_cannot_decide(cost, ok, t_e):
+                        # the gas cranks after the machine's step (``traction(starting=True)``), or fuel
+                        start_new = model.state_after_start(step.w_e, dt, plain_new)
+                        start_fuel = model.declared_start_fuel + np.where(start_new != plain_new,
+                                                                          0.0, model.crank_fuel_kg(step.w_e))
+                if start_new is not None:
+                    # an engine that was stopped must start to run: its cost (the stored energy at s,
+                    # the fuel as fuel) spread over how long it then runs
+                    start_w = (s * (e_new - model.stored_energy(start_new))
+                               + start_fuel * model.lhv) / self.start_cost_horizon
+                    cost = cost + np.where(t_e > 1e-6, start_w, 0.0)
+        if not judged:
+            ok = self._allowed(ok, t_m, machine_ok, speed, level)
+        return cheapest(cost, ok, t_e, t_mw, demand, engine_cap,
+                        machine_cap if machine_cap is not None else lambda: step.machine_cap(machine_ok))
+
+
+    def _allowed(self, ok, t_m, machine_ok: bool, speed: float, level: float):
+        """``ok`` where the machine may drive (``machine_ok``) and regenerate (at this speed
+        and storage level) as the strategy allows."""
         if not machine_ok:
-            ok = ok & (t_m <= 0)
+            ok = ok & (t_m <= 0.0)
         if not self.regeneration_allowed(speed, level):
-            ok = ok & (t_m >= 0)
-        return cheapest(cost, ok, t_e, t_mw, demand, engine_cap, machine_cap)
+            ok = ok & (t_m >= 0.0)
+        return ok
+
+
+START_MARGIN_W = 1e-3   # a start's cost of an accumulator's candidate is above -this (roundings only)
+
+
+def _start_cannot_decide(cost, ok, t_e) -> bool:
+    """Whether the costs of a start (an accumulator's candidates, ``split_traction``) cannot
+    change the cheapest candidate, so that they need not be worked out: the cheapest feasible
+    one before them leaves the engine stopped (t_e <= 1e-6, where no start is paid) and every
+    feasible one that runs it costs more by over ``START_MARGIN_W``, or none is feasible.  A
+    start costs at least that little less: the gas it draws is energy the storage loses (at
+    s >= 0, exactly 0 where it cannot crank: the gas volume is the one without a start) and
+    its fuel is >= 0, so only roundings of the stored energy (~1e-8 J) could make it negative."""
+    c = np.where(ok, cost, np.inf)
+    j = c.argmin()
+    if not np.isfinite(c[j]):
+        return True
+    if t_e[j] > 1e-6:
+        return False
+    return bool(np.where(t_e > 1e-6, c, np.inf).min() > c[j] + START_MARGIN_W)
 
 
 def _fmt(level, kind):
@@ -382,11 +424,13 @@ class _TraceRows:
 
 class AccumulatorTable(_TraceRows):
     """An accumulator's traction intervals of a cycle's trace, what of them does not
-    depend on its state, and the latest block of rows evaluated from one gas volume
-    (``ParallelStepModel.traction_from``, element by element what the step-by-step
-    candidates give): a run's interval takes its row of the block where the gas volume
-    is the block's (the engine alone or at a standstill moves no gas), else a new block
-    is evaluated from the interval's, up to ``BLOCK`` rows and not past the trace's next
+    depend on its state, and the rows last evaluated from one gas volume (element by
+    element what the step-by-step candidates give): a run's interval takes its row where
+    the gas volume is the one it was evaluated from (the engine alone or at a standstill
+    moves no gas).  A gas volume met for the first time has its interval evaluated alone
+    (``ParallelStepModel.traction_interval_from``: most steps move the gas, so the next
+    interval meets another); one met again past it has a block of the rows to come
+    evaluated (``traction_from``), up to ``BLOCK`` rows and not past the trace's next
     braking (regeneration moves the gas)."""
 
     BLOCK = 16                  # rows of a block (at most: it ends where the trace brakes next)
@@ -399,21 +443,44 @@ class AccumulatorTable(_TraceRows):
         nxt = np.searchsorted(braking, rows, side="right")
         after = np.where(nxt < len(braking), braking[np.minimum(nxt, len(braking) - 1)], len(pre["t_wheel"]))
         self.cut = np.searchsorted(rows, after, side="right").tolist()
-        self.block = None           # (gas volume, first row, end row, arrays)
+        self.block = None           # (gas volume, first row, end row, arrays: rows x candidates)
+        self.single = None          # (gas volume, row, its arrays): an interval evaluated alone
+        self.energy_of = (None, None)   # (gas volume, its stored energy: ``stored_energy``'s 0-d array)
+
+    def stored_energy(self, state: float, model):
+        """``model.stored_energy(state)``, kept for the gas volume last asked (the split
+        and its row ask it of the same one)."""
+        if self.energy_of[0] != state:
+            self.energy_of = (state, model.stored_energy(state))
+        return self.energy_of[1]
 
     def at(self, r: int, state: float, model):
         """Row r's (candidates, fuel power W, gas volume after, its stored energy, storage
         power W, feasible, the machine's wheel torque, the engine's wheel share) from gas
         volume ``state``."""
         b = self.block
-        if b is None or b[0] != state or not (b[1] <= r < b[2]):
+        if b is not None and b[0] == state and b[1] <= r < b[2]:
+            k = r - b[1]
+            return tuple(a[k] for a in b[3])
+        one = self.single
+        if one is not None and one[0] == state:
+            if one[1] == r:
+                return one[2]
+            # the gas volume met again: the rows to come from it at once
             end = min(self.cut[r], r + self.BLOCK)
             t_m, fuel, new, ok, t_mw, t_e = model.traction_from(state, self.rows, r, end, corrections=CORRECTIONS)
-            e_new = model.stored_energy(new)
-            p_storage = (model.stored_energy(state) - e_new) / self.rows["dt"][r:end]
-            b = self.block = (state, r, end, (t_m, fuel * model.lhv, new, e_new, p_storage, ok, t_mw, t_e))
-        k = r - b[1]
-        return tuple(a[k] for a in b[3])
+            self.block = (state, r, end, self._costs(state, model, self.rows["dt"][r:end], t_m, fuel, new, ok, t_mw,
+                                                     t_e))
+            return tuple(a[0] for a in self.block[3])
+        row = self._costs(state, model, self.rows["interval"][r][0],
+                          *model.traction_interval_from(state, self.rows, r, corrections=CORRECTIONS))
+        self.single = (state, r, row)
+        return row
+
+    def _costs(self, state, model, dt, t_m, fuel, new, ok, t_mw, t_e) -> tuple:
+        e_new = model.stored_energy(new)
+        p_storage = (self.stored_energy(state, model) - e_new) / dt
+        return t_m, fuel * model.lhv, new, e_new, p_storage, ok, t_mw, t_e
 
 
 class EcmsTable(_TraceRows):
