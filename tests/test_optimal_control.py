@@ -209,8 +209,9 @@ def test_ecms_table_decides_as_the_step_by_step_candidates(name, cycles, request
 
 
 def test_accumulator_apply_from_one_gas_volume_is_apply_array(hhv):
-    """``HydraulicDrive.apply_from`` (one gas volume, rows of intervals) gives, element by
-    element, the numbers of ``apply_array``, and ``limits_from`` the candidates' range."""
+    """``HydraulicDrive.apply_from`` (one gas volume, rows of intervals) gives the numbers of
+    ``apply_array`` (to 1e-12: the start's pressure, below), and ``limits_from`` the
+    candidates' range to the bit."""
     from hesbus_cli.simulation.hybrid import make_drive
 
     drive = make_drive(hhv, hhv.machine_paths()[0], hhv.strategy)
@@ -229,8 +230,14 @@ def test_accumulator_apply_from_one_gas_volume_is_apply_array(hhv):
         for corrections in (0, 1, 2):
             expected = drive.apply_array(w, t, v, dt, corrections=corrections)
             got = drive.apply_from(w, t, v, dt, corrections=corrections)
-            for a, b in zip(expected, got):
-                assert np.array_equal(np.broadcast_to(a, t.shape), b)
+            # the pressure at the start is a float power in apply_from (Python's **, as
+            # torque_range_array's for one gas volume) and numpy's on an array in apply_array:
+            # numpy 2.4 on AVX-512 CPUs rounds about one power in twenty otherwise in the last
+            # bit, so the gas volume and the torque agree to 1e-12 there, the feasibility exactly
+            v_a, t_a, ok_a = (np.broadcast_to(a, t.shape) for a in expected)
+            v_b, t_b, ok_b = got
+            assert np.array_equal(ok_a, ok_b)
+            assert np.allclose(v_b, v_a, rtol=1e-12, atol=0.0) and np.allclose(t_b, t_a, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["hev", "hhv"])

@@ -272,11 +272,14 @@ class HydraulicDrive:
 
     def apply_from(self, w, t, v_gas: float, dt, corrections: int = 2, limits=None):
         """``apply_array`` from one gas volume (a float) for candidate torques t (rows x
-        candidates; w and dt per row, as columns), element by element the same numbers,
+        candidates; w and dt per row, as columns), element by element the same operations,
         with less work: the pressure, the two port pressures (motoring, pumping) and the
         unit's limits at them once per row (``limits_from``, or ``limits`` where the
         caller has them), not per candidate.  Returns (gas volume after, torque done,
-        feasible) as ``apply_array``."""
+        feasible) as ``apply_array``.  The start's pressure is a float power here, as
+        ``torque_range_array``'s for one gas volume, and numpy's on an array there: where
+        numpy's array power rounds otherwise (numpy 2.4 on AVX-512, about one in twenty
+        in the last bit) the numbers differ by that rounding."""
         acc, pm = self.acc, self.pm
         w = np.abs(np.asarray(w, dtype=float))
         t = np.asarray(t, dtype=float)
