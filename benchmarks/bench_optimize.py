@@ -78,6 +78,14 @@ integrals up to 265 s (time) and 114 s (standstill), so the battery was overchar
 ended +0.1148 (31.509 L/100 km); held, it ends +0.0015, +0.17 bar (31.193).  The largest integrals of
 the 12 cycles held before were 25 s (the CCBC x4) and 15 s: their runs are unchanged to the bit, so
 13 of 17 held (the UDDS -0.148 -> -0.151, still not; at 60 s the WVU interstate ends -0.0055).
+HESV ECMS time (against 717ef6e; ``run`` of the CCBC in one process, process
+time, the four runs alternating, medians of 5, two processes each tree): the starting candidates'
+crank on arrays (``starts.electric_crank_energy_array``; 15 % of ``PlanetaryStepModel.traction`` by
+line profile) and the P/M's candidates of a step as one interval in floats where they turn it at
+one speed (``PlanetaryStepModel._pump_motor_from`` through the HHV's
+``HydraulicDrive.apply_interval_from``; 29 % of ``traction`` before): default run ECMS / rule-based
+3.3 / 3.3 -> 2.92 / 2.84 (ECMS 866-881 -> 765-788 ms, rule-based 262-267 -> 269-270 ms), single pass
+11.8-12.1 -> 10.6-11.0.  The 17 runs (16 cycles and the CCBC x4, default and single pass) bit-identical.
 HESV: the engine charging the battery where the bus stands (Section 2.5's second parking row, with
 Clutch 3 engaged as MODEL.md reads it; ``PlanetaryStepModel.parking_battery``), a control of the ECMS
 (below ``parking_battery_charge_below_soc`` 0.57, up to the target, its integrals held at 0 meanwhile)

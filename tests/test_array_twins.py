@@ -237,3 +237,28 @@ def test_pump_motor_float_and_motoring_twins(hhv):
             t, q_got = pm.motoring_at_most(w, dp, asked)
             motors = t_want > 0
             assert _bits(t) == _bits(t_want) and _bits(q_got[motors]) == _bits(q[motors])
+
+
+def test_the_hesv_step_models_pump_motor_from_one_gas_volume(hesv):
+    """``PlanetaryStepModel._pump_motor_from`` (the P/M's candidates of one ECMS step: one
+    interval in floats where every working candidate turns it at one speed) gives
+    ``HydraulicDrive.apply_from``'s numbers to the bit, idle candidates (no torque, at any
+    speed) leaving the gas as it is; candidates at two speeds go to ``apply_from`` itself."""
+    from hesbus_cli.simulation.planetary_step import PlanetaryStepModel
+    model = PlanetaryStepModel(hesv, hesv.strategy)
+    hyd, acc = model.hyd, model.acc
+    rng = np.random.default_rng(5)
+    for trial in range(80):
+        v = acc.gas_volume(rng.uniform(126e5, 329e5))
+        w = rng.uniform(1.0, 300.0)
+        dt = float(rng.choice([0.5, 1.0, 2.0]))
+        lo, hi = hyd.torque_range_array(w, v)
+        t = np.concatenate([np.linspace(float(lo), float(hi), 9), rng.uniform(-400.0, 400.0, 3), [0.0, 0.0]])
+        w_pm = np.full(len(t), w)
+        w_pm[-2:] = (0.0, 1.7 * w)                 # idle candidates: another role's speed, or none
+        if trial % 7 == 0:
+            w_pm[0] = 0.5 * w                      # two working speeds
+        got = model._pump_motor_from(w_pm, t, v, dt)
+        want = hyd.apply_from(w_pm, t, v, dt)
+        for a, b in zip(got, want):
+            assert np.array_equal(a, np.broadcast_to(b, a.shape)), trial

@@ -273,8 +273,7 @@ class PlanetaryStepModel:
             ok_b = np.where(split, (p_term <= p_dis + 1e-6) & (p_term >= -p_chg - 1e-6), ok_b)
         if np.ndim(v_gas) == 0:
             # one gas volume (the ECMS's step): its pressure and the unit's limits once
-            # (``apply_from``: element by element ``apply_array``'s numbers)
-            v_new, t_done, ok_h = self.hyd.apply_from(w_pm, t_pm, float(v_gas), dt)
+            v_new, t_done, ok_h = self._pump_motor_from(w_pm, t_pm, float(v_gas), dt)
         else:
             v_new, t_done, ok_h = self.hyd.apply_array(w_pm, t_pm, v_gas, dt)
         # the accumulator running full or empty within the interval leaves the demand unmet
@@ -288,6 +287,28 @@ class PlanetaryStepModel:
                       & (w_e <= eng.speed_max * (1 + 1e-9))))
         return {"fuel_rate": fuel, "soc": soc_new, "gas_volume": v_new, "ok": ok, "engine_on": on,
                 "starting": starting, "crank_power_w": crank, "engine_speed": w_e}
+
+    def _pump_motor_from(self, w_pm, t_pm, v_gas: float, dt: float):
+        """``HydraulicDrive.apply_from`` of the candidates' P/M torques from one gas volume:
+        where every candidate that works the P/M turns it at one speed (parallel mode 1's two
+        roles; the others leave it idle), that one interval in floats
+        (``HydraulicDrive.apply_interval_from``, element by element ``apply_from``'s numbers
+        with fewer array operations), an idle P/M leaving the gas as it is."""
+        works = t_pm != 0.0
+        on = np.flatnonzero(works)
+        if not len(on):
+            return np.full(len(t_pm), v_gas), t_pm, np.ones(len(t_pm), dtype=bool)
+        w_on = w_pm[on]
+        w = float(w_on[0])
+        if (w_on != w).any():
+            return self.hyd.apply_from(w_pm, t_pm, v_gas, dt)
+        limits = self.hyd.limits_of_interval(self.pm.speed_terms(w), v_gas)
+        v_on, t_on, ok_on = self.hyd.apply_interval_from(w, t_pm[on], v_gas, dt, 2, limits)
+        v_new = np.full(len(t_pm), v_gas)
+        t_done = np.zeros(len(t_pm))
+        ok = np.ones(len(t_pm), dtype=bool)
+        v_new[on], t_done[on], ok[on] = v_on, t_on, ok_on
+        return v_new, t_done, ok
 
     # ------------------------------------------------------------------ braking and standing
     def coast(self, st, dem, soc, v_gas, dt: float, engine_was_on=True, engine_speed_before: float = 0.0) -> dict:
