@@ -93,7 +93,9 @@ and of the DP (against 066340c).  Sustaining rows of this file: the UDDS -0.151 
 last stops charge 0.358 -> 0.417 and 0.507 -> 0.602; 33.472 -> 33.143 L/100 km), the other 16 runs
 bit-identical: 14 of 17 held (not: the commuter -0.228, was -0.273; the New York bus -0.0064; the
 arterial's accumulator, whose end pressure jumps from 310.5 to 288.8 bar between starts of 302 and
-303 bar, no cyclic state, and -0.006 SOC at every start).  Tried and not taken: charging wherever
+303 bar, no cyclic state, and -0.006 SOC at every start).  The threshold's neighbours: 0.58 the same
+17 runs; 0.59 holds the New York bus (-0.0027) and loses WVU suburban (+0.0059): 14 each.  Tried and
+not taken: charging wherever
 the SOC is below the target (the New York bus held but +1.2 % fuel in 1-2 s charges, WVU suburban
 +0.0097 from the integrals carrying the charge on; holding the integrals at 0 meanwhile, +0.0059).
 The DP's CCBC optimum 18.667 -> 18.639 (replay 18.624), sweep 12 -> 13 s; Manhattan 28.88 -> 28.847,
