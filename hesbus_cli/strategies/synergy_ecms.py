@@ -122,13 +122,6 @@ class SynergyEcmsSpec(SynergyWindowsSpec):
 ROLE_FALLBACK = ("electric_with_engine", "direct", "power_split")
 
 
-class _NoMode:
-    name = None
-
-
-_NO_MODE = _NoMode()
-
-
 @dataclass(frozen=True)
 class SynergyEcms(SynergyRuleBased):
     """The rule-based strategy's braking and standing, its traction weighed (ECMS).  The
@@ -475,9 +468,9 @@ class SynergyEcms(SynergyRuleBased):
         interval before.  While it charges, the integrals of the SOC error are held at 0."""
         m = self.model
         was_on, w_before, mode_before = before
-        charging = mode_before == m.coast_reports.get("parking_battery_charge", _NO_MODE).name
-        if "parking_battery_charge" not in m.coast_reports or soc >= self.target_soc \
-                or not (charging or soc < self.parking_battery_charge_below):
+        rep = m.coast_reports.get("parking_battery_charge")
+        if rep is None or soc >= self.target_soc \
+                or not (mode_before == rep.name or soc < self.parking_battery_charge_below):
             return None
         cap = m.parking_battery_cap(self, soc, dt)
         if cap <= 0.0:
