@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from hesbus_cli.simulation.quasi_static import evaluate
-from hesbus_cli.simulation.starts import crank_energy, fuel_crank_kg
+from hesbus_cli.simulation.starts import crank_energy, electric_crank_energy_array, fuel_crank_kg
 
 TOL = 1e-6
 SHARES = (500.0, 1500.0)        # two positive engine wheel torques [N·m] the affine fit goes through
@@ -207,12 +207,8 @@ class ParallelStepModel:
         w = np.asarray(w_e, dtype=float)
         dt = np.asarray(dt, dtype=float)
         e_mech = 0.5 * self.inertia * w * w
-        machine = self.drive.machine
         with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where((w > 0) & (dt > 0), e_mech / (w * dt), 0.0)
-            env = machine.max_torque_array(w)
-            t = np.where(env > 0, np.minimum(t, env), t)
-            e_el = np.where(t > 0, e_mech * machine.electric_power_array(w, t) / (t * w), e_mech)
+            e_el = electric_crank_energy_array(self.drive.machine, w, e_mech, dt)
         return np.where(e_mech > 0, e_el / dt, 0.0)
 
     def crank_fuel_kg(self, w_e: float) -> float:

@@ -69,15 +69,15 @@ def electric_crank_energy(machine, w: float, e_mech: float, dt: float) -> float:
     return e_mech * machine.electric_power(w, t) / (t * w)
 
 
-def electric_crank_energy_array(machine, w, e_mech, dt: float):
+def electric_crank_energy_array(machine, w, e_mech, dt):
     """``electric_crank_energy`` on arrays of crank speeds and shaft energies (an optimiser's
     candidates), element by element its numbers: the same operations in the same order."""
     w = np.asarray(w, dtype=float)
     e = np.asarray(e_mech, dtype=float)
-    t = np.where((w > 0) & (dt > 0), e / (np.where(w > 0, w, 1.0) * dt), 0.0)     # ``_crank_torque``
-    env = machine.max_torque_array(w)
-    t = np.where(env > 0, np.minimum(t, env), t)
     with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where((w > 0) & (dt > 0), e / (np.where(w > 0, w, 1.0) * dt), 0.0)     # ``_crank_torque``
+        env = machine.max_torque_array(w)
+        t = np.where(env > 0, np.minimum(t, env), t)
         drawn = e * machine.electric_power_array(w, t) / (t * w)
     return np.where(e <= 0.0, 0.0, np.where(t <= 0.0, e, drawn))
 

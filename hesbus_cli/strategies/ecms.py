@@ -348,11 +348,16 @@ class ErrorIntegral:
     def at(self, i: int, error: float) -> float:
         """The integral at the start of interval i, from the intervals before it; records
         ``error`` as the error from i on."""
-        j = self._enter(i)
+        value = self._carried(self._enter(i), i)
+        self.value[i], self.error[i] = value, error
+        return value
+
+    def _carried(self, j: int, i: int) -> float:
+        """The integral at the start of interval i carried on from interval j's (0 for none,
+        j = -1), held within the limit."""
         value = 0.0 if j < 0 else self.value[j] + self.error[j] * (self.t[i] - self.t[j])
         if self.limit is not None:
             value = max(-self.limit, min(self.limit, value))
-        self.value[i], self.error[i] = value, error
         return value
 
     def peek(self, i: int) -> float:
@@ -362,10 +367,7 @@ class ErrorIntegral:
         j = min(self.last, i - 1)
         while j >= 0 and not self.seen[j]:
             j -= 1
-        value = 0.0 if j < 0 else self.value[j] + self.error[j] * (self.t[i] - self.t[j])
-        if self.limit is not None:
-            value = max(-self.limit, min(self.limit, value))
-        return value
+        return self._carried(j, i)
 
     def reset(self, i: int):
         """The integral set to 0 at the start of interval i, the error 0 from there (the storage
