@@ -1,6 +1,7 @@
 """The forward dynamic simulation of the planetary hybrid (issue 13, the HESV): its dual
 planetary set by Eq. (11)'s dynamics, the engine's speed free in the power split and
-declutched, the rule-based strategy deciding from the driver's demand.
+declutched, the rule-based strategy (and the ECMS and the DP, weighing on the backward
+method's step model) deciding from the driver's demand.
 
 What is held: the energy audit closes (by the scheme's construction, mode changes and
 their locks included); halving the step moves the fuel by little; the forward run's fuel
@@ -300,22 +301,66 @@ def test_cli_forward(cli, tmp_path):
     assert json.loads(res.stdout)["method"] == "forward"
 
 
-def test_cli_refuses_the_ecms_forward(cli):
-    res = cli("simulate", "hesv", "--cycle", "ccbc", "--method", "forward", "--strategy", "ecms")
-    assert res.returncode == 2
-    assert "rule-based" in (res.stdout + res.stderr)
-    assert "Traceback" not in (res.stdout + res.stderr)
+# ---------------------------------------------------------------------- strategies that weigh candidates
+@pytest.fixture(scope="module", params=["ecms", "dp"])
+def weighed_hesv(request, ccbc):
+    """The HESV's ECMS and DP optimum forward beside the same strategy's backward single pass."""
+    graph = api.load_vehicle("hesv", strategy=request.param)
+    return request.param, graph, run_forward(graph, ccbc, dt_s=0.01), run(graph, ccbc, balance=False)
 
 
-def test_the_dp_forward_is_refused_before_its_plan_is_made(monkeypatch, ccbc):
-    """The refusal comes before the strategy prepares (the HESV's DP plan takes tens of seconds)."""
-    from hesbus_cli.errors import InputError
-    from hesbus_cli.strategies.synergy_dynamic_programming import SynergyDynamicProgramming
+def test_a_weighing_strategy_runs_the_hesv_forward(weighed_hesv):
+    """The ECMS and the DP decide once per interval of the cycle from the plant's state and the
+    driver's demand through the backward method's step model (``PlanetaryForward._weighed``).
+    Measured on the CCBC (single passes from the file's levels, L/100 km equivalent): ECMS
+    20.63 forward against 19.60 backward (+5.3 %, SOC 0.597 against 0.601, 29 starts against
+    32, 1.59 km/h), DP 20.38 against 19.08 (+6.8 %, 19 starts against 17, 1.44 km/h).  The difference is the
+    forward mode changes' dynamics, which the backward step model the strategies weigh on
+    does not see (the README's forward section): the M/G's losses +0.14 kWh (it drives alone
+    while the engine is cranked and synchronised, and brings its own rotor to each declutched
+    mode's speed), the rotors' energy at mode changes +0.08 kWh, the cranks +0.06 kWh."""
+    strategy, graph, fwd, back = weighed_hesv
+    s, b = summary(fwd), summary(back)
+    assert s["method"] == "forward" and abs(s["energy_audit_error"]) < 1e-8
+    assert s["max_speed_error_kmh"] < 2.0
+    k = "equivalent_fuel_l_per_100km"
+    assert 0.0 < s[k] / b[k] - 1 < 0.08
+    assert s["soc_final"] == pytest.approx(b["soc_final"], abs=0.01)
 
-    def no_plan(self, *args, **kwargs):
-        raise AssertionError("the plan was made before the refusal")
 
-    monkeypatch.setattr(SynergyDynamicProgramming, "prepare", no_plan)
-    graph = api.load_vehicle("hesv", strategy="dp")
-    with pytest.raises(InputError, match="rule-based"):
-        run_forward(graph, ccbc, dt_s=0.01)
+def test_a_declutched_engine_joins_within_its_speed_range(weighed_hesv, ccbc):
+    """The ECMS and the DP start the engine at any speed: above about 36 km/h Clutch 1's ring in
+    the electric mode turns faster than the engine may (2.35 times the drive shaft), so the
+    engine joins parallel mode 2 at the drive shaft's speed instead, the M/G first brought free
+    of the set to that mode's speed (``_join_base``).  Before, the engine was spun towards the
+    ring, to 4707 rpm at 60 km/h."""
+    strategy, graph, fwd, back = weighed_hesv
+    pt = powertrain_of(graph)
+    eng = pt.forward_plant()(pt, reference(ccbc, 0.01), graph.strategy).eng
+    s = fwd.series
+    assert s["engine_speed"].max() <= 1.005 * eng.speed_max
+    starts = np.flatnonzero(s["engine_start"])
+    assert (fwd.achieved_speed[starts] * 3.6 > 36.0).any()       # joins above the ring's reach
+
+
+def test_the_join_route_follows_the_drive_shaft_speed(hesv, ccbc):
+    pt = powertrain_of(hesv)
+    plant = PlanetaryForward(pt, reference(ccbc, 0.01), hesv.strategy)
+    k, top = plant.k, plant.eng.speed_max
+    ring_limit = 0.95 * top / plant.rho_ring / k            # m/s
+    assert 9.0 < ring_limit * 3.6 < 36.0                      # about 34 km/h
+    assert plant._join_base(k * 0.99 * ring_limit) == plant.m_elec
+    assert plant._join_base(k * 1.01 * ring_limit) == plant.m_direct
+    assert plant._lock_from(plant.m_elec) == plant.m_p1
+    assert plant._lock_from(plant.m_direct) == plant.m_direct
+    # the engine's clutch ring turns at each declutched mode's lock ratio
+    assert plant.ring_of[plant.m_elec] == pytest.approx(plant.rho_e[plant.m_p1])
+    assert plant.ring_of[plant.m_direct] == pytest.approx(plant.rho_e[plant.m_direct])
+
+
+def test_cli_runs_the_hesv_ecms_forward(cli):
+    res = cli("simulate", "hesv", "--cycle", "ccbc", "--method", "forward", "--strategy", "ecms", "--json",
+              "--no-balance")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["method"] == "forward" and doc["strategy"] == "ecms"

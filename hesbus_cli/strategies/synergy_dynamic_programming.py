@@ -115,6 +115,7 @@ class SynergyDynamicProgramming(SynergyRuleBased):
 
     type: ClassVar[str] = "synergy_dynamic_programming"
     Spec: ClassVar[type] = SynergyDynamicProgrammingSpec
+    needs_step_model: ClassVar[bool] = True      # its traction weighs candidates (``planetary_step``)
 
     soc_grid: int = 81
     soc_band: float = 0.08

@@ -129,6 +129,7 @@ class SynergyEcms(SynergyRuleBased):
 
     type: ClassVar[str] = "synergy_ecms"
     Spec: ClassVar[type] = SynergyEcmsSpec
+    needs_step_model: ClassVar[bool] = True      # its traction weighs candidates (``planetary_step``)
 
     battery_equivalence_factor: float = 2.5
     battery_feedback_gain: float = 0.0

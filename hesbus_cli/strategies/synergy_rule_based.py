@@ -118,6 +118,7 @@ class SynergyRuleBased:
     type: ClassVar[str] = "synergy_rule_based"
     powertrains: ClassVar[tuple] = ("planetary_hybrid",)
     Spec: ClassVar[type] = SynergyStrategySpec
+    needs_step_model: ClassVar[bool] = False     # its rules decide the modes (``choose_traction`` gives none)
 
     modes: dict                     # role -> mode name
     v1: float                       # m/s

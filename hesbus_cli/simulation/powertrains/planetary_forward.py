@@ -1,6 +1,6 @@
 """The forward plant of the planetary hybrid (the HESV): its dual planetary set
-by Eq. (11)'s dynamics, the modes of its rule-based strategy chosen from the
-driver's demand.
+by Eq. (11)'s dynamics, the modes of its strategy chosen from the driver's
+demand (the rules', or a weighing strategy's: ``PlanetaryForward._weighed``).
 
 States, integrated at the driver loop's fixed step (``simulation.forward``):
 the vehicle's speed; the engine's speed wherever it is not tied to the wheels
@@ -37,8 +37,12 @@ power split the M/G gives the driver's output torque while the engine's own torq
 to the split's speed (the minimum-BSFC line's, or the speed of no M/G power where the battery
 cannot take or give it, as ``split_traction`` chooses), the M/G holding the engine within its
 speed range and, at full load, giving up output so that the engine reaches its speed.
+A strategy that weighs candidate controls (the ECMS, the dynamic programme) decides once per
+interval of the cycle through its own ``choose_traction`` on the backward method's step model
+(``_weighed``), the machines then holding its torques and the engine giving the rest.
 Mode changes: the engine joins from its own speed controller (declutched, it is brought to its
-clutch's ring, below idle its clutch slips, then the clutch closes), leaves a lock through the
+clutch's ring, below idle its clutch slips, then the clutch closes; where that ring turns faster
+than the engine may, it joins parallel mode 2 at the drive shaft's speed: ``_join_base``), leaves a lock through the
 split (brought to the next lock's speed), and a declutched mode whose M/G speed is not the
 present one is reached through the M/G free of the set (``MGFREE``: the engine's clutch and the
 set's open, the M/G bringing its own rotor to the next speed from the battery); what is left of
@@ -72,11 +76,13 @@ from hesbus_cli.simulation.planetary import (
     planetary_parts,
     split_traction,
 )
+from hesbus_cli.simulation.planetary_step import ROLES
 from hesbus_cli.simulation.powertrains.chain_forward import SYNC_SHARE, SYNC_TIME_S, SYNC_TOL_RAD_S, engine_response
 from hesbus_cli.simulation.starts import crank_energy, electric_crank_energy, fuel_crank_kg
 
 CRANK_TIME_S = 0.3           # a start: the engine brought from rest to idle in this long (as the parallel hybrids)
 ENGINE_STOP_DELAY_S = 1.0    # an engine not needed stops after this long (the cycle's own decision step)
+JOIN_SHARE = 0.95           # a declutched engine joins at its clutch's ring up to this share of its top speed
 DECISION_S = 1.0             # the strategy decides the mode this often (the backward run's interval)
 UPDATE_S = 0.1               # ... and the split's engine speed this often
 
@@ -115,12 +121,8 @@ class PlanetaryForward(ForwardPlant):
 
     @staticmethod
     def refusal(graph, strategy) -> str | None:
-        """Only the rule-based strategy runs forward here (see ``ForwardPlant.refusal``)."""
-        st = strategy if strategy is not None else graph.strategy
-        if st.type != "synergy_rule_based":
-            return (f"{graph.name}: the HESV's forward method runs its rule-based strategy; the {st.type} "
-                    "strategy weighs its candidates on the backward method's planetary step model, which "
-                    "the forward plant does not evaluate yet (run it with the backward method)")
+        """Every planetary strategy runs forward (the rules, and those that weigh candidate
+        controls through the backward method's step model: ``_weighed``)."""
         return None
 
     def __init__(self, pt, ref, strategy=None, initial_levels=None):
@@ -167,7 +169,11 @@ class PlanetaryForward(ForwardPlant):
         m = st.modes
         self.m_elec, self.m_p1 = m["electric"], m["electric_with_engine"]
         self.m_split = m["power_split"]
+        self.m_direct = m.get("direct")
         self.m_park = m.get("parking_charge")
+        # a strategy that weighs candidate controls (the ECMS, the dynamic programme) decides the
+        # mode and the split through the backward method's step model (``_weighed``)
+        self.weighs = st.needs_step_model
         rs = reports[self.m_split]
         self.a_mg, self.b_mg = rs.speed_relations[mg.name]
         self.tb_out = rs.torque_balance["output"]
@@ -196,6 +202,9 @@ class PlanetaryForward(ForwardPlant):
                            if any(getattr(c, "shafts", None) and eng.shaft in c.shafts and s in c.shafts
                                   for c in graph.components.values()))
         self.rho_ring = reports[self.m_elec].shaft_ratios[clutch_ring]
+        # ... and in every one-degree-of-freedom mode (declutched in it, the engine joins at that speed)
+        self.ring_of = {name: rep.shaft_ratios[clutch_ring] for name, rep in reports.items()
+                        if rep.dof != 2 and name != self.m_park and clutch_ring in rep.shaft_ratios}
         _, self.ool_w, self.ool_t = optimal_operating_line(eng)
         self.t_max, self.t_ct, self.lag_e, self.tau_speed = engine_response(eng, h)
         tau_m = getattr(mg, "time_constant_s", 0.0) or 0.0
@@ -323,17 +332,22 @@ class PlanetaryForward(ForwardPlant):
         return (q[0] / self.k if use_d else v), e_new - e_old, lost
 
     # ------------------------------------------------------------------ the strategy
-    def _decide(self, v0, t_d, standing_now):
+    def _decide(self, i, v0, t_d, standing_now, a_cmd):
         """The strategy's mode for the driver's drive-shaft torque ``t_d`` (``PlanetaryRun``'s
-        rules: its band with hysteresis and dwell, the fallbacks where a mode cannot deliver):
-        [kind, mode, shares, split engine speed, role, fallback, engine needed]."""
+        rules: its band with hysteresis and dwell, the fallbacks where a mode cannot deliver; or
+        a weighing strategy's choice, ``_weighed``): [kind, mode, shares, split engine speed,
+        role, fallback, engine needed, the machines' held drive-shaft torques or None]."""
         st, reps, h = self.st, self.reports, self.h
         w_d = self.k * v0
         if standing_now:
             self.band = (None, 0.0)
             if self.m_park is not None and st.parking_charge_wanted(self.acc.pressure(self.vgas)):
-                return ["park", self.m_park, {}, st.parking_engine_speed, None, False, True]
-            return ["stand", self.m_elec, {}, None, None, False, False]
+                return ["park", self.m_park, {}, st.parking_engine_speed, None, False, True, None]
+            return ["stand", self.m_elec, {}, None, None, False, False, None]
+        if t_d > 0.0 and self.weighs and self.ref.interval is not None:
+            plan = self._weighed(i, v0, t_d, a_cmd)
+            if plan is not None:
+                return plan
         if t_d > 0.0:
             roles, self.band = st.traction_roles(v0, h * self.decide_every, self.band)
             best = None
@@ -343,13 +357,14 @@ class PlanetaryForward(ForwardPlant):
                 if role == "power_split":
                     res = split_traction(rep, t_d, w_d, self.eng, self.mg, self.battery, self.ool_t, self.ool_w,
                                           self.eta_mg, self.soc, h, st)
-                    plan = ["split", rep.name, res[0], res[3][0] if res[3] is not None else None, role, False, True]
+                    plan = ["split", rep.name, res[0], res[3][0] if res[3] is not None else None, role, False, True,
+                            None]
                     if not res[2]:
                         t_e, w_e = self.pt.split_engine(w_d)
                         plan[3], give = w_e, t_e * self.tb_out
                 else:
                     shares, ok = self._parallel_shares(role, t_d, w_d, fallback, True)
-                    plan = ["parallel", rep.name, shares, None, role, fallback, "engine" in shares]
+                    plan = ["parallel", rep.name, shares, None, role, fallback, "engine" in shares, None]
                     give = sum(shares.values())
                 if res[2] if role == "power_split" else ok:
                     return plan
@@ -358,7 +373,82 @@ class PlanetaryForward(ForwardPlant):
             return best[1]                      # none can give it all: the mode that gives the most
         self.band = (None, 0.0)
         mode = reps[st.modes[st.regeneration_role(v0)]].name
-        return ["regen", mode, self._regen_shares(mode, v0, t_d), None, None, False, False]
+        return ["regen", mode, self._regen_shares(mode, v0, t_d), None, None, False, False, None]
+
+    def _weighed(self, i, v0, t_d, a_cmd):
+        """A weighing strategy's plan for the driver's positive drive-shaft torque ``t_d``, or
+        None where it finds no feasible control (the rules' fallbacks then).
+
+        It decides as a supervisory controller does, once per interval of the cycle (the
+        backward method's decision step, by which the ECMS keeps its feedback's memory and the
+        dynamic programme its plan) and again at once where the held plan cannot give what the
+        driver asks: through its own ``choose_traction`` on the backward method's step model,
+        from the plant's state (its speed, storages, whether the engine runs, its speed and
+        mode) and the driver's demand then, as the interval's demand (Eq. 13's columns at the
+        driver's acceleration over the rest of the interval).  Until the next decision the
+        machines hold the drive-shaft torques it chose and the engine gives the rest of the
+        driver's demand (``_held_shares``); in the power split the engine holds the speed it
+        chose."""
+        ref, st, r = self.ref, self.st, self.r
+        k = int(ref.interval[i])
+        dt = max(float(ref.interval_end_s[i]) - float(ref.time_s[i]), self.h)
+        vm = max(v0 + 0.5 * a_cmd * dt, 0.0)
+        if vm <= 0.0:
+            return None
+        f_road = self.c0[i] + vm * (self.c1[i] + self.c2[i] * vm)
+        f_grade = self.fg[i]
+        # the driver's wheel torque less what the present mode's rotors take (the step model adds
+        # each candidate mode's own)
+        dem = (vm, a_cmd, min((self.f_ff[i] + self.m_kin * a_cmd) * r, self.t_grip[i]), f_road, f_grade)
+        before = (self.on or self.crank_left > 0.0, self.w_e, self.mode)
+        chosen = st.choose_traction(k, dem, dt, self.soc, self.vgas, before)
+        if chosen is None:
+            return None
+        role, t_pm, t_mg, w_e = chosen
+        rep = self.reports[st.modes[role]]
+        if role == "power_split":
+            return ["split", rep.name, {}, w_e, role, False, True, None]
+        held = {src: c for src, c in (("pump_motor", t_pm), ("motor_generator", t_mg))
+                if c != 0.0 and rep.ratios.get(self.names[src])}
+        # the engine runs where the control leaves it a share of the demand the strategy weighed
+        # (its mode's rotors included), as the backward run's ``_chosen_traction`` gives it one
+        t_weighed = dem[2] / (self.i_fd * self.eta_fd) + st.model.j_role[ROLES.index(role)] * self.k * a_cmd
+        engine = rep.ratios.get(self.names["engine"]) is not None and t_weighed - sum(held.values()) > 1e-9
+        mode = rep.name
+        if not engine and mode == self.m_p1:
+            mode = self.m_elec          # parallel mode 1 with nothing for the engine: the electric mode's shafts
+        shares, _ = self._held_shares(mode, held, engine, t_d, self.k * v0)
+        return ["parallel", mode, shares, None, role, False, engine, held]
+
+    def _held_shares(self, mode, held, engine, t_d, w_d):
+        """(shares, whether they give ``t_d``) of a weighed one-degree-of-freedom plan: the
+        machines hold their torques and the engine, where it runs, gives the rest within its
+        full load; without it the M/G follows the driver's demand around the P/M's held torque.
+        A demand below the machines' own takes the M/G's share down first, then the P/M's."""
+        shares = dict(held)
+        if t_d <= 0.0:
+            return {}, True
+        rest = t_d - sum(shares.values())
+        if rest < 0.0:
+            for src in ("motor_generator", "pump_motor"):
+                c = shares.get(src, 0.0)
+                if c > 0.0:
+                    cut = min(c, -rest)
+                    shares[src] = c - cut
+                    rest += cut
+            return shares, True
+        if engine:
+            rep = self.reports[mode]
+            rho = self.rho_e[mode]
+            w_e = rho * w_d
+            mesh = rep.mesh_efficiency.get(self.names["engine"], 1.0)
+            cap = (float(self.eng.max_torque(min(max(w_e, self.eng.idle_speed), self.eng.speed_max)))
+                   - (self.p_acc / w_e if w_e > 0 else 0.0)) * rho * mesh
+            shares["engine"] = rest
+            return shares, rest <= cap * (1 + 1e-9)
+        if self.reports[mode].ratios.get(self.names["motor_generator"]):
+            shares["motor_generator"] = shares.get("motor_generator", 0.0) + rest
+        return shares, True
 
     def _parallel_shares(self, role, t_d, w_d, fallback, with_ok=False):
         """A one-degree-of-freedom traction mode's drive-shaft shares (``parallel_traction``)."""
@@ -442,15 +532,18 @@ class PlanetaryForward(ForwardPlant):
             t_seen = t_d if turned or out_of_range or short or (t_mean > 0.0) != (t_d > 0.0) else t_mean
             self._short_s = 0.0
             self._td_sum, self._td_n = 0.0, 0
-            plan = self.plan = self._decide(v0, t_seen, standing_now)
+            plan = self.plan = self._decide(i, v0, t_seen, standing_now, a_cmd)
         elif kind_now == "parallel":
-            plan[2], ok = self._parallel_shares(plan[4], t_d, k * v0, plan[5], True)
+            if plan[7] is not None:
+                plan[2], ok = self._held_shares(plan[1], plan[7], plan[6], t_d, k * v0)
+            else:
+                plan[2], ok = self._parallel_shares(plan[4], t_d, k * v0, plan[5], True)
             cannot = not ok                   # the mode's sources cannot give it all
         elif kind_now == "regen":
             plan[2] = self._regen_shares(plan[1], v0, t_d)
-        elif kind_now == "split" and i % self.update_every == 0:
+        elif kind_now == "split" and i % self.update_every == 0 and not self.weighs:
             plan[3] = self._split_speed(t_d, k * v0, plan[3])
-        kind, mode, shares, w_split, _, _, needs_engine = plan
+        kind, mode, shares, w_split, _, _, needs_engine, _ = plan
         v0 = self._engine_state(i, v0, kind, mode, needs_engine)
         w_d0 = k * v0
         saturated = False
@@ -484,7 +577,10 @@ class PlanetaryForward(ForwardPlant):
         self.socs[i + 1], self.vgases[i + 1] = self.soc, self.vgas
         # a clutch closes where its sides have met
         v1 = self._close(i, v1, target_cfg, mode)
-        self._short_s = self._short_s + h if t_d > 0.0 and (saturated or sat or cannot) else 0.0
+        # a weighing strategy's plan is judged once the plant has reached it (on its way, the machines
+        # give what they can: it chose knowing the engine was stopped or declutched)
+        waiting = saturated and self.weighs
+        self._short_s = self._short_s + h if t_d > 0.0 and not waiting and (saturated or sat or cannot) else 0.0
         return v1, saturated or sat
 
     def _j_drive(self, config, mode) -> float:
@@ -529,24 +625,38 @@ class PlanetaryForward(ForwardPlant):
         M/G speed is not the present one is reached through the M/G free of the set."""
         cur, cmode = self.config, self.mode
         on, idle = self.on, self.eng.idle_speed
+        base = self._join_base(w_d)
         if cur == MGFREE:
-            return MGFREE, (mode if target == FREE else self.m_elec)
+            return MGFREE, (mode if target == FREE else base)
         if on and cur == LOCKED and self.rho_e[cmode] * w_d < 0.95 * idle:
             return self._declutched(mode if target == FREE else self.m_elec, w_d)   # below idle: it opens
         if target == LOCKED:
             same = cur == LOCKED and self.rho_e.get(cmode) == self.rho_e[mode]
             if not on:
-                return (LOCKED, mode) if same else self._declutched(self.m_elec, w_d)
+                return (LOCKED, mode) if same else self._declutched(base, w_d)
             if self.rho_e[mode] * w_d < 0.95 * idle:
                 return self._declutched(self.m_elec, w_d)               # it slips its clutch (parallel mode 1)
             if same:
                 return LOCKED, mode
-            return (SPLIT, self.m_split) if cur in (LOCKED, SPLIT) else self._declutched(self.m_elec, w_d)
+            return (SPLIT, self.m_split) if cur in (LOCKED, SPLIT) else self._declutched(base, w_d)
         if target == SPLIT:
-            return (SPLIT, mode) if on and cur in (LOCKED, SPLIT) else self._declutched(self.m_elec, w_d)
+            return (SPLIT, mode) if on and cur in (LOCKED, SPLIT) else self._declutched(base, w_d)
         if target == PARK:
             return (PARK, mode) if on and cur in (FREE, PARK) else self._declutched(self.m_elec, w_d)
         return self._declutched(mode, w_d)
+
+    def _join_base(self, w_d):
+        """The declutched mode a declutched engine joins from: the electric mode (it joins
+        parallel mode 1 at its clutch's ring), or, where that ring turns faster than the
+        engine may (above about 36 km/h), the direct mode declutched (the M/G brought to the
+        drive shaft's speed first; the engine joins parallel mode 2 at the drive shaft's)."""
+        if self.m_direct is None or self.rho_ring * w_d <= JOIN_SHARE * self.eng.speed_max:
+            return self.m_elec
+        return self.m_direct
+
+    def _lock_from(self, mode):
+        """The mode a declutched engine's clutch closes into from declutched ``mode``."""
+        return self.m_direct if mode == self.m_direct else self.m_p1
 
     def _declutched(self, mode, w_d):
         """A declutched mode: at once where the M/G turns at its speed already, else through the
@@ -580,9 +690,9 @@ class PlanetaryForward(ForwardPlant):
             return v1
         new = None
         if cfg == FREE and target in (LOCKED, SPLIT):
-            w_ring = self.rho_ring * w_d
+            w_ring = self.ring_of.get(self.mode, self.rho_ring) * w_d
             if w_ring >= self.eng.idle_speed and abs(self.w_e - w_ring) <= self._tol(w_ring):
-                new = (LOCKED, self.m_p1)
+                new = (LOCKED, self._lock_from(self.mode))
             elif self._slipping and self.w_e - w_ring <= SYNC_TOL_RAD_S:
                 new = (LOCKED, self.m_p1)
         elif cfg == SPLIT and target == LOCKED:
@@ -765,10 +875,12 @@ class PlanetaryForward(ForwardPlant):
         elif self.on:
             # declutched: its speed controller holds idle, brings it to its clutch's ring, or (below
             # idle, parallel mode 1) holds it at idle while the clutch slips and carries the engine's share
-            w_ring = self.rho_ring * w_d0
+            w_ring = self.ring_of.get(cmode, self.rho_ring) * w_d0
             t_acc = self.p_acc / w_e0 if w_e0 > 0 else 0.0
-            syncing = kind in ("parallel", "split") and mode != self.m_elec and not crank_busy
-            slip = syncing and cfg == FREE and w_ring < eng.idle_speed and kind == "parallel" and "engine" in shares
+            syncing = kind in ("parallel", "split") and mode != self.m_elec and not crank_busy \
+                and (not self.weighs or self.plan[6])        # (a weighed plan may leave the engine nothing)
+            slip = syncing and cfg == FREE and w_ring < eng.idle_speed and kind == "parallel" and "engine" in shares \
+                and self._lock_from(cmode) == self.m_p1
             if slip:
                 rep1 = self.reports[self.m_p1]
                 rho = rep1.ratios[self.names["engine"]]
