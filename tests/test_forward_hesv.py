@@ -23,6 +23,7 @@ from conftest import fuel_difference
 from hesbus_cli import api
 from hesbus_cli.analyses.fuel import summary
 from hesbus_cli.analyses.performance import forward_performance, performance
+from hesbus_cli.io.cycle_files import load_cycle
 from hesbus_cli.io.profile_files import load_profile
 from hesbus_cli.loader.vehicle_files import load_vehicle
 from hesbus_cli.simulation import run, run_forward
@@ -314,7 +315,7 @@ def test_a_weighing_strategy_runs_the_hesv_forward(weighed_hesv):
     driver's demand through the backward method's step model (``PlanetaryForward._weighed``).
     Measured on the CCBC (single passes from the file's levels, L/100 km equivalent): ECMS
     20.63 forward against 19.60 backward (+5.3 %, SOC 0.597 against 0.601, 29 starts against
-    32, 1.59 km/h), DP 20.38 against 19.08 (+6.8 %, 19 starts against 17, 1.44 km/h).  The difference is the
+    32, 1.59 km/h), DP 20.38 against 19.08 (+6.9 %, 20 starts against 17, 1.44 km/h).  The difference is the
     forward mode changes' dynamics, which the backward step model the strategies weigh on
     does not see (the README's forward section): the M/G's losses +0.14 kWh (it drives alone
     while the engine is cranked and synchronised, and brings its own rotor to each declutched
@@ -343,6 +344,22 @@ def test_a_declutched_engine_joins_within_its_speed_range(weighed_hesv, ccbc):
     assert (fwd.achieved_speed[starts] * 3.6 > 36.0).any()       # joins above the ring's reach
 
 
+def test_the_ecms_charges_the_battery_standing_forward():
+    """Section 2.5's standing battery charge, a control of the ECMS (``parking_battery_torque``):
+    forward too the engine drives the M/G through Clutch 1 and Clutch 3 while the bus stands, at
+    the torque the ECMS weighs least, under its speed controller.  On the UDDS (single passes
+    from SOC 0.6) the forward run charges standing 100 s, the backward 62 s, and both end within
+    0.005 of SOC 0.6 (measured 0.5936 forward, 0.5959 backward); the audit closes."""
+    graph = api.load_vehicle("hesv", strategy="ecms")
+    cyc = load_cycle("udds_hdv")
+    fwd, back = summary(run_forward(graph, cyc, dt_s=0.01)), summary(run(graph, cyc, balance=False))
+    mode = graph.strategy.modes["parking_battery_charge"]
+    assert fwd["mode_time_s"][mode] > 30.0 and back["mode_time_s"][mode] > 30.0
+    assert abs(fwd["energy_audit_error"]) < 1e-8
+    assert abs(fwd["soc_final"] - 0.6) < 0.01
+    assert fwd["soc_final"] == pytest.approx(back["soc_final"], abs=0.005)
+
+
 def test_the_join_route_follows_the_drive_shaft_speed(hesv, ccbc):
     pt = powertrain_of(hesv)
     plant = PlanetaryForward(pt, reference(ccbc, 0.01), hesv.strategy)
@@ -351,6 +368,11 @@ def test_the_join_route_follows_the_drive_shaft_speed(hesv, ccbc):
     assert 9.0 < ring_limit * 3.6 < 36.0                      # about 34 km/h
     assert plant._join_base(k * 0.99 * ring_limit) == plant.m_elec
     assert plant._join_base(k * 1.01 * ring_limit) == plant.m_direct
+    # with hysteresis: once on its way through parallel mode 2 the route is kept down to 85 %
+    plant.config, plant.mode = FREE, plant.m_direct
+    assert plant._join_base(k * 0.95 * ring_limit) == plant.m_direct
+    assert plant._join_base(k * 0.85 * ring_limit) == plant.m_elec
+    plant.config, plant.mode = FREE, plant.m_elec
     assert plant._lock_from(plant.m_elec) == plant.m_p1
     assert plant._lock_from(plant.m_direct) == plant.m_direct
     # the engine's clutch ring turns at each declutched mode's lock ratio

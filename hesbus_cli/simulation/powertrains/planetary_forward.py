@@ -53,7 +53,8 @@ turning with the wheels); one it needs again is cranked for ``CRANK_TIME_S`` by 
 battery as the backward run charges a start (``simulation.starts``; the engine's own fuel where
 the battery cannot), the M/G and the P/M driving meanwhile.  Standing with the accumulator low,
 the engine charges it through the P/M (Table 1's parking row), under its speed controller, the
-P/M taking what the engine gives beyond that controller's need.
+P/M taking what the engine gives beyond that controller's need; where a weighing strategy asks
+it (Section 2.5), the battery through the M/G the same way, up to the engine torque it chose.
 
 Forces are taken at each step's start and every energy at its mean speeds, so
 the energy audit closes by construction.
@@ -82,7 +83,8 @@ from hesbus_cli.simulation.starts import crank_energy, electric_crank_energy, fu
 
 CRANK_TIME_S = 0.3           # a start: the engine brought from rest to idle in this long (as the parallel hybrids)
 ENGINE_STOP_DELAY_S = 1.0    # an engine not needed stops after this long (the cycle's own decision step)
-JOIN_SHARE = 0.95           # a declutched engine joins at its clutch's ring up to this share of its top speed
+JOIN_SHARE = 0.95           # a declutched engine joins at its clutch's ring up to this share of its top speed,
+JOIN_BACK_SHARE = 0.85      # ... or, once on its way to join parallel mode 2, up to this share
 DECISION_S = 1.0             # the strategy decides the mode this often (the backward run's interval)
 UPDATE_S = 0.1               # ... and the split's engine speed this often
 
@@ -171,6 +173,8 @@ class PlanetaryForward(ForwardPlant):
         self.m_split = m["power_split"]
         self.m_direct = m.get("direct")
         self.m_park = m.get("parking_charge")
+        self.m_park_battery = m.get("parking_battery_charge")     # a weighing strategy's (Section 2.5)
+        self.parks = {x for x in (self.m_park, self.m_park_battery) if x is not None}
         # a strategy that weighs candidate controls (the ECMS, the dynamic programme) decides the
         # mode and the split through the backward method's step model (``_weighed``)
         self.weighs = st.needs_step_model
@@ -186,7 +190,7 @@ class PlanetaryForward(ForwardPlant):
         for name, rep in reports.items():
             if rep.dof == 2:
                 self.coef[name] = {s: rep.shaft_relations.get(s, (0.0, 0.0)) for s, _ in self.rot_x}
-            elif name == self.m_park:
+            elif name in self.parks:
                 self.coef[name] = {s: (0.0, rep.shaft_ratios.get(s, 0.0)) for s, _ in self.rot_x}
             else:
                 self.coef[name] = {s: (rep.shaft_ratios.get(s, 0.0), 0.0) for s, _ in self.rot_x}
@@ -204,7 +208,7 @@ class PlanetaryForward(ForwardPlant):
         self.rho_ring = reports[self.m_elec].shaft_ratios[clutch_ring]
         # ... and in every one-degree-of-freedom mode (declutched in it, the engine joins at that speed)
         self.ring_of = {name: rep.shaft_ratios[clutch_ring] for name, rep in reports.items()
-                        if rep.dof != 2 and name != self.m_park and clutch_ring in rep.shaft_ratios}
+                        if rep.dof != 2 and name not in self.parks and clutch_ring in rep.shaft_ratios}
         _, self.ool_w, self.ool_t = optimal_operating_line(eng)
         self.t_max, self.t_ct, self.lag_e, self.tau_speed = engine_response(eng, h)
         tau_m = getattr(mg, "time_constant_s", 0.0) or 0.0
@@ -343,6 +347,15 @@ class PlanetaryForward(ForwardPlant):
             self.band = (None, 0.0)
             if self.m_park is not None and st.parking_charge_wanted(self.acc.pressure(self.vgas)):
                 return ["park", self.m_park, {}, st.parking_engine_speed, None, False, True, None]
+            if self.m_park_battery is not None and self.ref.interval is not None:
+                # Section 2.5: a weighing strategy may charge the battery through the M/G standing, at
+                # the engine torque it says (None: not now), decided as the backward run's interval
+                ref = self.ref
+                dt = max(float(ref.interval_end_s[i]) - float(ref.time_s[i]), self.h)
+                t_e = st.parking_battery_torque(int(ref.interval[i]), self.soc, self.vgas, dt,
+                                                (self.on or self.crank_left > 0.0, self.w_e, self.mode))
+                if t_e is not None:
+                    return ["park", self.m_park_battery, {}, st.parking_engine_speed, None, False, True, t_e]
             return ["stand", self.m_elec, {}, None, None, False, False, None]
         if t_d > 0.0 and self.weighs and self.ref.interval is not None:
             plan = self._weighed(i, v0, t_d, a_cmd)
@@ -650,9 +663,14 @@ class PlanetaryForward(ForwardPlant):
         parallel mode 1 at its clutch's ring), or, where that ring turns faster than the
         engine may (above about 36 km/h), the direct mode declutched (the M/G brought to the
         drive shaft's speed first; the engine joins parallel mode 2 at the drive shaft's)."""
-        if self.m_direct is None or self.rho_ring * w_d <= JOIN_SHARE * self.eng.speed_max:
+        if self.m_direct is None:
             return self.m_elec
-        return self.m_direct
+        # with hysteresis: the route already taken is kept until the other one's end of the band
+        # (between the two, either joins within the engine's range), so that a bus about the
+        # band's speed does not turn its M/G back and forth between the two
+        direct = self.config in (FREE, MGFREE) and self.mode == self.m_direct
+        share = JOIN_BACK_SHARE if direct else JOIN_SHARE
+        return self.m_elec if self.rho_ring * w_d <= share * self.eng.speed_max else self.m_direct
 
     def _lock_from(self, mode):
         """The mode a declutched engine's clutch closes into from declutched ``mode``."""
@@ -1130,31 +1148,43 @@ class PlanetaryForward(ForwardPlant):
 
     # ------------------------------------------------------------------ standing: the parking charge
     def _step_park(self, i, v0, t_dem, f_road, f_grade):
-        """Standing, the engine drives the P/M (Table 1's parking row) under its speed controller
-        at the strategy's parking speed; the brake holds the bus."""
+        """Standing, the engine drives the P/M (Table 1's parking row), or the M/G at the torque a
+        weighing strategy asked (Section 2.5's battery charge), under its speed controller at the
+        strategy's parking speed; the brake holds the bus."""
         h, eng = self.h, self.eng
-        rep = self.reports[self.m_park]
-        ratio = abs(rep.ratios.get(self.names["pump_motor"], 0.0))
+        rep = self.reports[self.mode]
+        battery = self.mode == self.m_park_battery
+        src, which, eta = ("motor_generator", "mg", self.eta_mg) if battery else ("pump_motor", "pm", self.eta_pm)
+        ratio = rep.ratios.get(self.names[src], 0.0)
         mesh = rep.mesh_efficiency.get(self.names["engine"], 1.0)
-        c = self.coef[self.m_park]
+        c = self.coef[self.mode]
         j_eff = sum(jj * c[s][1] ** 2 for s, jj in self.rot) + self.j_free
         w_e0 = self.w_e
-        w_pm0 = ratio * w_e0
+        w_s0 = abs(ratio) * w_e0
         t_acc = self.p_acc / w_e0 if w_e0 > 0 else 0.0
         w_t = self.st.parking_engine_speed
-        cap = self.hyd.regen_cap(w_pm0, self.vgas, h) if w_e0 > 0 else 0.0
-        load_cap = cap * ratio / (self.eta_pm * mesh)     # at the engine
+        if battery:
+            cap = self.ele.regen_cap(w_s0, self.soc, h) if w_e0 > 0 else 0.0
+            load_cap = min(cap * abs(ratio) / (eta * mesh), self.plan[7])       # at the engine
+        else:
+            cap = self.hyd.regen_cap(w_s0, self.vgas, h) if w_e0 > 0 else 0.0
+            load_cap = cap * abs(ratio) / (eta * mesh)
         speed_term = j_eff * (w_t - w_e0) / self.tau_speed
         t_cmd = t_acc + load_cap + speed_term
         t_e, _ = self._engine_torque(t_cmd, w_e0)
-        # the P/M takes what the engine gives beyond its speed controller's need (the engine's torque
-        # builds behind its lag, the pump's load with it)
+        # the machine takes what the engine gives beyond its speed controller's need (the engine's
+        # torque builds behind its lag, the machine's load with it)
         load = min(load_cap, max(0.0, t_e - t_acc - speed_term))
-        pump = load * self.eta_pm * mesh / ratio if ratio else 0.0
-        t_pm, _ = self._machine_torque("pm", -pump, w_pm0 if w_pm0 > 0 else 1e-9)
-        t_pm = self._pump_step(w_pm0, t_pm)
-        member = t_pm / self.eta_pm                         # pumping: the set gives more than the shaft takes
-        t_set = -member * ratio / mesh                      # what the engine's shaft gives the set
+        gen = load * eta * mesh / abs(ratio) if ratio else 0.0
+        # the M/G's torque signed along its speed, as in traction; the P/M's along its speed's size
+        sgn = -1.0 if battery and ratio < 0 else 1.0
+        t_s, _ = self._machine_torque(which, -gen * sgn, sgn * (w_s0 if w_s0 > 0 else 1e-9))
+        d = t_s * sgn                                       # its drive torque: charging, negative
+        if not battery:
+            d = self._pump_step(w_s0, d)
+            t_s = d * sgn
+        member = d / eta                                    # charging: the set gives more than the shaft takes
+        t_set = -member * abs(ratio) / mesh                 # what the engine's shaft gives the set
         alpha = (t_e - t_acc - t_set) / j_eff
         w_e1 = max(w_e0 + alpha * h, 0.5 * eng.idle_speed)
         alpha = (w_e1 - w_e0) / h
@@ -1163,11 +1193,15 @@ class PlanetaryForward(ForwardPlant):
         rec = self.rec
         rec["w_e"][i], rec["t_e"][i], rec["t_acc"][i], rec["engine_on"][i] = w_em, t_e - t_acc, t_acc, 1.0
         self.acc_j += t_acc * w_em * h
-        w_pmm = ratio * w_em
-        rec["mesh_loss"][i] += t_set * w_em + member * w_pmm
-        rec["gear_loss"][i] += (t_pm - member) * w_pmm
+        w_sm = abs(ratio) * w_em
+        rec["mesh_loss"][i] += t_set * w_em + member * w_sm
+        rec["gear_loss"][i] += (d - member) * w_sm
         rec["inertia_power"][i] += j_eff * alpha * w_em
-        self._storages(i, 0.0, 0.0, w_pmm, t_pm)
+        if battery:
+            self._machine_torque("pm", 0.0, 0.0)
+            self._storages(i, sgn * w_sm, t_s, 0.0, 0.0)
+        else:
+            self._storages(i, 0.0, 0.0, w_sm, t_s)
         self._record_vehicle(i, 0.0, 0.0, 0.0, 0.0, t_dem, 0.0)
         self.a_last = 0.0
         return v0, False
