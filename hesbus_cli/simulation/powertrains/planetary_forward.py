@@ -373,12 +373,14 @@ class PlanetaryForward(ForwardPlant):
                     plan = ["split", rep.name, res[0], res[3][0] if res[3] is not None else None, role, False, True,
                             None]
                     if not res[2]:
-                        t_e, w_e = self.pt.split_engine(w_d)
+                        t_e, w_e = self._split_most(w_d)
                         plan[3], give = w_e, t_e * self.tb_out
                 else:
                     shares, ok = self._parallel_shares(role, t_d, w_d, fallback, True)
                     plan = ["parallel", rep.name, shares, None, role, fallback, "engine" in shares, None]
                     give = sum(shares.values())
+                    if not ok and not self._reachable_now(plan, w_d):
+                        give = -1.0             # last: the M/G cannot bring itself to the mode's speed
                 if res[2] if role == "power_split" else ok:
                     return plan
                 if best is None or give > best[0]:
@@ -405,15 +407,14 @@ class PlanetaryForward(ForwardPlant):
         ref, st, r = self.ref, self.st, self.r
         k = int(ref.interval[i])
         dt = max(float(ref.interval_end_s[i]) - float(ref.time_s[i]), self.h)
+        before = (self.on or self.crank_left > 0.0, self.w_e, self.mode)
+        # the driver's wheel torque less what the present mode's rotors take (the step model adds
+        # each candidate mode's own)
         vm = max(v0 + 0.5 * a_cmd * dt, 0.0)
         if vm <= 0.0:
             return None
         f_road = self.c0[i] + vm * (self.c1[i] + self.c2[i] * vm)
-        f_grade = self.fg[i]
-        # the driver's wheel torque less what the present mode's rotors take (the step model adds
-        # each candidate mode's own)
-        dem = (vm, a_cmd, min((self.f_ff[i] + self.m_kin * a_cmd) * r, self.t_grip[i]), f_road, f_grade)
-        before = (self.on or self.crank_left > 0.0, self.w_e, self.mode)
+        dem = (vm, a_cmd, min((self.f_ff[i] + self.m_kin * a_cmd) * r, self.t_grip[i]), f_road, self.fg[i])
         chosen = st.choose_traction(k, dem, dt, self.soc, self.vgas, before)
         if chosen is None:
             return None
@@ -472,6 +473,30 @@ class PlanetaryForward(ForwardPlant):
                                  self.soc, self.vgas, self.acc.pressure(self.vgas), self.h, self.st, self.names,
                                  self.clutch_slip, fallback=fallback)
         return (res[0], res[2]) if with_ok else res[0]
+
+    def _reachable_now(self, plan, w_d) -> bool:
+        """Whether the plant can go towards a parallel plan now: not where it must first bring the
+        M/G free of the set to another speed and the battery can give the M/G nothing (at the
+        bottom of its window: the M/G cannot spin its own rotor up)."""
+        cfg, _ = self._reachable(self._target_config(plan[0], plan[1], plan[6]), plan[1], w_d)
+        if cfg != MGFREE:
+            return True
+        return self._mg_limits(self.w_m if self.config == MGFREE else self.coef[self.mode][self.mg_shaft][0] * w_d)[1] > 0.0
+
+    def _split_most(self, w_d):
+        """(engine torque, engine speed) of the split giving the most output torque now: at full
+        load (``split_engine``), or, where that would have the M/G motor and the strategy lets the
+        battery give nothing, at the speed of no M/G power (torque 0 where that is beyond the
+        engine's range: the split then gives nothing)."""
+        t_e, w_e = self.pt.split_engine(w_d)
+        a, b = self.a_mg, self.b_mg
+        if -t_e / b * (a * w_d + b * w_e) > 0.0 and not self.st.may_drive("motor_generator", self.soc):
+            w_e = -a / b * w_d
+            eng = self.eng
+            if not eng.idle_speed <= w_e <= eng.speed_max:
+                return 0.0, min(max(w_e, eng.idle_speed), eng.speed_max)
+            t_e = float(eng.max_torque(w_e))
+        return t_e, w_e
 
     def _split_speed(self, t_d, w_d, w_before):
         """The split's engine speed for the driver's demand (``split_traction``'s: the minimum-BSFC
