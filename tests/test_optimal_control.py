@@ -354,12 +354,42 @@ def test_hhv_ecms_leaves_out_only_start_costs_that_cannot_decide(cycle, hhv, mon
     left_out = []
     judge = ecms._start_cannot_decide
     monkeypatch.setattr(ecms, "_start_cannot_decide", lambda *a: left_out.append(judge(*a)) or left_out[-1])
-    fast = run(graph, cyc, balance=False)
+    # each run with a strategy of its own: one strategy keeps the choices of its runs of a trace
+    fast = run(graph, cyc, balance=False, strategy=dataclasses.replace(graph.strategy, kept={}))
     monkeypatch.setattr(ecms, "_start_cannot_decide", lambda *a: False)
-    full = run(graph, cyc, balance=False)
+    full = run(graph, cyc, balance=False, strategy=dataclasses.replace(graph.strategy, kept={}))
     assert any(left_out) and not all(left_out)
     assert fast.modes == full.modes
     want, have = run_arrays(full), run_arrays(fast)
     assert sorted(have) == sorted(want)
     for key in want:
         assert want[key].tobytes() == have[key].tobytes(), key
+
+
+def test_hhv_ecms_runs_of_one_trace_share_their_choices(hhv, ccbc):
+    """An accumulator's ECMS without memory (no integral term, no learned returns) keeps the
+    choices of its runs of a trace (``Ecms._accumulator_table``): the runs of a search for the
+    cyclic steady state, each from another start, join where the accumulator first fills and
+    weigh the same steps from there.  Each run is, to the bit, the run of a strategy of its
+    own; a strategy with other parameters takes none of them."""
+    from conftest import run_arrays
+
+    graph = with_strategy(hhv, "ecms")
+    strat = graph.strategy
+    storage = hhv.machine_paths()[0].source.storage
+    starts = (250e5, 274e5, 250e5)
+    shared = [run(graph, ccbc, balance=False, initial_levels={storage: p}) for p in starts]
+    choices = strat.kept["table"].choices
+    steps = int(np.count_nonzero(np.asarray(shared[0].series["t_wheel"]) > 0))
+    assert steps < len(choices) < 2 * steps       # the second run took some, the third all of its own
+    other = dataclasses.replace(strat, feedback_gain=strat.feedback_gain * 2)
+    runs = [(p, r, strat) for p, r in zip(starts, shared)]
+    runs.append((starts[0], run(graph, ccbc, balance=False, initial_levels={storage: starts[0]}, strategy=other),
+                 other))
+    for p, r, s in runs:
+        alone = run(graph, ccbc, balance=False, initial_levels={storage: p}, strategy=dataclasses.replace(s, kept={}))
+        want, have = run_arrays(alone), run_arrays(r)
+        assert sorted(have) == sorted(want)
+        for key in want:
+            assert want[key].tobytes() == have[key].tobytes(), (p, key)
+    assert strat.kept["owner"] is other        # rebuilt for the other parameters

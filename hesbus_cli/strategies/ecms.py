@@ -64,6 +64,7 @@ can never stop, which this step model does not count.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field, replace
 from typing import ClassVar, Literal, Optional
 
@@ -79,6 +80,7 @@ from hesbus_cli.strategies.parallel_levels import (StorageLevels, WindowSpec, ch
 
 STOP_TOP_SPEED_MPS = 130 / 3.6      # the feedback's table of what a stop returns goes up to this speed
 CORRECTIONS = 1                     # an accumulator's mean-pressure corrections in the controller's estimate
+MAX_CHOICES = 100_000               # an accumulator's choices kept for runs of the same trace (``prepare``)
 
 
 class EcmsSpec(WindowSpec):
@@ -135,6 +137,8 @@ class Ecms(StorageLevels):
     graph: object = field(default=None, repr=False, compare=False)
     table: object = field(default=None, repr=False, compare=False)   # prepare's candidates (a battery)
     integral: object = field(default=None, repr=False, compare=False)  # prepare's ``ErrorIntegral``
+    # an accumulator's trace table and its runs' choices, kept for runs of the same cycle (``prepare``)
+    kept: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def build(cls, spec: EcmsSpec, graph, doc) -> "Ecms":
@@ -183,10 +187,33 @@ class Ecms(StorageLevels):
         integral = ErrorIntegral(cycle.time_s, cycle.speed_mps)
         if self.graph is None:
             return replace(self, integral=integral)
-        model, pre = trace_intervals(self.graph, cycle, self)
-        table = (EcmsTable(model, pre, self.candidates, self.start_cost_horizon) if self.level_kind == "soc"
-                 else AccumulatorTable(model, pre, self.candidates))
-        return replace(self, table=table, integral=integral)
+        if self.level_kind == "soc":
+            model, pre = trace_intervals(self.graph, cycle, self)
+            return replace(self, table=EcmsTable(model, pre, self.candidates, self.start_cost_horizon),
+                           integral=integral)
+        return replace(self, table=self._accumulator_table(cycle), integral=integral)
+
+    def _accumulator_table(self, cycle) -> "AccumulatorTable":
+        """An accumulator's ``AccumulatorTable`` of this cycle's trace, fresh for a run.  Where
+        this strategy (its parameters, its vehicle) ran the same trace before (the runs of a
+        search for the accumulator's cyclic steady state, each from another start), the
+        table's state-free part is taken again and, where the feedback keeps no memory of
+        the run (no integral term, no learned returns: a choice is a function of the step's
+        inputs and the gas volume alone), so are the choices already made
+        (``AccumulatorTable.choices``: runs from different starts join where the accumulator
+        first fills or empties, and from there weigh the same steps).  One trace is kept."""
+        kept = self.kept
+        trace = (np.asarray(cycle.time_s, dtype=float), np.asarray(cycle.speed_mps, dtype=float),
+                 np.asarray(cycle.grade, dtype=float))
+        same = (kept.get("owner") == self and kept["owner"].graph is self.graph
+                and all(a.shape == b.shape and np.array_equal(a, b) for a, b in zip(kept["trace"], trace)))
+        if not same:
+            model, pre = trace_intervals(self.graph, cycle, self)
+            memoryless = self.integral_gain == 0 and self.learned_return_prior == 0
+            table = AccumulatorTable(model, pre, self.candidates, {} if memoryless else None)
+            kept.clear()
+            kept.update(owner=self, trace=tuple(a.copy() for a in trace), table=table)
+        return kept["table"].fresh()
 
     # ------------------------------------------------------------------ what the runs ask
     def stop_return(self, speed: float) -> float:
@@ -217,11 +244,27 @@ class Ecms(StorageLevels):
         where the engine was stopped a start's cost spread over ``start_cost_horizon_s``;
         ``machine_cap`` None: the step's, where no candidate is feasible."""
         model, state, dt, i = step.model, step.state, step.dt, step.i
-        level = model.drive.level_of(state)
-        judged = False              # whether ok holds the strategy's limits on the machine already
         tab = self.table
         r = tab.row(i, demand, step.w_m, dt) if tab is not None else -1
         battery = isinstance(tab, EcmsTable)
+        choices = None if battery or r < 0 else tab.choices
+        if choices is not None:
+            # the run's interval is the trace's row r: the rest of what the choice depends on
+            key = (r, state, step.was_on, machine_ok, speed, engine_cap, step.cap_e, step.r_m, step.eta_m, step.w_e,
+                   step.te0, step.slope)
+            chosen = choices.get(key)
+            if chosen is None:
+                chosen = self._split(speed, demand, engine_cap, machine_cap, machine_ok, step, tab, r, battery)
+                if len(choices) < MAX_CHOICES:
+                    choices[key] = chosen
+            return chosen
+        return self._split(speed, demand, engine_cap, machine_cap, machine_ok, step, tab, r, battery)
+
+    def _split(self, speed, demand, engine_cap, machine_cap, machine_ok, step, tab, r: int, battery: bool):
+        """``split_traction`` of the step, its table ``tab`` and row ``r`` found."""
+        model, state, dt, i = step.model, step.state, step.dt, step.i
+        level = model.drive.level_of(state)
+        judged = False              # whether ok holds the strategy's limits on the machine already
         if battery:
             s = self.equivalence(model.drive.battery.energy_j * state, speed, i)
         else:
@@ -437,7 +480,11 @@ class AccumulatorTable(_TraceRows):
 
     BLOCK = 16                  # rows of a block (at most: it ends where the trace brakes next)
 
-    def __init__(self, model, pre, n: int):
+    def __init__(self, model, pre, n: int, choices: dict | None = None):
+        """``choices``: a dict where the runs keep their choices (``Ecms.split_traction``, by
+        row, gas volume and the step's other inputs), or None where a choice depends on the
+        run's history too."""
+        self.choices = choices
         rows = self._rows(pre)
         self.rows = model.trace_rows(pre, rows, n)
         # a block ends where the trace brakes next (regeneration moves the gas)
@@ -448,6 +495,14 @@ class AccumulatorTable(_TraceRows):
         self.block = None           # (gas volume, first row, end row, arrays: rows x candidates)
         self.single = None          # (gas volume, row, its arrays): an interval evaluated alone
         self.energy_of = (None, None)   # (gas volume, its stored energy: ``stored_energy``'s 0-d array)
+
+    def fresh(self) -> "AccumulatorTable":
+        """This table for another run: its trace's rows (and the choices) shared, the rows
+        last evaluated from a gas volume not."""
+        other = copy.copy(self)
+        other.block = other.single = None
+        other.energy_of = (None, None)
+        return other
 
     def stored_energy(self, state: float, model):
         """``model.stored_energy(state)``, kept for the gas volume last asked (the split
