@@ -147,6 +147,29 @@ memo, rule-based = 1): the chain itself (loop, drives, forward check, ``prepare`
 the per-step weighing (equivalence factor, costs, the cheapest) 0.6-0.8: nearly all of it
 numpy's overhead per call (~0.5 us) on arrays of 27 candidates; only fewer evaluations or
 compiled code would take it below 3.
+
+HHV ECMS's default run on branch hhv-speed against 19ff6fa, every result the same bit for bit
+(the 68 ECMS runs of the HEV and the HHV on the 16 bundled cycles and the CCBC x4, single pass
+and default, every array hashed; the HEV's and the HHV's DP on the CCBC).  The HHV's ECMS has no
+memory of the run (no integral term, no learned returns), so its choice is a function of the
+step's inputs and the gas volume, and the runs of the cyclic steady state's search, from 250 bar
+and then from where that run ended (274.2 bar), join where the accumulator first fills (interval
+530 of 1314): the strategy keeps its last trace's table and choices (``Ecms.kept``, as the HESV
+DP keeps its plans), and the second run weighs only its first 530 intervals (28.5 ms against the
+first's 57, the chain's 13.5 of it).  Blocks of rows gather their candidates' coefficients
+(``HydraulicDrive.apply_rows_from``, about 175 -> 155 us each).  Old and new code in alternating
+processes, each process 9 (default) and 15 (single) ECMS / rule-based pairs, process time, the
+minimum of each (the 2 cores shared with other sessions, load 2.5-3): default run 4.25 / 4.29 /
+4.41 / 4.35 / 4.26 -> 3.28 / 3.26 / 3.23 / 2.91 / 3.20 (ECMS 110-114 -> 84-87 ms, rule-based
+25-27 ms; the 2.91 a loaded process, its rule-based 57 ms); single pass 4.48 / 4.39 / 4.35 /
+4.39 / 4.43 -> 4.58 / 4.55 / 4.51 / 4.52 / 4.55 (ECMS 55-57 -> 56-59 ms: keeping the choices
+costs about what the blocks save).  The target of 3 is not met, by about 6 ms of the default
+run: the first run's evaluations (274 intervals alone, ~65 us each; 54 blocks, ~230 us) and its
+weighing are as before.  The timing rows below run each ECMS run with a fresh strategy
+(``fresh``): one kept from the repeat before would weigh nothing again.  Not taken: tabulating
+the candidates in ``prepare`` over a grid of gas volumes per traction row (an estimate): 16
+volumes of the CCBC's 621 rows (268k candidates; ``traction_from`` of all rows from each volume)
+took 34 ms, about as much as the evaluations it would replace.
 """
 
 from __future__ import annotations
@@ -234,6 +257,13 @@ def fuels(names, cycles):
     return out
 
 
+def fresh(strategy):
+    """The strategy without what it kept of runs before (``Ecms.kept``)."""
+    import dataclasses
+
+    return dataclasses.replace(strategy, kept={}) if hasattr(strategy, "kept") else strategy
+
+
 def timing(names, repeats):
     import dataclasses
 
@@ -250,7 +280,10 @@ def timing(names, repeats):
         row = {}
         for label, balance in (("single_pass", False), ("default", None)):
             rule = median_time(lambda: run(g, ccbc, balance=balance), repeats, warm=1)
-            ecms = median_time(lambda: run(e, ccbc, balance=balance), repeats, warm=1)
+            # each run with a strategy of its own, as in a fresh process: an accumulator's ECMS
+            # keeps the choices of its runs of a trace (``Ecms.kept``), so a run repeated with the
+            # same strategy would weigh nothing again
+            ecms = median_time(lambda: run(e, ccbc, balance=balance, strategy=fresh(e.strategy)), repeats, warm=1)
             row[label] = {"rule_based_ms": round(rule * 1e3, 2), "ecms_ms": round(ecms * 1e3, 2),
                           "ratio": round(ecms / rule, 2)}
         dp = load_strategy("dp", g)

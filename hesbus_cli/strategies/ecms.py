@@ -40,7 +40,13 @@ accumulator's state-free part once and its candidates from each gas volume the r
 reaches, one interval alone or, where the volume comes again, a block of the intervals
 to come (``AccumulatorTable``), the numbers the step-by-step evaluation gives.  Where the
 engine was stopped, an accumulator's start costs are worked out only where they could
-change the choice (``_start_cannot_decide``).
+change the choice (``_start_cannot_decide``).  Where the feedback keeps no memory of the
+run (no integral term, no learned returns: the bundled HHV's), a choice is a function of
+the step's inputs and the gas volume alone, and an accumulator's choices are kept for the
+strategy's runs of the same trace (``Ecms.kept``): the runs of the search for its cyclic
+steady state, each from another start, join where the accumulator first fills (on the
+CCBC at interval 530 of 1314) and weigh nothing again from there, each run the same to
+the bit as with a strategy of its own.
 
 Braking is as in the rule-based strategy: the machine regenerates as much as it
 and its storage take, where that returns energy (above
@@ -247,7 +253,7 @@ class Ecms(StorageLevels):
         tab = self.table
         r = tab.row(i, demand, step.w_m, dt) if tab is not None else -1
         battery = isinstance(tab, EcmsTable)
-        choices = None if battery or r < 0 else tab.choices
+        choices = None if battery or r < 0 or machine_cap is not None else tab.choices
         if choices is not None:
             # the run's interval is the trace's row r: the rest of what the choice depends on
             key = (r, state, step.was_on, machine_ok, speed, engine_cap, step.cap_e, step.r_m, step.eta_m, step.w_e,
