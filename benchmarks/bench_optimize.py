@@ -156,8 +156,12 @@ step's inputs and the gas volume, and the runs of the cyclic steady state's sear
 and then from where that run ended (274.2 bar), join where the accumulator first fills (interval
 530 of 1314): the strategy keeps its last trace's table and choices (``Ecms.kept``, as the HESV
 DP keeps its plans), and the second run weighs only its first 530 intervals (28.5 ms against the
-first's 57, the chain's 13.5 of it).  Blocks of rows gather their candidates' coefficients
-(``HydraulicDrive.apply_rows_from``, about 175 -> 155 us each).  Old and new code in alternating
+first's 57, the chain's 13.5 of it).  (The branch also gathered a block's candidate
+coefficients in a third array form of the P/M's formulas, ``apply_rows_from``, about 175 -> 155 us
+a block, about 1 ms a run: not merged, a third copy of that physics for 2 % of a run; the figures
+below include it, so the single pass on main is about 1 ms slower; on main after the merge,
+the same A/B script against 802ad71, medians of 9 pairs: single pass 4.38 -> 4.61, default run
+4.23 -> 3.00.)  Old and new code in alternating
 processes, each process 9 (default) and 15 (single) ECMS / rule-based pairs, process time, the
 minimum of each (the 2 cores shared with other sessions, load 2.5-3): default run 4.25 / 4.29 /
 4.41 / 4.35 / 4.26 -> 3.28 / 3.26 / 3.23 / 2.91 / 3.20 (ECMS 110-114 -> 84-87 ms, rule-based
