@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from hesbus_cli.errors import InputError
-from hesbus_cli.simulation.balance import BalanceError, balanced_run, cyclic_accumulator
+from hesbus_cli.simulation.balance import (BalanceError, Start, balanced_run, cyclic_accumulator, prefix_of,
+                                          prefix_strategy)
 from hesbus_cli.simulation.engine import simulate
 from hesbus_cli.simulation.powertrains import POWERTRAINS, powertrain_of
 
@@ -24,7 +25,9 @@ def run(graph, cycle, *, balance: bool | None = None, initial_levels: dict | Non
     is given.  ``method``: ``backward`` (``simulation.engine``: quasi-static from
     the trace, with the forward check) or ``forward`` (``simulation.forward``: the
     driver's loop at the fixed step ``dt_s``); both search the balance the same
-    way, each single pass by its own method.
+    way, each single pass by its own method.  A balanced run on a cycle of four hours or
+    more starts its search from the balance of the cycle's first quarter (itself run
+    balanced, ``balance.prefix_of``: why, and what it leaves as it was).
     """
     if method not in METHODS:
         raise InputError(f"method {method!r}: expected one of {', '.join(METHODS)}")
@@ -58,8 +61,20 @@ def run(graph, cycle, *, balance: bool | None = None, initial_levels: dict | Non
         # every run's strategy sees the whole cycle before the loop (``core.Strategy.prepare``)
         return simulate(pt.start(cycle, s.prepare(cycle, lv) if s is not None else None, lv))
 
+    start = None
+    prefix = prefix_of(cycle) if balance else None
+    if prefix is not None:
+        try:
+            rp = run(graph, prefix, balance=True, initial_levels=levels or None,
+                     strategy=prefix_strategy(strategy, prefix, cycle), method=method, dt_s=dt_s)
+        except BalanceError:
+            rp = None         # the prefix gives no start: the day is searched as it would be without
+        if rp is not None:
+            start = Start.of(rp, prefix, cycle, pt.cyclic_storage if steady else None)
+            del rp
+
     if not steady:
-        return balanced_run(plain, strategy, graph.name, cycle.name) if balance else plain(strategy)
+        return balanced_run(plain, strategy, graph.name, cycle.name, start) if balance else plain(strategy)
 
     name = pt.cyclic_storage
 
@@ -70,21 +85,27 @@ def run(graph, cycle, *, balance: bool | None = None, initial_levels: dict | Non
         r.accumulator_cycle = record
         return r, record["initial_pressure_bar"] * 1e5
 
-    r, p0 = cyclic(strategy, strategy.cyclic_start(graph.initial_levels[name]))
-    if not balance:
-        return r
+    if start is not None and start.cyclic_start is not None:
+        p0 = start.cyclic_start   # the prefix's cyclic steady state: the rounds below judge it on the day
+    else:
+        r, p0 = cyclic(strategy, strategy.cyclic_start(graph.initial_levels[name]))
+        if not balance:
+            return r
     # both storages at once, by turns: the battery's threshold with the accumulator's start
     # held, then the accumulator's cyclic start with that threshold, until both hold
     tol = strategy.balance.soc_tolerance
     for _ in range(ROUNDS):
-        b = balanced_run(lambda s: plain(s, p0), strategy, graph.name, cycle.name)
+        b = balanced_run(lambda s: plain(s, p0), strategy, graph.name, cycle.name, start)
         found = b.strategy
         r, p0 = cyclic(found, p0)
         r.balance = dict(b.balance)
         r.balance["imbalance"] = float(r.level[-1] - r.level[0])
+        r.balance_slope = b.balance_slope
         if abs(r.balance["imbalance"]) <= tol:
             return r
         strategy = found
+        if start is not None:
+            start = start.moved(b)
     raise BalanceError(f"{graph.name}: the battery and the accumulator could not both be balanced on "
                        f"{cycle.name} in {ROUNDS} rounds (battery ends {r.balance['imbalance']:+.4f} from its "
                        f"start with the accumulator in cyclic steady state from {p0 / 1e5:.1f} bar)")

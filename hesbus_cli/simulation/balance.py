@@ -8,14 +8,20 @@ long cycle (issue 10) the end level sits at the storage's limits over most of th
 range and is a staircase near the balance: the range's far end is run only where
 the file's value and the near end do not already bracket the balance, a run held
 at a limit gives the secant its drift (``_secant_value``), and a run landing on
-an end's step halves the bracket.
+an end's step halves the bracket.  A day of four hours or more is searched from the
+balance of its first quarter (``prefix_of``, ``Start``, ``_search_near``): every
+shorter cycle exactly as before.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, replace
+
 import numpy as np
 
 from hesbus_cli.errors import InputError, SimulationError
+from hesbus_cli.io.cycle_files import Cycle
 
 
 class BalanceError(SimulationError):
@@ -26,14 +32,17 @@ def _imbalance(result):
     return float(result.level[-1] - result.level[0])
 
 
-def balanced_run(run_with, strategy, vehicle: str, cycle: str):
+def balanced_run(run_with, strategy, vehicle: str, cycle: str, start: "Start | None" = None):
     """The run whose storage ends where it began.
 
     ``run_with(strategy)`` runs one single pass with a strategy and returns its
     result (any powertrain: the search only reads the result's storage level).
     Search the strategy's balance threshold; where no value of it in its range
     balances and the file names a fallback threshold, fix the first at the value
-    tried that came closest and search the fallback."""
+    tried that came closest and search the fallback.  ``start``: on a long cycle,
+    the balance found on its prefix (``prefix_of``, ``Start``), searched from first
+    in a narrow bracket (``_search_near``); where that finds none, the search above
+    runs as it would without it."""
     spec = strategy.balance
     if spec is None:
         raise InputError(f"{vehicle}: the strategy has no balance section (threshold, range) "
@@ -52,10 +61,28 @@ def balanced_run(run_with, strategy, vehicle: str, cycle: str):
             return fx, r
         return f
 
-    found, ends = _search(make_f(strategy, spec.threshold), spec.threshold, spec.range,
-                          strategy.threshold_value(spec.threshold), spec)
+    if start is not None:
+        also = {}
+        if start.threshold == spec.threshold:
+            base, rng = strategy, spec.range
+        elif start.threshold == spec.fallback_threshold and spec.threshold in start.also:
+            also = {spec.threshold: start.also[spec.threshold]}
+            base, rng = strategy.with_threshold(spec.threshold, also[spec.threshold]), spec.fallback_range
+        else:
+            base = None
+        if base is not None:
+            found, bracket = _search_near(make_f(base, start.threshold), rng, start.value, start.slope, spec)
+            if found is not None:
+                r = _tag(found[1], start.threshold, found[0], evaluations, bracket, start.slope)
+                if also:
+                    r.balance["also"] = also
+                r.balance["prefix"] = start.record
+                return r
+
+    found, ends, bracket = _search(make_f(strategy, spec.threshold), spec.threshold, spec.range,
+                                   strategy.threshold_value(spec.threshold), spec)
     if found is not None:
-        return _tag(found[1], spec.threshold, found[0], evaluations)
+        return _tag(found[1], spec.threshold, found[0], evaluations, bracket)
     tried = f"{spec.threshold} in [{spec.range[0]:g}, {spec.range[1]:g}] " \
             f"(final minus initial level {ends[0]:+.4f} and {ends[1]:+.4f} at its ends)"
     if spec.fallback_threshold is not None:
@@ -64,9 +91,10 @@ def balanced_run(run_with, strategy, vehicle: str, cycle: str):
         x_best = closest[spec.threshold][1]
         base = strategy.with_threshold(spec.threshold, x_best)
         name2 = spec.fallback_threshold
-        found, ends2 = _search(make_f(base, name2), name2, spec.fallback_range, base.threshold_value(name2), spec)
+        found, ends2, bracket = _search(make_f(base, name2), name2, spec.fallback_range,
+                                        base.threshold_value(name2), spec)
         if found is not None:
-            r = _tag(found[1], name2, found[0], evaluations)
+            r = _tag(found[1], name2, found[0], evaluations, bracket)
             r.balance["also"] = {spec.threshold: x_best}
             return r
         tried += f", then {name2} in [{spec.fallback_range[0]:g}, {spec.fallback_range[1]:g}] with " \
@@ -75,8 +103,132 @@ def balanced_run(run_with, strategy, vehicle: str, cycle: str):
                        f"on {cycle}: tried {tried}; widen the ranges or change the other thresholds")
 
 
+# A day of service is balanced from its first part (issue 10): the rule and its reasons.
+PREFIX_SHARE = 0.25     # the prefix: the first quarter of the cycle, to a standstill
+MIN_PREFIX_S = 3600.0   # ... where that quarter lasts an hour or more (the cycle four hours or more)
+MAX_WIDENINGS = 4       # the narrow bracket's step doubled at most this many times (16 predicted steps)
+
+
+def prefix_of(cycle):
+    """The first part of ``cycle`` whose balance starts the search on it, or None.
+
+    A charge-sustaining threshold is a property of the driving, not of the clock: the
+    threshold that holds the battery over the first hours of a day of service holds it,
+    to within the steps of the mode switches it moves, over the day if the day drives
+    alike, and the day's end level is then about the prefix's drift times the day's
+    length over the prefix's.  The search on the whole day starts there, in a bracket
+    the prefix's slope predicts (``_search_near``), and the day's own runs still decide:
+    the answer meets the same tolerance on the whole cycle, and where the day does not
+    drive like its first part (no balance near the prefix's) the ordinary search over
+    the file's range runs as it would have.  The prefix is the first quarter of the
+    cycle, so its search costs a quarter of a day's run per evaluation (and is itself
+    started from its own first quarter where that is long enough, a geometric sum);
+    it ends at the first standstill from there on (a bus stop, before half the cycle),
+    as a drive cycle does, so that no kinetic energy is left in the bus to be regenerated
+    after its end.  It is used only where that quarter lasts an hour or more: an hour
+    of city driving is some tens of stops, enough that its balance is the route's and
+    not one stop's, and longer than every standard test cycle (the 16 bundled ones last
+    5-55 minutes, London's UKBUS6 the longest), whose balance is searched exactly as
+    before: a cycle under four hours is never split."""
+    t = np.asarray(cycle.time_s, dtype=float)
+    duration = float(t[-1] - t[0])
+    if PREFIX_SHARE * duration < MIN_PREFIX_S:
+        return None
+    v = np.asarray(cycle.speed_mps, dtype=float)
+    standing = np.flatnonzero((t >= t[0] + PREFIX_SHARE * duration) & (t <= t[0] + 0.5 * duration) & (v == 0.0))
+    if not len(standing):
+        return None
+    k = int(standing[0]) + 1
+    return Cycle(name=f"{cycle.name} (first {t[k - 1] - t[0]:.0f} s)", time_s=cycle.time_s[:k],
+                 speed_mps=cycle.speed_mps[:k], grade=cycle.grade[:k], source=cycle.source,
+                 meta={**cycle.meta, "prefix_of": cycle.name})
+
+
+def prefix_strategy(strategy, prefix, cycle):
+    """The strategy the prefix is balanced with: the day's tolerance times the prefix's share
+    of the day.  The tolerance is what the day may drift in all; a prefix a quarter of the
+    day long gets a quarter of it, so that its drift, were the rest of the day driven
+    alike, would add up to no more than the day's (on a staircase a balance within the
+    day's tolerance on a quarter would be four times too coarse to carry over)."""
+    spec = strategy.balance
+    share = prefix.duration_s / cycle.duration_s
+    return replace(strategy, balance=spec.model_copy(update={"soc_tolerance": spec.soc_tolerance * share}))
+
+
+@dataclass(frozen=True)
+class Start:
+    """Where the search on a long cycle starts: the balance found on its prefix."""
+
+    threshold: str            # the threshold that balanced the prefix (the first or the fallback)
+    value: float
+    slope: float | None       # the day's end level per unit of the threshold: the prefix's, times the day over the prefix
+    also: dict                # the first threshold's value, where the fallback balanced the prefix
+    cyclic_start: float | None   # where the prefix's accumulator was in cyclic steady state [Pa], if it has one
+    record: dict              # what the day's result reports of its prefix
+
+    @classmethod
+    def of(cls, prefix_result, prefix, cycle, cyclic_storage=None) -> "Start":
+        b = prefix_result.balance
+        slope = getattr(prefix_result, "balance_slope", None)
+        scale = (cycle.time_s[-1] - cycle.time_s[0]) / (prefix.time_s[-1] - prefix.time_s[0])
+        record = {"duration_s": prefix.duration_s, "soc_tolerance": prefix_result.strategy.balance.soc_tolerance,
+                  "threshold": b["threshold"], "value": b["value"], "evaluations": b["evaluations"]}
+        if "prefix" in b:
+            record["prefix"] = b["prefix"]
+        acc = getattr(prefix_result, "accumulator_cycle", None) if cyclic_storage is not None else None
+        return cls(threshold=b["threshold"], value=b["value"], slope=None if slope is None else slope * scale,
+                   also=dict(b.get("also", {})), record=record,
+                   cyclic_start=None if acc is None else acc["initial_pressure_bar"] * 1e5)
+
+    def moved(self, result) -> "Start":
+        """The start for another round on the same cycle, from the balance ``result`` found."""
+        b = result.balance
+        slope = getattr(result, "balance_slope", None) or self.slope
+        return Start(threshold=b["threshold"], value=b["value"], slope=slope, also=dict(b.get("also", {})),
+                     cyclic_start=self.cyclic_start, record=self.record)
+
+
+def _search_near(f, rng, x0, slope, spec):
+    """The search from a prefix's balance ``x0``: ((x, run) or None, bracket or None).
+
+    The run at x0 first; where it does not hold, the next where the prefix's slope,
+    drawn through it, crosses zero, then steps twice as long from x0 on the same side
+    (at most ``MAX_WIDENINGS`` times, inside ``rng``) until the imbalance changes sign,
+    and the Illinois iterations in that bracket (``_refine``).  None where it brackets
+    nothing (the day does not drive like its prefix) or the bracket holds no balance:
+    the caller then searches as it would have without a start."""
+    tol = spec.soc_tolerance
+    lo, hi = rng
+    x0 = min(hi, max(lo, x0))
+    f0, r0 = f(x0)
+    if abs(f0) <= tol:
+        return (x0, r0), None
+    s0 = _secant_value(r0, f0, tol)
+    del r0
+    if not slope or not math.isfinite(slope):
+        return None, None
+    step = -s0 / slope
+    step = math.copysign(max(abs(step), 1e-4), step)
+    x_prev, s_prev = x0, s0
+    for _ in range(MAX_WIDENINGS + 1):
+        x = min(hi, max(lo, x0 + step))
+        if x == x_prev:
+            return None, None             # at the range's end, still on x0's side
+        fx, rx = f(x)
+        if abs(fx) <= tol:
+            return (x, rx), None
+        sx = _secant_value(rx, fx, tol)
+        del rx
+        if sx * s0 < 0:
+            return _refine(f, x_prev, s_prev, x, sx, spec)
+        x_prev, s_prev = x, sx
+        step *= 2.0
+    return None, None
+
+
 def _search(f, name, rng, current, spec):
-    """Illinois regula falsi on f in rng; ((x, run) or None, (f(lo), f(hi))).
+    """Illinois regula falsi on f in rng; ((x, run) or None, (f(lo), f(hi)), the bracket
+    (a, f(a), b, f(b)) in which x was found, None where an end or the file's value held).
     A run not returned is let go once judged, before the next one.
 
     The secant steps take each run's ``_secant_value`` (its imbalance, or, for a
@@ -87,14 +239,14 @@ def _search(f, name, rng, current, spec):
     if lo <= current <= hi:
         fc, rc = f(current)
         if abs(fc) <= tol:
-            return (current, rc), (fc, fc)
+            return (current, rc), (fc, fc), None
         sc = _secant_value(rc, fc, tol)
         del rc
     else:
         fc = None
     flo, rlo = f(lo)
     if abs(flo) <= tol:
-        return (lo, rlo), (flo, flo)
+        return (lo, rlo), (flo, flo), None
     slo = _secant_value(rlo, flo, tol)
     del rlo
     if fc is not None and flo * fc < 0:
@@ -106,17 +258,33 @@ def _search(f, name, rng, current, spec):
     else:
         fhi, rhi = f(hi)
         if abs(fhi) <= tol:
-            return (hi, rhi), (flo, fhi)
+            return (hi, rhi), (flo, fhi), None
         shi = _secant_value(rhi, fhi, tol)
         del rhi
         if flo * fhi > 0:
-            return None, (flo, fhi)
+            return None, (flo, fhi), None
         a, fa, b, fb = lo, slo, hi, shi
         if fc is not None:
             if fa * sc < 0:
                 b, fb = current, sc
             else:
                 a, fa = current, sc
+    found, bracket = _refine(f, a, fa, b, fb, spec)
+    if found is not None:
+        return found, (flo, fhi), bracket
+    if fhi is None:
+        fhi = f(hi)[0]        # for the message (and the closest run) where no balance was found
+    return None, (flo, fhi), None
+
+
+def _refine(f, a, fa, b, fb, spec):
+    """The Illinois iterations in a bracket: a, b with values fa, fb of opposite signs;
+    ((x, run) or None, the bracket (a, f(a), b, f(b)) as run in which x was found).
+
+    The end level is a staircase near the balance on a long cycle (a mode switch moves
+    from one interval to the next): where a run lands on the same step as an end, the
+    secant through them points nowhere, and the next run halves the bracket instead."""
+    tol = spec.soc_tolerance
     side = 0
     flat = False
     va, vb = fa, fb           # the ends' values as run (fa may be halved): a run giving one again is on a step
@@ -126,12 +294,9 @@ def _search(f, name, rng, current, spec):
             x = 0.5 * (a + b)
         fx, rx = f(x)
         if abs(fx) <= tol:
-            return (x, rx), (flo, fhi)
+            return (x, rx), (a, va, b, vb)
         fx = _secant_value(rx, fx, tol)
         del rx
-        # the end level is a staircase near the balance on a long cycle (a mode switch moves
-        # from one interval to the next): where a run lands on the same step as an end, the
-        # secant through them points nowhere, and the next run halves the bracket instead
         flat = fx in (va, vb)
         if fx * fb < 0:
             a, fa, va = b, fb, vb
@@ -142,9 +307,7 @@ def _search(f, name, rng, current, spec):
         b, fb, vb = x, fx, fx
         if abs(b - a) < 1e-4:
             break
-    if fhi is None:
-        fhi = f(hi)[0]        # for the message (and the closest run) where no balance was found
-    return None, (flo, fhi)
+    return None, None
 
 
 HELD = 0.5      # a run held at a storage limit from before this share of the cycle on: ``_secant_value``
@@ -178,9 +341,15 @@ def _secant_value(result, fx: float, tol: float) -> float:
     return fx / max(frac, 1.0 / (len(t) - 1))
 
 
-def _tag(result, name, value, evaluations):
+def _tag(result, name, value, evaluations, bracket=None, slope=None):
+    """The balance found, in ``result.balance``; and, for a longer cycle whose prefix this
+    cycle is (``Start.of``), the end level's slope per unit of the threshold across the
+    bracket it was found in (``slope`` where it was found outside one)."""
     result.balance = {"threshold": name, "value": value, "evaluations": evaluations,
                       "imbalance": _imbalance(result)}
+    if bracket is not None and bracket[2] != bracket[0]:
+        slope = (bracket[3] - bracket[1]) / (bracket[2] - bracket[0])
+    result.balance_slope = slope if slope else None
     return result
 
 
