@@ -137,3 +137,32 @@ def test_the_hesv_day_balances_both_storages_from_its_first_quarter(hesv):
     assert abs(r.level[-1] - r.level[0]) <= hesv.strategy.balance.soc_tolerance
     assert r.accumulator_cycle["converged"] and r.balance["prefix"]["evaluations"] >= 1
     assert r.balance["evaluations"] <= 3
+
+
+def test_the_cyclic_search_takes_the_run_it_is_given():
+    calls = []
+
+    def run_from(p0):
+        calls.append(p0)
+        return f"run from {p0}", p0 + 0.5e5      # ends within 1 bar of where it began
+
+    r, record = B.cyclic_accumulator(run_from, 100e5, 300e5, 200e5, first=("given", 200e5))
+    assert calls == [] and r == "given" and record["runs"] == 1 and record["converged"]
+    # the given run ends 50 bar above its start: the next from there, where it ended
+    r, record = B.cyclic_accumulator(run_from, 100e5, 300e5, 200e5, first=("given", 250e5))
+    assert r != "given" and calls[0] == 250e5 and record["runs"] >= 2
+
+
+def test_the_hesv_balance_is_not_run_again_for_the_accumulator(hesv, ccbc, monkeypatch):
+    # the accumulator's cyclic search after the balance starts from the balance's accepted
+    # run (same threshold, same start): taken, not run again, and the very run a fresh one gives
+    import hesbus_cli.simulation as S
+    calls = []
+    simulate = S.simulate
+    monkeypatch.setattr(S, "simulate", lambda state: calls.append(1) or simulate(state))
+    r = run(hesv, ccbc)
+    assert len(calls) == r.balance["evaluations"] + 2     # the file's start (two cyclic runs) + the search
+    p0 = r.accumulator_cycle["initial_pressure_bar"] * 1e5
+    again = run(hesv, ccbc, balance=False, strategy=r.strategy, initial_levels={"accumulator": p0})
+    assert np.array_equal(again.level, r.level)
+    assert np.array_equal(again.storages["accumulator"].level, r.storages["accumulator"].level)

@@ -78,10 +78,15 @@ def run(graph, cycle, *, balance: bool | None = None, initial_levels: dict | Non
 
     name = pt.cyclic_storage
 
-    def cyclic(s, p_start):
+    def end_of(r):
+        return r, float(r.storages[name].level[-1])
+
+    def cyclic(s, p_start, known=None):
+        """``known``: the run of ``s`` from ``p_start`` where there is one (the balance's accepted run)."""
         lo, hi = pt.cyclic_range(s)
-        r, record = cyclic_accumulator(lambda p0: (lambda r: (r, float(r.storages[name].level[-1])))(plain(s, p0)),
-                                       lo, hi, min(hi, max(lo, p_start)))
+        p_in = min(hi, max(lo, p_start))
+        r, record = cyclic_accumulator(lambda p0: end_of(plain(s, p0)), lo, hi, p_in,
+                                       first=end_of(known) if known is not None and p_in == p_start else None)
         r.accumulator_cycle = record
         return r, record["initial_pressure_bar"] * 1e5
 
@@ -97,7 +102,7 @@ def run(graph, cycle, *, balance: bool | None = None, initial_levels: dict | Non
     for _ in range(ROUNDS):
         b = balanced_run(lambda s: plain(s, p0), strategy, graph.name, cycle.name, start)
         found = b.strategy
-        r, p0 = cyclic(found, p0)
+        r, p0 = cyclic(found, p0, known=b)      # its first run is b's: b is not run again
         r.balance = dict(b.balance)
         r.balance["imbalance"] = float(r.level[-1] - r.level[0])
         r.balance_slope = b.balance_slope

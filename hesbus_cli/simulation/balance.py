@@ -354,7 +354,7 @@ def _tag(result, name, value, evaluations, bracket=None, slope=None):
 
 
 def cyclic_accumulator(run_from, p_lo: float, p_hi: float, p_start: float, tol_pa: float = 1e5,
-                       max_runs: int = 12, fixed_point_runs: int = 4):
+                       max_runs: int = 12, fixed_point_runs: int = 4, first=None):
     """The run whose accumulator ends within ``tol_pa`` of where it began (cyclic steady
     state: the bus drives the cycle again and again, so the accumulator's charge is not
     a saving of this cycle).  ``run_from(p0)`` runs the cycle from initial gas pressure
@@ -363,11 +363,17 @@ def cyclic_accumulator(run_from, p_lo: float, p_hi: float, p_start: float, tol_p
     bisection once g changes sign, then, where it finds no zero (g jumps), up to
     ``fixed_point_runs`` runs each from where the one before ended.  Returns (result,
     record): the record says where it started and ended, how many runs it took, and,
-    where no initial pressure in the range ends where it began, why."""
+    where no initial pressure in the range ends where it began, why.  ``first``: (result,
+    final pressure) of the run from ``p_start``, where the caller has it (the charge
+    balance's accepted run): taken as the search's first run, not run again."""
     runs = []         # (|end - start|, start, the run where it is the closest so far else None, end)
 
     def g(p0):
-        r, p_end = run_from(p0)
+        nonlocal first
+        if first is not None and p0 == p_start:
+            (r, p_end), first = first, None
+        else:
+            r, p_end = run_from(p0)
         err = abs(p_end - p0)
         best = min(runs, key=lambda x: x[0]) if runs else None
         if best is None or err < best[0]:
