@@ -159,6 +159,43 @@ assignments), not the search.  The rows evaluated ahead on arrays
 (``_next_interval_blocks``) stay for a strategy that weighs candidates with its step
 model (the ECMS), whose engine columns the twin does not have.
 
+Fifth pass (branch long-balance, before = commit 19ff6fa, after = the branch; CPU time
+(time.process_time) of ``run(load_vehicle(bus), cycle)`` balanced, the x1 and x16 runs
+alternating in one process, 5 short runs per long one, medians of 3 and of 5 rounds in
+two processes per tree, before and after alternating, on the 2 shared cores):
+                     x1 before -> after     x16 before -> after      ratio before -> after
+  HESV balanced      227-274 -> 204-236 ms  6.18-8.61 -> 1.95-2.28 s 27.2-31.4 -> 9.6-9.7
+  HEV balanced       45-51 -> 43-53 ms      0.65-0.76 -> 0.34-0.45 s 14.5-14.9 -> 7.9-8.4
+A balanced run on a cycle of four hours or more starts its search from the balance of
+the cycle's first quarter (``balance.prefix_of``: cut at the first standstill from a
+quarter on, used where that quarter lasts an hour or more, so no bundled cycle (5-55
+minutes) nor the CCBC x4 is split and their searches are those before, the balance
+records identical on all 16 cycles and the x4).  The prefix is balanced first, itself
+from its own first quarter where that is long enough, with the day's tolerance times its
+share of the day (``prefix_strategy``: a quarter of the day may drift a quarter of what the
+day may; with the day's 0.005 the HEV's x4 balance ends the x16 +0.0116 and the search
+took 6 + 6 runs, ratio 18.6); the day's search then runs at the prefix's threshold and,
+where that does not hold, steps by the prefix's slope, doubling at most 4 times, to a
+bracket refined as before (``_search_near``); where that finds nothing, or the prefix does
+not balance, the day's search runs as it would have without.  Runs on the CCBC x16:
+HESV 14 runs of the day (2 cyclic + 11 evaluations + 1 cyclic) -> 14 of the x4 prefix
+(2 + 12 + 0) and 1 of the day, accepted at the first evaluation (18.8220 km/h, the same
+step of the end level as before's 18.8216: the same end SOC to the bit, -0.00011); HEV 6
+-> 9 of the x4 and 1 of the day.  The HESV also no longer runs the balance's accepted
+run again as the first of the accumulator's cyclic search after it (the same threshold
+from the same start: ``cyclic_accumulator``'s ``first``), one run less on every balanced
+HESV run (the CCBC 8 -> 7; a test checks it is the run a fresh one gives, to the bit);
+without that the x16 ratio was 11.1.  On the CCBC x64 the HESV balanced took 42.9 s CPU
+(18 runs of the day) before and 6.0 s after (14 of x4, 1 of x16, 1 of the day), the same
+end SOC (-0.00044); the HEV still raises BalanceError, with the same message (no value of
+either threshold ends within 0.005: the steps are the cycle's, see above), after 22.1 s
+CPU (45 runs) before and 32.4 s after: its x4 and x16 prefixes fail first (41 and 45 runs
+at their tighter tolerances), then the day's ordinary search as before.  A day that does
+not drive like its first quarter costs more than before: the HEV on 2 x 9 different
+bundled cycles back to back (6.3 h) 5.6 -> 6.0 s (8 prefix runs, then 11 on the day
+against 10), on 4.8 h of them 1.8 -> 2.4 s (10 prefix runs, 6 on the day against 7); the
+answers hold the tolerance on the day.
+
 Start-up measured for issue 15 (whole process, medians of 21 runs, before = commit
 30a0174 and after measured in alternation; the machine shared with other engineers'
 test suites, so measured twice):
