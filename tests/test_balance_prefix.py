@@ -166,3 +166,36 @@ def test_the_hesv_balance_is_not_run_again_for_the_accumulator(hesv, ccbc, monke
     again = run(hesv, ccbc, balance=False, strategy=r.strategy, initial_levels={"accumulator": p0})
     assert np.array_equal(again.level, r.level)
     assert np.array_equal(again.storages["accumulator"].level, r.storages["accumulator"].level)
+
+
+class _TwoThresholds:
+    """A strategy with a threshold that cannot balance (a) and a fallback that can (b)."""
+
+    class balance:
+        threshold, range = "a", (0.0, 1.0)
+        fallback_threshold, fallback_range = "b", (0.0, 60.0)
+        soc_tolerance, max_iterations = 0.005, 40
+
+    def __init__(self, a=0.5, b=30.0):
+        self.a, self.b = a, b
+
+    def with_threshold(self, name, value):
+        return _TwoThresholds(**{"a": self.a, "b": self.b, name: value})
+
+    def threshold_value(self, name):
+        return getattr(self, name)
+
+
+def test_a_start_on_the_fallback_holds_the_first_threshold_where_the_prefix_did():
+    seen = []
+
+    def run_with(s):
+        seen.append((s.a, s.b))
+        r = _Run(0.2 - 0.01 * s.b)       # balanced at b = 20 whatever a is
+        r.strategy = s
+        return r
+
+    start = B.Start(threshold="b", value=19.9, slope=-0.01, also={"a": 0.25}, cyclic_start=None, record={"x": 1})
+    r = B.balanced_run(run_with, _TwoThresholds(), "bus", "day", start)
+    assert seen == [(0.25, 19.9)] and r.balance["also"] == {"a": 0.25} and r.balance["prefix"] == {"x": 1}
+    assert r.balance["threshold"] == "b" and r.balance["evaluations"] == 1
