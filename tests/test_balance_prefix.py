@@ -199,3 +199,20 @@ def test_a_start_on_the_fallback_holds_the_first_threshold_where_the_prefix_did(
     r = B.balanced_run(run_with, _TwoThresholds(), "bus", "day", start)
     assert seen == [(0.25, 19.9)] and r.balance["also"] == {"a": 0.25} and r.balance["prefix"] == {"x": 1}
     assert r.balance["threshold"] == "b" and r.balance["evaluations"] == 1
+
+
+def test_a_failed_start_leaves_the_fallback_where_it_would_be():
+    # the near search's runs do not move the value the fallback holds the first threshold at
+    seen = []
+
+    def run_with(s):
+        seen.append((s.a, s.b))
+        r = _Run((0.35 if s.a != 0.9 else 0.32) - 0.01 * s.b)   # a never balances; its run at 0.9 is the closest
+        r.strategy = s
+        return r
+
+    start = B.Start(threshold="a", value=0.9, slope=+1.0, also={}, cyclic_start=None, record={})
+    r = B.balanced_run(run_with, _TwoThresholds(), "bus", "day", start)
+    plain = B.balanced_run(lambda s: run_with(s), _TwoThresholds(), "bus", "day")
+    assert r.balance["also"] == plain.balance["also"] and r.balance["value"] == plain.balance["value"]
+    assert "prefix" not in r.balance and r.balance["also"] == {"a": 0.5} and (0.9, 30.0) in seen

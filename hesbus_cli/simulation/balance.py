@@ -78,6 +78,7 @@ def balanced_run(run_with, strategy, vehicle: str, cycle: str, start: "Start | N
                     r.balance["also"] = also
                 r.balance["prefix"] = start.record
                 return r
+        closest.clear()       # the search below as without the start (its fallback's first threshold too)
 
     found, ends, bracket = _search(make_f(strategy, spec.threshold), spec.threshold, spec.range,
                                    strategy.threshold_value(spec.threshold), spec)
