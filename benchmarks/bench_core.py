@@ -235,6 +235,21 @@ measured 0.356 s against 0.417 s cold and 0.317 s for the bare Typer app, still 
 above 0.2 s; it was not adopted (the cycle's loader is outside the loader package, and
 a cache keyed on the version alone would serve stale buses to an editable install
 whose loader changed).
+
+Sixth look (main after the merges of session 11, quiet machine, `--repeats 10`, wall time):
+in-process CCBC TV 0.70 ms, HEV 7.5 ms single / 54 ms balanced, HHV 13.4 ms, HESV 65 ms
+(38.6 in the scaling rows), BEV 0.61 ms; CCBC x16 / CCBC: TV 17.92, BEV 16.77, HHV 16.33,
+HEV single 17.68 (251 corrections), HEV balanced 8.03, HESV single 16.17, HESV balanced
+10.4.  The TV's and the HEV single pass's ratios move from 16 to 21 between runs of this
+script and of a CPU-time script (20 rounds of 5 short runs and one long: TV 19.8 / 19.1 with
+the garbage collector off, HEV 19.2 / 17.9): the TV's code did not change since ratios of
+12-17.6 were measured, and under cProfile (its Python work dominant) its 160 short runs and
+10 long ones take the same 0.52 s.  One measured cause of the rest: every array of the long
+day (21 000 steps, 168 kB) is above glibc's mmap threshold, so each is mapped, zeroed page by
+page and unmapped again; with MALLOC_MMAP_THRESHOLD_=67108864 MALLOC_TRIM_THRESHOLD_=268435456
+the same script gave TV 11.84 and HEV 16.90 (with one of the two alone: 17.35, 35.4 - this
+machine's timings of the 15 ms run vary by a factor 2).  Not changed: tuning the C
+allocator from a library is a side effect on the whole process.
 """
 
 from __future__ import annotations

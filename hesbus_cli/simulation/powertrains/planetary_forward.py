@@ -481,7 +481,8 @@ class PlanetaryForward(ForwardPlant):
         cfg, _ = self._reachable(self._target_config(plan[0], plan[1], plan[6]), plan[1], w_d)
         if cfg != MGFREE:
             return True
-        return self._mg_limits(self.w_m if self.config == MGFREE else self.coef[self.mode][self.mg_shaft][0] * w_d)[1] > 0.0
+        w_mg = self.w_m if self.config == MGFREE else self.coef[self.mode][self.mg_shaft][0] * w_d
+        return self._mg_limits(w_mg)[1] > 0.0
 
     def _split_most(self, w_d):
         """(engine torque, engine speed) of the split giving the most output torque now: at full
