@@ -386,7 +386,7 @@ def test_the_split_gives_no_more_than_the_battery_lets_it(hesv, ccbc):
     the split's most is at the engine's full load, which needs the M/G to motor at most speeds:
     with the battery at the strategy's floor only at the speed of no M/G power (none where that
     is beyond the engine's range).  Measured: the ECMS on the WVU interstate, whose battery
-    reaches its floor above 85 km/h, followed within 60.9 km/h before, 14.3 after (13.0
+    reaches its floor above 85 km/h, followed within 60.9 km/h before, 13.1 after (13.0
     backward)."""
     pt = powertrain_of(hesv)
     plant = PlanetaryForward(pt, reference(ccbc, 0.01), hesv.strategy)
