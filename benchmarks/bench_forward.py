@@ -16,7 +16,9 @@ Per bus that runs forward, on the CCBC at the default 10 ms step:
 - for a hybrid, the engine's own fuel by both methods and the storages' levels at the
   start and the end of the forward run (the HESV has two: its battery and its accumulator).
 
-Usage: python benchmarks/bench_forward.py [--repeats N] [VEHICLE ...]
+Usage: python benchmarks/bench_forward.py [--repeats N] [--strategy NAME] [VEHICLE ...]
+(``--strategy``: each bus with that bundled strategy, e.g. ``ecms`` or ``dp``, both methods alike;
+a bus it does not apply to is reported as such)
 """
 
 from __future__ import annotations
@@ -42,23 +44,32 @@ def figure(summary: dict):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--strategy", help="a bundled strategy every bus runs with (default: each file's own)")
     ap.add_argument("vehicles", nargs="*", help="the bundled buses to measure (default: every one)")
     args = ap.parse_args()
 
     from hesbus_cli import bundled
     from hesbus_cli.analyses.fuel import summary
     from hesbus_cli.analyses.performance import forward_acceleration, performance
+    from hesbus_cli.errors import InputError
     from hesbus_cli.io.cycle_files import load_cycle
+    from hesbus_cli.loader.strategy_files import with_strategy
     from hesbus_cli.loader.vehicle_files import load_vehicle
     from hesbus_cli.simulation import run, run_forward
     from hesbus_cli.simulation.powertrains import powertrain_of
 
     ccbc = load_cycle("ccbc")
-    out = {"cycle": "ccbc", "dt_s": 0.01, "targets": {"time_s": {"tv": 2.0, "hybrid": 5.0},
+    out = {"cycle": "ccbc", "dt_s": 0.01, "strategy": args.strategy, "targets": {"time_s": {"tv": 2.0, "hybrid": 5.0},
                                                       "fuel_difference_pct": 2.0, "max_speed_error_kmh": 1.0,
                                                       "audit_residual": 0.005, "half_step_change_pct": 0.5}}
     for name in args.vehicles or bundled.names("vehicles"):
         graph = load_vehicle(name)
+        if args.strategy is not None:
+            try:
+                graph = with_strategy(graph, args.strategy)
+            except InputError as exc:
+                out[name] = {"strategy": f"not for this bus: {exc}"}
+                continue
         if powertrain_of(graph).forward_plant() is None:
             out[name] = {"forward": "not built yet"}
             continue
