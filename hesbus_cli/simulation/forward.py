@@ -82,6 +82,11 @@ class Reference:
     def steps(self) -> int:
         return len(self.time_s) - 1
 
+    def interval_left_s(self, i: int) -> float:
+        """What is left of step i's interval of the cycle from the step's start (at least one
+        step): the time a decision taken there is for."""
+        return max(float(self.interval_end_s[i]) - float(self.time_s[i]), self.step_s)
+
 
 def reference(cycle, dt_s: float) -> Reference:
     """The cycle's trace at a fixed step no longer than ``dt_s`` that divides its duration

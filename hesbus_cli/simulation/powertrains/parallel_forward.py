@@ -242,7 +242,7 @@ class ParallelForward(ChainForward):
             if alone[4]:
                 return alone
         # a decision for the rest of interval k, from now
-        dt = max(float(ref.interval_end_s[i]) - float(ref.time_s[i]), self.h)
+        dt = ref.interval_left_s(i)
         cols = self.model.engine_columns(np.array([v0]), np.array([v0 + self.a_last * dt]), np.array([dt]),
                                          np.array([self.ref.grade[i]]), self.path.constant_states(1, g))
         # an engine being cranked has started (its start is paid): it runs in the interval before

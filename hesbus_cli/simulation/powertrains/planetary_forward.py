@@ -351,7 +351,7 @@ class PlanetaryForward(ForwardPlant):
                 # Section 2.5: a weighing strategy may charge the battery through the M/G standing, at
                 # the engine torque it says (None: not now), decided as the backward run's interval
                 ref = self.ref
-                dt = max(float(ref.interval_end_s[i]) - float(ref.time_s[i]), self.h)
+                dt = ref.interval_left_s(i)
                 t_e = st.parking_battery_torque(int(ref.interval[i]), self.soc, self.vgas, dt,
                                                 (self.on or self.crank_left > 0.0, self.w_e, self.mode))
                 if t_e is not None:
@@ -406,7 +406,7 @@ class PlanetaryForward(ForwardPlant):
         chose."""
         ref, st, r = self.ref, self.st, self.r
         k = int(ref.interval[i])
-        dt = max(float(ref.interval_end_s[i]) - float(ref.time_s[i]), self.h)
+        dt = ref.interval_left_s(i)
         before = (self.on or self.crank_left > 0.0, self.w_e, self.mode)
         # the driver's wheel torque less what the present mode's rotors take (the step model adds
         # each candidate mode's own)
@@ -439,7 +439,7 @@ class PlanetaryForward(ForwardPlant):
         machines hold their torques and the engine, where it runs, gives the rest within its
         full load; without it the M/G follows the driver's demand around the P/M's held torque.
         A demand below the machines' own takes the M/G's share down first, then the P/M's."""
-        shares = dict(held)
+        shares, rep = dict(held), self.reports[mode]
         if t_d <= 0.0:
             return {}, True
         rest = t_d - sum(shares.values())
@@ -452,7 +452,6 @@ class PlanetaryForward(ForwardPlant):
                     rest += cut
             return shares, True
         if engine:
-            rep = self.reports[mode]
             rho = self.rho_e[mode]
             w_e = rho * w_d
             mesh = rep.mesh_efficiency.get(self.names["engine"], 1.0)
@@ -460,7 +459,7 @@ class PlanetaryForward(ForwardPlant):
                    - (self.p_acc / w_e if w_e > 0 else 0.0)) * rho * mesh
             shares["engine"] = rest
             return shares, rest <= cap * (1 + 1e-9)
-        if self.reports[mode].ratios.get(self.names["motor_generator"]):
+        if rep.ratios.get(self.names["motor_generator"]):
             shares["motor_generator"] = shares.get("motor_generator", 0.0) + rest
         return shares, True
 
