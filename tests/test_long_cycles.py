@@ -91,3 +91,55 @@ def test_the_cyclic_search_keeps_only_its_closest_run():
     assert record["converged"] is False and record["runs"] > 3
     assert max(most) <= 1
     assert isinstance(result, Run)
+
+
+def _schedule_one_by_one(gearbox, speeds, gear):
+    out = []
+    for v in speeds:
+        gear = gearbox.next_gear(gear, v)
+        out.append(gear)
+    return np.array(out, np.intp)
+
+
+def test_the_gear_schedule_on_arrays_is_the_one_by_one_schedule():
+    """An ordered schedule is worked out on whole arrays (each shift point a hysteresis,
+    the gear the count of those set); it must be ``next_gear`` applied speed by speed,
+    on random speeds, on speeds exactly at the shift points and from every start gear,
+    and an unordered schedule (downshift speeds not rising) falls back to the loop."""
+    import dataclasses
+
+    from hesbus_cli.components import driveline
+    gearbox = load_vehicle("tv").primary.gearbox
+    assert gearbox.ordered
+    rng = np.random.default_rng(7)
+    points = np.concatenate([gearbox.upshift_mps, gearbox.downshift_mps])
+    for trial in range(200):
+        n = int(rng.integers(driveline.SCHEDULE_LOOP_BELOW, 3000))
+        top = float(gearbox.upshift_mps[-1]) * 1.3
+        v = (np.abs(np.cumsum(rng.normal(0.0, 0.8, n))) % top) if trial % 2 else rng.uniform(0.0, top, n)
+        at = rng.random(n) < 0.1
+        v[at] = rng.choice(points, int(at.sum()))
+        start = int(rng.integers(0, gearbox.n_states))
+        assert np.array_equal(gearbox.schedule(v, start), _schedule_one_by_one(gearbox, v, start)), trial
+        assert np.array_equal(gearbox.next_gears(start, v), [gearbox.next_gear(start, x) for x in v])
+    odd = dataclasses.replace(gearbox, downshift_mps=gearbox.downshift_mps[[0, 2, 1, 3, 4]])
+    assert not odd.ordered
+    v = rng.uniform(0.0, 25.0, 500)
+    assert np.array_equal(odd.schedule(v, 0), _schedule_one_by_one(odd, v, 0))
+    assert np.array_equal(odd.next_gears(2, v), [odd.next_gear(2, x) for x in v])
+
+
+@pytest.mark.parametrize("bus", ("tv", "hev", "hhv"))
+def test_evaluating_in_blocks_changes_no_result(bus, monkeypatch):
+    """A long day's intervals are evaluated a block at a time
+    (``quasi_static.evaluate_in_blocks``: the diesel bus's first pass, a parallel
+    hybrid's result); tiny blocks, the gears carried from block to block, give the
+    whole-array evaluation's run bit for bit."""
+    from hesbus_cli.simulation import quasi_static
+    graph = load_vehicle(bus)
+    cycle = load_cycle("nyc_truck")
+    monkeypatch.setattr(quasi_static, "EVALUATE_BLOCK", 10 ** 9)
+    whole = run(graph, cycle, balance=False)
+    monkeypatch.setattr(quasi_static, "EVALUATE_BLOCK", 7)
+    blocks = run(graph, cycle, balance=False)
+    assert_same_run(whole, blocks)

@@ -95,15 +95,69 @@ class Gearbox:
             gear -= 1
         return gear
 
+    @property
+    def ordered(self) -> bool:
+        """Whether the schedule is ordered: upshift and downshift speeds rising from
+        gear to gear, each downshift below its upshift.  Then the gear is the count of
+        the shift points whose hysteresis is set (see ``schedule``), and arrays of
+        speeds are scheduled without a loop in Python."""
+        up, dn = self.upshift_mps, self.downshift_mps
+        known = self.__dict__.get("_ordered")
+        if known is None or known[0] is not up or known[1] is not dn:
+            a, b = np.asarray(up, float), np.asarray(dn, float)
+            flag = (len(a) == len(b) and bool(np.all(np.diff(a) > 0)) and bool(np.all(np.diff(b) > 0))
+                    and bool(np.all(b < a)))
+            known = self.__dict__["_ordered"] = (up, dn, flag)
+        return known[2]
+
+    def next_gears(self, gear_before: int, speeds) -> np.ndarray:
+        """``next_gear(gear_before, v)`` for each speed v of an array.  Where the schedule
+        is ordered the shifts up from ``gear_before`` are the upshift speeds it passes and
+        the shifts down the downshift speeds it is under, counted on whole arrays;
+        otherwise speed by speed."""
+        speeds = np.asarray(speeds, float)
+        if not self.ordered:
+            return np.array([self.next_gear(gear_before, x) for x in speeds.tolist()], np.intp)
+        up, dn = self.upshift_mps, self.downshift_mps
+        g0 = int(gear_before)
+        ups = np.searchsorted(up[g0:], speeds, side="left")            # up[j] < v, j >= g0
+        downs = g0 - np.searchsorted(dn[:g0], speeds, side="right")     # dn[j] > v, j < g0
+        return np.where(ups > 0, g0 + ups, g0 - downs).astype(np.intp)
+
     def schedule(self, speed_mps, start_gear: int = 0) -> np.ndarray:
-        """Gear index (0 = first) for each entry of a speed sequence."""
-        gears = np.empty(len(speed_mps), dtype=np.intp)
-        g = start_gear
-        nxt = self.next_gear
-        for k, v in enumerate(speed_mps.tolist()):
-            g = nxt(g, v)
-            gears[k] = g
+        """Gear index (0 = first) for each entry of a speed sequence, each from the one
+        before it (``next_gear``; ``start_gear`` before the first).
+
+        An ordered schedule is worked out on whole arrays: the shift point between
+        gears j and j+1 is a hysteresis, set where the speed is above ``upshift[j]``,
+        reset where it is below ``downshift[j]`` and otherwise as it was; the gear is
+        the number of points set.  (From gear g, ``next_gear`` passes the rising
+        upshift speeds it is above, or else falls past the rising downshift speeds
+        it is under: just the points that set or reset, so the two agree.)"""
+        speed_mps = np.asarray(speed_mps, dtype=float)
+        n = len(speed_mps)
+        if not self.ordered or n < SCHEDULE_LOOP_BELOW:
+            gears = np.empty(n, dtype=np.intp)
+            g = start_gear
+            nxt = self.next_gear
+            for k, v in enumerate(speed_mps.tolist()):
+                g = nxt(g, v)
+                gears[k] = g
+            return gears
+        up, dn = self.upshift_mps, self.downshift_mps
+        steps = np.arange(n)
+        gears = np.zeros(n, dtype=np.intp)
+        for j in range(len(up)):
+            set_ = speed_mps > up[j]
+            event = set_ | (speed_mps < dn[j])
+            last = np.maximum.accumulate(np.where(event, steps, -1))
+            on = set_[np.maximum(last, 0)]
+            on[last < 0] = j < start_gear
+            gears += on
         return gears
+
+
+SCHEDULE_LOOP_BELOW = 32     # speeds; fewer are scheduled one by one (the arrays' set-up costs more)
 
 
 @dataclass

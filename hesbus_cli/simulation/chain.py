@@ -63,7 +63,7 @@ from hesbus_cli.simulation.hybrid import (TOL, CandidateRow, ChainStarter, GearT
                                           decide_step, engine_path_possible, lumped_shafts, make_drive, precompute,
                                           start_step)
 from hesbus_cli.simulation.parallel_step import ParallelStepModel
-from hesbus_cli.simulation.quasi_static import Intervals, SimulationResult, evaluate
+from hesbus_cli.simulation.quasi_static import Intervals, SimulationResult, evaluate, evaluate_in_blocks
 
 # Intervals evaluated anew at once after a correction: FIRST_WINDOW, doubling up to WINDOW
 # as the run goes on without another (what the next correction discards stays bounded).
@@ -103,7 +103,13 @@ class ChainRun:
     def _run_batch(self, k):
         """Intervals k, k+1, ... window by window, to the first the path cannot deliver."""
         v, gb = self.v, self.path.gearbox_index
-        size = self.n if self.steps is None else FIRST_WINDOW
+        if self.steps is None:
+            # the whole cycle as scheduled first, in blocks (a long day's time linear in its length)
+            self.steps = evaluate_in_blocks(self.graph, self.path, v[:-1], v[1:], self.dt, self.grade,
+                                            self._scheduled())
+            bad = np.flatnonzero(~self.steps.feasible)
+            return int(bad[0]) if len(bad) else None
+        size = FIRST_WINDOW
         while k < self.n:
             b = min(self.n, k + size)
             # the gear schedule is a state machine: on from the gear of interval k - 1
@@ -111,15 +117,25 @@ class ChainRun:
             states = self.path.states(0.5 * (v[k + 1:b + 1] + v[k:b]), gear)
             part = evaluate(self.graph, self.path, v[k:b], v[k + 1:b + 1], self.dt[k:b], self.grade[k:b],
                             states)
-            if self.steps is None:
-                self.steps = part
-            else:
-                self.steps.splice(k, part)
+            self.steps.splice(k, part)
             bad = np.flatnonzero(~part.feasible)
             if len(bad):
                 return k + int(bad[0])
             k, size = b, min(2 * size, WINDOW)
         return None
+
+    def _scheduled(self):
+        """The elements' states of intervals k .. b - 1 as a function of (k, b), block after
+        block, each block's gears on from the last of the one before (``evaluate_in_blocks``:
+        no array of the whole day made for it)."""
+        v, gb, last = self.v, self.path.gearbox_index, [0]
+
+        def states(k, b):
+            out = self.path.states(0.5 * (v[k + 1:b + 1] + v[k:b]), last[0])
+            if gb is not None and b > k:
+                last[0] = int(out[gb][-1])
+            return out
+        return states
 
     def _feasible_batch(self, k, cand):
         path = self.path
@@ -130,7 +146,7 @@ class ChainRun:
         gb = path.gearbox_index
         if gb is not None:
             gearbox = path.elements[gb]
-            states[gb] = np.array([gearbox.next_gear(int(prev[gb]), x) for x in vm.tolist()], np.intp)
+            states[gb] = gearbox.next_gears(int(prev[gb]), vm)
         return evaluate(self.graph, path, np.full(m, self.v[k]), cand, np.full(m, self.dt[k]),
                         np.full(m, self.grade[k]), states).feasible
 
@@ -585,7 +601,7 @@ class ChainRun:
         v = self.v
         # the engine path with its share, on whole arrays
         states = pre["states"]
-        steps = evaluate(graph, ep, v[:-1], v[1:], self.dt, self.grade, states,
+        steps = evaluate_in_blocks(graph, ep, v[:-1], v[1:], self.dt, self.grade, states,
                          t_wheel_share=rec["t_engine_wheel"], engine_off=~self.engine_on,
                          inertia_shafts=set(ep.shafts[:1]))
         # the start fuel (a declared start penalty, or cranking from fuel) burned in its interval
@@ -645,9 +661,14 @@ def chain_modes(path, states, vm, engine_on=None) -> list:
     ``gear_N`` with the engine clutch engaged, ``machine_alone`` with the engine
     stopped, ``standstill``."""
     gb = path.gearbox_index
-    gears = states[gb].tolist() if gb is not None else [None] * len(vm)
-    moving = (np.asarray(vm) > 0).tolist()
-    on = [True] * len(vm) if engine_on is None else np.asarray(engine_on).tolist()
-    return [STANDSTILL if not mv else ("machine_alone" if not e else
-                                       (f"gear_{g + 1}" if g is not None else "direct"))
-            for mv, e, g in zip(moving, on, gears)]
+    vm = np.asarray(vm)
+    if gb is not None:
+        labels = [STANDSTILL, "machine_alone"] + [f"gear_{g + 1}" for g in range(path.elements[gb].n_states)]
+        code = np.asarray(states[gb], np.intp) + 2
+    else:
+        labels = [STANDSTILL, "machine_alone", "direct"]
+        code = np.full(len(vm), 2, np.intp)
+    if engine_on is not None:
+        code = np.where(np.asarray(engine_on, bool), code, 1)
+    code = np.where(vm > 0, code, 0)
+    return np.array(labels, dtype=object)[code].tolist()

@@ -209,7 +209,7 @@ class CandidateRow:
         self.speed_limit = eng.speed_max * (1 + 1e-9)
         self.gb = ep.gearbox_index
         self.gearbox = ep.elements[self.gb] if self.gb is not None else None
-        self.ordered = self.gearbox is None or _ordered_schedule(self.gearbox.upshift_mps, self.gearbox.downshift_mps)
+        self.ordered = self.gearbox is None or self.gearbox.ordered
         # each gear's numbers as plain floats (``float`` of a float64 is the same number)
         self.ep_ratio = tables.ep_ratios[0].tolist()
         self.mp_ratio = tables.mp_ratios[0].tolist()
@@ -508,34 +508,6 @@ def _applied(drive, w_m, t_m, state, dt):
     return drive.apply(w_m, t_m, state, dt, True)
 
 
-def next_gears(gearbox, gear_before: int, speeds) -> np.ndarray:
-    """``gearbox.next_gear(gear_before, v)`` for each speed v of an array.  Where the
-    schedule is ordered (upshift and downshift speeds rising, each gear's downshift below
-    its upshift) the shifts up from ``gear_before`` are the upshift speeds it passes and
-    the shifts down the downshift speeds it is under, counted on whole arrays; otherwise
-    speed by speed."""
-    up, dn = gearbox.upshift_mps, gearbox.downshift_mps
-    speeds = np.asarray(speeds, float)
-    known = _ORDERED.get(id(gearbox))
-    if known is None or known[0] is not gearbox or known[1] is not up or known[2] is not dn:
-        known = _ORDERED[id(gearbox)] = (gearbox, up, dn, _ordered_schedule(up, dn))
-    if not known[3]:
-        return np.array([gearbox.next_gear(gear_before, x) for x in speeds.tolist()], np.intp)
-    g0 = int(gear_before)
-    ups = np.searchsorted(up[g0:], speeds, side="left")            # up[j] < v, j >= g0
-    downs = g0 - np.searchsorted(dn[:g0], speeds, side="right")     # dn[j] > v, j < g0
-    return np.where(ups > 0, g0 + ups, g0 - downs).astype(np.intp)
-
-
-_ORDERED = {}       # id(gearbox) -> (gearbox, its upshift and downshift arrays, whether ordered)
-
-
-def _ordered_schedule(up, dn) -> bool:
-    up, dn = np.asarray(up, float), np.asarray(dn, float)
-    return (len(up) == len(dn) and bool(np.all(np.diff(up) > 0)) and bool(np.all(np.diff(dn) > 0))
-            and bool(np.all(dn < up)))
-
-
 def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0, tables=None, model=None):
     """``precompute`` of one interval from ``v0`` ending at each candidate speed; each
     candidate's gear follows from the gear before it (hysteresis), not from first gear.
@@ -546,7 +518,7 @@ def candidate_rows(graph, ep, mp, lumped, v0, cand, dt, grade, gear_before=0, ta
     m = len(cand)
     states = ep.constant_states(m, 0)
     if gb is not None:
-        states[gb] = next_gears(ep.elements[gb], gear_before, 0.5 * (v0 + cand))
+        states[gb] = ep.elements[gb].next_gears(gear_before, 0.5 * (v0 + cand))
     rows = precompute(graph, ep, mp, lumped, float(v0), cand, float(dt), float(grade), states, tables=tables,
                       model=model)
     rows["dt"] = np.full(m, float(dt))
@@ -579,7 +551,7 @@ def candidate_rows_blocks(graph, ep, mp, lumped, blocks, tables=None, model=None
         gears = np.empty(m, np.intp)
         for g in set(gear_before.tolist()):
             at = gear_before == g
-            gears[at] = next_gears(ep.elements[gb], g, vm[at])
+            gears[at] = ep.elements[gb].next_gears(g, vm[at])
         states[gb] = gears
     rows = precompute(graph, ep, mp, lumped, v0, cand, dt, grade, states, tables=tables, model=model)
     rows["dt"] = dt

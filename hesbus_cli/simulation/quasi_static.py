@@ -11,8 +11,8 @@ what the engine cannot absorb goes to the friction brake.
 ``evaluate`` says, for every interval, whether the path can deliver it
 (torque above full load, engine above its maximum speed); the engine's
 forward check (``engine.simulate``) lowers the end speed of one it cannot.
-All of it runs on whole arrays; only the gear schedule (a state machine)
-loops in Python.
+All of it runs on whole arrays (the gear schedule too, where it is ordered:
+``Gearbox.schedule``); a long day's a block at a time (``evaluate_in_blocks``).
 """
 
 from __future__ import annotations
@@ -43,6 +43,32 @@ class Intervals:
             return self.__dict__["data"][key]
         except KeyError:
             raise AttributeError(key) from None
+
+    @classmethod
+    def joined(cls, parts: list) -> "Intervals":
+        """The intervals of ``parts`` one after the other (the same keys in each).  The
+        columns of one dtype share one block of memory, a row each (a long day's columns
+        are then one mapping of large pages, not some forty of their own)."""
+        if len(parts) == 1:
+            return parts[0]
+        first = parts[0].data
+        columns = [(key, i) for key, arr in first.items()
+                   for i in (range(len(arr)) if isinstance(arr, list) else [None])]
+
+        def piece(p, key, i):
+            return np.asarray(p.data[key] if i is None else p.data[key][i])
+        n = sum(len(piece(p, *columns[0])) for p in parts)
+        blocks = {}
+        for key, i in columns:
+            blocks.setdefault(piece(parts[0], key, i).dtype, []).append((key, i))
+        rows = {}
+        for dtype, cols in blocks.items():
+            block = np.empty((len(cols), n), dtype)
+            for row, (key, i) in zip(block, cols):
+                np.concatenate([piece(p, key, i) for p in parts], out=row)
+                rows[key, i] = row
+        return cls({key: ([rows[key, i] for i in range(len(arr))] if isinstance(arr, list) else rows[key, None])
+                    for key, arr in first.items()})
 
     def splice(self, k: int, part: "Intervals"):
         """Intervals k, k+1, ... replaced by those of ``part``."""
@@ -153,6 +179,37 @@ def evaluate(graph: ModelGraph, path: SourcePath, v0, v1, dt, grade, states, *,
         "element_loss": loss, "brake_torque": t_brake, "delivered_torque": t_delivered,
         "feasible": feasible,
     })
+
+
+EVALUATE_BLOCK = 2048     # intervals ``evaluate_in_blocks`` evaluates at once
+
+
+def evaluate_in_blocks(graph: ModelGraph, path: SourcePath, v0, v1, dt, grade, states, *,
+                       t_wheel_share=None, engine_off=None, inertia_shafts=None,
+                       block: int | None = None) -> Intervals:
+    """``evaluate`` of a long stretch of intervals, ``block`` at a time, joined: the
+    same numbers (each interval's arithmetic is its own), but a long day's temporary
+    arrays stay the size of the processor's caches and its columns are one block of
+    memory (``Intervals.joined``), so the time grows with the length of the day (on
+    the CCBC driven 16 times, 21 000 intervals, the whole-array evaluation spent more
+    on mapping and zeroing fresh memory for its some 100 arrays than on computing).
+    ``states``: the elements' states, or a function of (first, end) giving those of
+    intervals first .. end - 1, called block after block (a gear schedule that goes
+    on from the block before)."""
+    n = len(v0)
+    block = EVALUATE_BLOCK if block is None else block
+    state_of = states if callable(states) else (lambda k, b: [s[k:b] for s in states])
+    if n <= block:
+        return evaluate(graph, path, v0, v1, dt, grade, state_of(0, n), t_wheel_share=t_wheel_share,
+                        engine_off=engine_off, inertia_shafts=inertia_shafts)
+
+    def cut(a, k, b):
+        return None if a is None else a[k:b]
+    return Intervals.joined([
+        evaluate(graph, path, v0[k:b], v1[k:b], dt[k:b], grade[k:b], state_of(k, b),
+                 t_wheel_share=cut(t_wheel_share, k, b), engine_off=cut(engine_off, k, b),
+                 inertia_shafts=inertia_shafts)
+        for k in range(0, n, block) for b in [min(n, k + block)]])
 
 
 def wheel_demand(graph: ModelGraph, v0, v1, dt, grade, j_extra=0.0) -> dict:
