@@ -407,3 +407,19 @@ def test_cli_runs_the_hesv_ecms_forward(cli):
     assert res.returncode == 0, res.stderr
     doc = json.loads(res.stdout)
     assert doc["method"] == "forward" and doc["strategy"] == "ecms"
+
+
+def test_the_driver_does_not_wind_up_at_the_engine_governor(hesv):
+    """On the SAE commuter cycle (88.5 km/h cruise) the rule-based HESV holds parallel mode 2
+    at the engine's top speed, about 85 km/h, as the backward run does (its forward check
+    lowers the same speeds).  The plant reports that the mode's sources cannot give the
+    driver's demand, so the driver's integral does not wind up there (before: 21.7 km/h
+    ahead of the trace at the next stop)."""
+    cyc = load_cycle("commuter_sae_j1376")
+    fwd = run_forward(hesv, cyc, dt_s=0.01)
+    back = summary(run(hesv, cyc, balance=False))
+    s = summary(fwd)
+    assert abs(s["energy_audit_error"]) < 1e-9
+    assert np.max(fwd.achieved_speed - fwd.target_speed) * 3.6 < 1.5         # never far ahead
+    assert s["max_speed_error_kmh"] < back["max_speed_error_kmh"] + 0.5      # behind: as the backward run
+    assert s["distance_km"] == pytest.approx(back["distance_km"], rel=0.01)

@@ -619,7 +619,7 @@ class PlanetaryForward(ForwardPlant):
         # give what they can: it chose knowing the engine was stopped or declutched)
         waiting = saturated and self.weighs
         self._short_s = self._short_s + h if t_d > 0.0 and not waiting and (saturated or sat or cannot) else 0.0
-        return v1, saturated or sat
+        return v1, saturated or sat or cannot
 
     def _j_drive(self, config, mode) -> float:
         """The rotors' inertia on the drive shaft in a one-degree-of-freedom configuration (in the
