@@ -511,11 +511,16 @@ class ChainRun:
         decided, self.decided = self.decided, None
         if decided is not None and decided[0] != (k, float(self.v[k + 1])):
             decided = None
+        # the precompute's columns (lists of floats, filled in place as the windows are made)
+        c_vm, c_dt, c_dem, c_ww, c_cap, c_rm, c_eta, c_wm, c_win = cols[:9]
+        r_te, r_tmw, r_tm, r_tb, r_1, r_2, r_3, r_4 = (rec[key] for key in (
+            "t_engine_wheel", "t_machine_wheel", "t_machine", "t_brake", "rec1", "rec2", "rec3", "rec4"))
         for i in range(k, self.n):
             if i == self.pre_end:
                 self._precompute(i, size)
                 size = min(2 * size, WINDOW)
-            vm_i, dt_i, dem, ww, cap_e, r_m, eta_m, w_m, w_in = (c[i] for c in cols[:9])
+            vm_i, dt_i, dem, ww, cap_e = c_vm[i], c_dt[i], c_dem[i], c_ww[i], c_cap[i]
+            r_m, eta_m, w_m, w_in = c_rm[i], c_eta[i], c_wm[i], c_win[i]
             weigh = None if model is None else (model, i, cols[9][i], cols[10][i], cols[11][i], was_on)
             if decided is not None:
                 t_e, t_mw, t_m, t_b, ok, on, applied, start = decided[1]
@@ -550,13 +555,10 @@ class ChainRun:
                 self.engine_start[i] = True
                 self.starts_end = max(self.starts_end, i + 1)
                 rec["start_energy"][i], rec["start_power"][i], rec["start_fuel"][i] = e_start, p_start, fuel
-            rec["t_engine_wheel"][i] = t_e
-            rec["t_machine_wheel"][i] = t_mw
-            rec["t_machine"][i] = t_m
-            rec["t_brake"][i] = t_b
-            rec["rec1"][i], rec["rec2"][i], rec["rec3"][i] = r1, r2, r3
-            rec["rec4"][i] = more[0] if more else 0.0
-            self.engine_on[i] = on
+            r_te[i], r_tmw[i], r_tm[i], r_tb[i] = t_e, t_mw, t_m, t_b
+            r_1[i], r_2[i], r_3[i] = r1, r2, r3
+            r_4[i] = more[0] if more else 0.0
+            engine_on[i] = on
             st = st_new
             state[i + 1] = st
         return None
