@@ -20,6 +20,11 @@
   cycle (a balance not found) is reported with its error, not left out.
 
 Usage: python benchmarks/bench_core.py [--repeats N] [--no-scaling]
+       python benchmarks/bench_core.py --scaling-only [--cpu] [--rounds R] [BUS ...]
+(``--scaling-only``: the scaling rows alone, of the buses named or every one; ``--cpu``:
+their times as the process's CPU time, which other jobs on a shared machine do not
+lengthen as they do the wall clock's; ``--rounds``: rounds of 5 short runs and one long
+one, default repeats // 5, at least 3.)
 Targets (issues 2, 3 and 6): TV on the CCBC <= 18 ms in-process (<= 14 us
 per step); HEV/HHV single pass <= 46 ms, balanced HEV <= 110 ms; whole
 process <= 0.5 s; `hesbus compare` of the four buses <= 1.5 s (issue 5); peak
@@ -196,6 +201,32 @@ bundled cycles back to back (6.3 h) 5.6 -> 6.0 s (8 prefix runs, then 11 on the 
 against 10), on 4.8 h of them 1.8 -> 2.4 s (10 prefix runs, 6 on the day against 7); the
 answers hold the tolerance on the day.
 
+Seventh look (session 12; CPU time, ``--scaling-only --cpu --rounds 12 --repeats 10``; this
+machine runs by spells in one of two speeds about 1.8 times apart - the HESV's single pass takes
+35 or 60 ms by the spell, in one process - so the scaling rows now give the ratio of the
+medians and that of the fastest runs, both from the fast spells where there are enough runs):
+                   CCBC ms   x16 ms    ratio (medians)  ratio of fastest
+  TV single        0.44      5.95      13.64            16.06      (before: 17.9-21)
+  HEV single       6.84      121.8     17.81            18.85      (251 corrections)
+  HEV balanced     44.5      401.9     9.03             7.78
+  HHV single       12.27     196.6     16.02            16.47
+  BEV single       0.36      2.86      7.99             8.45
+  HESV single      37.3      613.6     16.45            16.51
+  HESV balanced    245.1     2448.8    9.99             9.96
+The TV's schedule of gears now runs on arrays (``Gearbox.schedule``: each shift point a
+hysteresis, the gear the count of points set), two thirds of its CCBC before, and a long day is
+evaluated 2048 intervals at a time (``quasi_static.evaluate_in_blocks``; its columns joined into
+one block of memory): with the whole day at once, on the CCBC x16 its some 100 arrays of 168 kB
+were each mapped, zeroed and unmapped by glibc (above its mmap threshold), more time than the
+arithmetic; schedules of the whole day made ahead of the blocks cost as much again
+(12.9-14.0 with them per block, 20-23 with them whole). The parallel hybrids' interval loop
+binds its columns once per run (HEV CCBC 6.5-6.6 -> 5.6-6.1 ms, HHV 11.8-12.0 -> 10.9-11.4,
+shortest of 40 runs in alternating rounds), which moves the HEV single pass's ratio up: its x16
+run is its intervals (the achieved speeds as the trace, no correction: 14.4 times the CCBC) and
+251 corrections of the forward check at 107 us each (``_walk``'s three passes of 2 judged
+candidates and one decision each, the two rows after), which the CCBC alone never makes (its
+SOC never reaches the floor); the ratio's 17 would need those at about 60 us.
+
 Start-up measured for issue 15 (whole process, medians of 21 runs, before = commit
 30a0174 and after measured in alternation; the machine shared with other engineers'
 test suites, so measured twice):
@@ -317,10 +348,16 @@ def in_process(repeats: int) -> dict:
     return out
 
 
-def paired_times(short, long, rounds: int, shorts: int = 5):
+CLOCK = time.perf_counter      # the scaling rows' clock (``--cpu``: time.process_time)
+
+
+def paired_times(short, long, rounds: int, shorts: int = 5, minima=None):
     """Median times of a short and a long run measured in alternation, so that the
     machine slowing down or speeding up over the minutes affects both alike; where
-    the long run raises, the short's time and the exception."""
+    the long run raises, the short's time and the exception.  ``minima`` (a dict), where
+    given, gets the shortest of each ("short", "long"): this machine runs by spells in
+    one of two speeds about 1.8 times apart, and the shortest of many runs are both
+    from its fast spells, where a median may compare one spell's with the other's."""
     for _ in range(3):
         short()
     try:
@@ -330,16 +367,19 @@ def paired_times(short, long, rounds: int, shorts: int = 5):
     t_short, t_long = [], []
     for _ in range(rounds):
         for _ in range(shorts):
-            t0 = time.perf_counter()
+            t0 = CLOCK()
             short()
-            t_short.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
+            t_short.append(CLOCK() - t0)
+        t0 = CLOCK()
         long()
-        t_long.append(time.perf_counter() - t0)
+        t_long.append(CLOCK() - t0)
+    if minima is not None:
+        minima.update(short=min(t_short), long=min(t_long))
     return statistics.median(t_short), statistics.median(t_long)
 
 
-def scaling(repeats: int, long_repeats: int = 16, memory_repeats: int = 64) -> dict:
+def scaling(repeats: int, long_repeats: int = 16, memory_repeats: int = 64, rounds: int | None = None,
+            buses=None) -> dict:
     """Per bus: time on one CCBC and on ``long_repeats`` of it back to back, single
     pass and balanced, their ratio and the forward check's corrections on each; then
     time and peak memory of a run on ``memory_repeats`` of it (``one_run``, each in
@@ -351,9 +391,11 @@ def scaling(repeats: int, long_repeats: int = 16, memory_repeats: int = 64) -> d
 
     one = load_cycle("ccbc")
     long = repeated_cycle(one, long_repeats)
-    out = {"long_repeats": long_repeats, "memory_repeats": memory_repeats, "target_ratio": long_repeats + 1}
+    out = {"long_repeats": long_repeats, "memory_repeats": memory_repeats, "target_ratio": long_repeats + 1,
+           "clock": "process_time" if CLOCK is time.process_time else "perf_counter"}
+    rounds = rounds or max(3, repeats // 5)
     runs = []
-    for name in bundled.names("vehicles"):
+    for name in buses or bundled.names("vehicles"):
         graph = load_vehicle(name)
         row = out[name] = {}
         labels = ["single_pass"]
@@ -365,7 +407,8 @@ def scaling(repeats: int, long_repeats: int = 16, memory_repeats: int = 64) -> d
 
             def once(cycle, balance=label == "balanced"):
                 corrected[cycle.name] = run(graph, cycle, balance=balance).corrected_steps
-            t1, t_long = paired_times(lambda: once(one), lambda: once(long), max(3, repeats // 5))
+            fastest = {}
+            t1, t_long = paired_times(lambda: once(one), lambda: once(long), rounds, minima=fastest)
             row[f"{label}_ccbc_ms"] = round(t1 * 1e3, 3)
             row[f"{label}_ccbc_corrected_steps"] = corrected[one.name]
             if isinstance(t_long, Exception):      # a balanced run may not balance on the long cycle
@@ -374,6 +417,7 @@ def scaling(repeats: int, long_repeats: int = 16, memory_repeats: int = 64) -> d
                 row[f"{label}_x{long_repeats}_ms"] = round(t_long * 1e3, 3)
                 row[f"{label}_x{long_repeats}_corrected_steps"] = corrected[long.name]
                 row[f"{label}_ratio"] = round(t_long / t1, 2)
+                row[f"{label}_ratio_of_fastest"] = round(fastest["long"] / fastest["short"], 2)
                 extra = corrected[long.name] - long_repeats * corrected[one.name]
                 if extra > 0:
                     # the long run's time beyond ``long_repeats`` short ones, per forward-check
@@ -438,10 +482,21 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=30)
     ap.add_argument("--no-scaling", action="store_true", help="skip the long-cycle runs")
+    ap.add_argument("--scaling-only", action="store_true", help="the long-cycle rows alone")
+    ap.add_argument("--cpu", action="store_true", help="the scaling rows in CPU time (time.process_time)")
+    ap.add_argument("--rounds", type=int, help="rounds of the scaling rows' paired runs")
+    ap.add_argument("buses", nargs="*", help="--scaling-only: the bundled buses to measure (default: every one)")
     ap.add_argument("--one-run", nargs=3, metavar=("BUS", "LABEL", "REPEATS"), help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.one_run:
         print(json.dumps(one_run(a.one_run[0], a.one_run[1], int(a.one_run[2]))))
+        return
+    global CLOCK
+    if a.cpu:
+        CLOCK = time.process_time
+    if a.scaling_only:
+        print(json.dumps({"python": sys.version.split()[0],
+                          "scaling_ccbc": scaling(a.repeats, rounds=a.rounds, buses=a.buses or None)}, indent=2))
         return
     result = {
         "python": sys.version.split()[0],
