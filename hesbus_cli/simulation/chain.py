@@ -604,8 +604,8 @@ class ChainRun:
         # the engine path with its share, on whole arrays
         states = pre["states"]
         steps = evaluate_in_blocks(graph, ep, v[:-1], v[1:], self.dt, self.grade, states,
-                         t_wheel_share=rec["t_engine_wheel"], engine_off=~self.engine_on,
-                         inertia_shafts=set(ep.shafts[:1]))
+                                   t_wheel_share=rec["t_engine_wheel"], engine_off=~self.engine_on,
+                                   inertia_shafts=set(ep.shafts[:1]))
         # the start fuel (a declared start penalty, or cranking from fuel) burned in its interval
         steps.data["fuel_rate"] = steps.fuel_rate + rec["start_fuel"] / self.dt
         steps.data["start_fuel"] = rec["start_fuel"]
