@@ -48,7 +48,7 @@ class Intervals:
     def joined(cls, parts: list) -> "Intervals":
         """The intervals of ``parts`` one after the other (the same keys in each).  The
         columns of one dtype share one block of memory, a row each (a long day's columns
-        are then one mapping of large pages, not some forty of their own)."""
+        one allocation, not some forty of their own)."""
         if len(parts) == 1:
             return parts[0]
         first = parts[0].data

@@ -618,8 +618,10 @@ class PlanetaryForward(ForwardPlant):
         # a weighing strategy's plan is judged once the plant has reached it (on its way, the machines
         # give what they can: it chose knowing the engine was stopped or declutched)
         waiting = saturated and self.weighs
-        self._short_s = self._short_s + h if t_d > 0.0 and not waiting and (saturated or sat or cannot) else 0.0
-        return v1, saturated or sat or cannot
+        # short of the driver's demand (reported as saturation: the driver's integral holds)
+        short_now = saturated or sat or cannot
+        self._short_s = self._short_s + h if t_d > 0.0 and not waiting and short_now else 0.0
+        return v1, short_now
 
     def _j_drive(self, config, mode) -> float:
         """The rotors' inertia on the drive shaft in a one-degree-of-freedom configuration (in the
